@@ -1,0 +1,14 @@
+"""ropeplan: topology-aware manipulation planning with ropes, cables and hoses.
+
+The reference implementation of "The Grasp Loop Signature: A Topological Representation for Manipulation Planning
+with Ropes and Cables" (Mitrano & Berenson).
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("ropeplan")
+except PackageNotFoundError:  # running from a source tree without installing
+    __version__ = "0.0.0+unknown"
+
+__all__ = ["__version__"]

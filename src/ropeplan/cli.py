@@ -1,0 +1,96 @@
+"""The ``ropeplan`` command: parses arguments and calls the library, nothing more."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from ropeplan import __version__
+
+
+def _signature(args: argparse.Namespace) -> int:
+    from ropeplan.topology import grasp_loop_signature
+    from ropeplan.topology.examples import example_states
+    from ropeplan.topology.linking import current_kernel
+
+    if args.input is not None:
+        try:
+            data = json.loads(Path(args.input).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            print(f"error: cannot read {args.input}: {exc}", file=sys.stderr)
+            return 2
+        try:
+            sig = grasp_loop_signature(
+                rope=data["rope"],
+                grasps=data.get("grasps", {}),
+                arm_paths=data.get("arm_paths", {}),
+                skeletons=data.get("skeletons", {}),
+                attachments=data.get("attachments", ()),
+                base=data.get("base"),
+            )
+        except KeyError as exc:
+            print(f"error: {args.input} has no key {exc}", file=sys.stderr)
+            return 2
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(sig.to_json() if args.json else f"{sig}\n  {sig.describe()}")
+        return 0
+
+    states = example_states()
+    if args.json:
+        print(json.dumps({name: s.signature().to_dict() for name, s in states.items()}, indent=2))
+        return 0
+    print("Untangle scene (8 obstacle loops: the rack's faces), signatures of four example states:")
+    for name, state in states.items():
+        t0 = time.perf_counter()
+        sig = state.signature()
+        ms = (time.perf_counter() - t0) * 1e3
+        print(f"\n{name}: {state.description}")
+        print(f"  G_L = {sig}")
+        print(f"  {sig.describe()}")
+        print(f"  {len(sig)} grasp loop(s), {sum(len(loop) for loop in sig.loops)} loop points, {ms:.2f} ms")
+    print(f"\nlinking kernel: {current_kernel()} (first call includes any compilation)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ropeplan",
+        description="Topology-aware manipulation planning with ropes, cables and hoses (the Grasp Loop Signature).",
+    )
+    parser.add_argument("--version", action="version", version=f"ropeplan {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    sig = sub.add_parser(
+        "signature",
+        help="compute a G_L-signature",
+        description="Compute the G_L-signature of example states (--demo) or of a state given as JSON (--input).",
+    )
+    src = sig.add_mutually_exclusive_group(required=True)
+    src.add_argument("--demo", action="store_true", help="the Untangle example states")
+    src.add_argument(
+        "--input",
+        metavar="STATE.json",
+        help='a JSON object with "rope", "grasps", "arm_paths", "skeletons", optional "attachments" and "base"',
+    )
+    sig.add_argument("--json", action="store_true", help="print JSON instead of text")
+    sig.set_defaults(func=_signature)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

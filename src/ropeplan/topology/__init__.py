@@ -1,0 +1,44 @@
+"""Topology of grasp loops: exact linking numbers, h-signatures and the G_L-signature.
+
+This layer depends on numpy and networkx only (never on a simulator), so a signature can be computed from a real
+robot's tracked rope points with ``pip install ropeplan`` alone.
+"""
+
+from ropeplan.topology.field import biot_savart_field, h_integral, h_integral_grad, h_integral_quadrature
+from ropeplan.topology.grasp_loops import (
+    ATTACH_PREFIX,
+    BASE,
+    GraspVertex,
+    grasp_cycles,
+    grasp_loop_graph,
+    grasp_loop_signature,
+    rope_point,
+)
+from ropeplan.topology.h_signature import h_signature, h_signatures
+from ropeplan.topology.linking import linking_number, linking_numbers
+from ropeplan.topology.signature import GLSignature
+from ropeplan.topology.skeleton import Skeleton, box_opening, frame, rectangle, ring
+
+__all__ = [
+    "ATTACH_PREFIX",
+    "BASE",
+    "GLSignature",
+    "GraspVertex",
+    "Skeleton",
+    "biot_savart_field",
+    "box_opening",
+    "frame",
+    "grasp_cycles",
+    "grasp_loop_graph",
+    "grasp_loop_signature",
+    "h_integral",
+    "h_integral_grad",
+    "h_integral_quadrature",
+    "h_signature",
+    "h_signatures",
+    "linking_number",
+    "linking_numbers",
+    "rectangle",
+    "ring",
+    "rope_point",
+]

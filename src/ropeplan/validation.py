@@ -1,0 +1,100 @@
+"""Checks at the public boundary: shapes, finiteness, ranges.
+
+Every public function of ropeplan validates its array arguments once, here, and raises a ``ValueError`` that
+names the argument and says what was expected. Internals then trust their inputs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def as_points(value: ArrayLike, name: str, *, min_points: int = 1) -> NDArray[np.float64]:
+    """Return ``value`` as a finite ``(N, 3)`` float64 array with ``N >= min_points``.
+
+    Raises:
+        ValueError: naming ``name`` when the shape is not ``(N, 3)``, a value is NaN or infinite, or there are
+            too few points.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected an (N, 3) array of numbers, got {type(value).__name__}") from exc
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name}: expected shape (N, 3), got {arr.shape}")
+    if arr.shape[0] < min_points:
+        raise ValueError(f"{name}: expected at least {min_points} points, got {arr.shape[0]}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.argwhere(~np.isfinite(arr))[0, 0])
+        raise ValueError(f"{name}: contains NaN or infinite values (first at point {bad})")
+    return arr
+
+
+def as_point(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Return ``value`` as a finite ``(3,)`` float64 array."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a 3-vector of numbers, got {type(value).__name__}") from exc
+    if arr.shape != (3,):
+        raise ValueError(f"{name}: expected shape (3,), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or infinite values")
+    return arr
+
+
+def as_loop(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Return a closed polygon as ``(N, 3)`` vertices with the closure implied (no repeated end point).
+
+    A repeated first point at the end is accepted and dropped. The loop must have at least 3 distinct points:
+    anything less encloses nothing and has no linking number.
+
+    Raises:
+        ValueError: for a bad shape, NaN/inf, or fewer than 3 distinct points.
+    """
+    arr = as_points(value, name)
+    if arr.shape[0] > 1 and np.array_equal(arr[0], arr[-1]):
+        arr = arr[:-1]
+    if _n_distinct_up_to_3(arr) < 3:
+        raise ValueError(
+            f"{name}: a closed loop needs at least 3 distinct points, got {arr.shape[0]} points with fewer than 3"
+            " distinct (degenerate or unclosed loop)"
+        )
+    return arr
+
+
+def _n_distinct_up_to_3(arr: NDArray[np.float64]) -> int:
+    """The number of distinct rows of ``arr``, counted up to 3 (cheaper than ``np.unique``)."""
+    if arr.shape[0] == 0:
+        return 0
+    differs0 = np.any(arr != arr[0], axis=1)
+    if not differs0.any():
+        return 1
+    second = arr[int(np.argmax(differs0))]
+    differs1 = np.any(arr != second, axis=1)
+    return 3 if np.any(differs0 & differs1) else 2
+
+
+def as_loc(value: float, name: str) -> float:
+    """Return a rope location ``loc`` in [0, 1] as a float."""
+    try:
+        loc = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a rope location in [0, 1], got {value!r}") from exc
+    if not math.isfinite(loc) or not 0.0 <= loc <= 1.0:
+        raise ValueError(f"{name}: expected a rope location in [0, 1], got {value!r}")
+    return loc
+
+
+def as_positive(value: float, name: str) -> float:
+    """Return a finite, strictly positive float."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a positive number, got {value!r}") from exc
+    if not math.isfinite(out) or out <= 0.0:
+        raise ValueError(f"{name}: expected a positive number, got {value!r}")
+    return out

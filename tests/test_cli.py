@@ -1,0 +1,58 @@
+from __future__ import annotations
+
+import json
+
+from ropeplan.cli import main
+from ropeplan.topology.examples import example_states
+
+
+def test_demo_prints_the_example_signatures(capsys):
+    assert main(["signature", "--demo"]) == 0
+    out = capsys.readouterr().out
+    assert "tangled" in out
+    assert "GLSignature({(0, 0, 0, 0, 1, 0, 1, 0)})" in out
+    assert "base-attach0-right: rack2_left, rack2_front" in out
+
+
+def test_demo_json(capsys):
+    assert main(["signature", "--demo", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["two-grippers"]["elements"] == [[0] * 8, [0, 0, 0, 0, 1, 0, 1, 0]]
+
+
+def test_input_file(tmp_path, capsys):
+    s = example_states()["tangled"]
+    state = {
+        "rope": s.rope.tolist(),
+        "grasps": s.grasps,
+        "arm_paths": {k: v.tolist() for k, v in s.arm_paths.items()},
+        "skeletons": {k: v.tolist() for k, v in s.skeletons.items()},
+        "attachments": list(s.attachments),
+        "base": s.base.tolist(),
+    }
+    path = tmp_path / "state.json"
+    path.write_text(json.dumps(state))
+    assert main(["signature", "--input", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["elements"] == [[0, 0, 0, 0, 1, 0, 1, 0]]
+
+    state["rope"][3][0] = float("nan")
+    path.write_text(json.dumps(state))
+    assert main(["signature", "--input", str(path)]) == 2
+    assert "rope: contains NaN" in capsys.readouterr().err
+
+
+def test_bad_arguments_exit_2(tmp_path, capsys):
+    assert main([]) == 2
+    assert main(["signature", "--input", str(tmp_path / "missing.json")]) == 2
+    (tmp_path / "x.json").write_text(json.dumps({"grasps": {}}))
+    assert main(["signature", "--input", str(tmp_path / "x.json")]) == 2
+    assert "has no key 'rope'" in capsys.readouterr().err
+
+
+def test_help_exits_zero(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    assert "signature" in capsys.readouterr().out
