@@ -26,15 +26,7 @@ RACK2_LEFT_FRONT = (0, 0, 0, 0, 1, 0, 1, 0)
 
 
 def _inputs(name):
-    s = STATES[name]
-    return dict(
-        rope=s.rope,
-        grasps=s.grasps,
-        arm_paths=s.arm_paths,
-        skeletons=s.skeletons,
-        attachments=s.attachments,
-        base=s.base,
-    )
+    return STATES[name].inputs()
 
 
 @pytest.mark.parametrize(

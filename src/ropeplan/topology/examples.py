@@ -9,6 +9,7 @@ the ``ropeplan signature --demo`` command, the benchmarks and the tests.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,15 +66,19 @@ class ExampleState:
     attachments: tuple[float, ...] = (0.0,)
     base: NDArray[np.float64] = field(default_factory=lambda: np.array(BASE_POINT))
 
+    def inputs(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`grasp_loop_signature` for this state."""
+        return {
+            "rope": self.rope,
+            "grasps": self.grasps,
+            "arm_paths": self.arm_paths,
+            "skeletons": self.skeletons,
+            "attachments": self.attachments,
+            "base": self.base,
+        }
+
     def signature(self) -> GLSignature:
-        return grasp_loop_signature(
-            rope=self.rope,
-            grasps=self.grasps,
-            arm_paths=self.arm_paths,
-            skeletons=self.skeletons,
-            attachments=self.attachments,
-            base=self.base,
-        )
+        return grasp_loop_signature(**self.inputs())
 
 
 def _cable(waypoints: list[tuple[float, float, float]], n: int = 25) -> NDArray[np.float64]:
