@@ -58,6 +58,38 @@ def _signature(args: argparse.Namespace) -> int:
     return 0
 
 
+def _show(args: argparse.Namespace) -> int:
+    try:
+        from ropeplan.sim import TrialGenerationError, make_trial
+        from ropeplan.sim.render import RenderingUnavailable, WorldRenderer, save_png
+    except ImportError as exc:
+        print(f"error: the simulator is not installed ({exc}): pip install 'ropeplan[sim]'", file=sys.stderr)
+        return 2
+
+    try:
+        trial = make_trial(args.scene, args.seed)
+    except TrialGenerationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    world = trial.world
+    print(f"{trial.scene.name} trial, seed {trial.seed} ({trial.attempts} attempt(s))")
+    print(f"  signature: {trial.signature}  ({trial.signature.describe()})")
+    grasps = {g: loc for g, loc in world.grasp_locs().items() if loc is not None}
+    print(
+        f"  grasps: {grasps or 'none'}; keypoint {world.keypoint().round(3).tolist()}, "
+        f"goal {list(trial.scene.goal_point)} r = {trial.scene.goal_radius} m"
+    )
+    try:
+        with WorldRenderer(world, width=args.width, height=args.height) as renderer:
+            image = renderer.render()
+    except RenderingUnavailable as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    save_png(image, args.out)
+    print(f"  wrote {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ropeplan",
@@ -80,7 +112,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sig.add_argument("--json", action="store_true", help="print JSON instead of text")
     sig.set_defaults(func=_signature)
+
+    show = sub.add_parser(
+        "show",
+        help="generate a trial and write its picture",
+        description="Generate a randomised, checked trial of a scene and render it offscreen with the skeleton "
+        "loops, the grasp loops coloured by h-signature and the goal region.",
+    )
+    show.add_argument("scene", choices=["pulling", "untangle", "threading"])
+    show.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
+    show.add_argument("--out", default="scene.png", help="PNG file to write (default scene.png)")
+    show.add_argument("--width", type=int, default=800)
+    show.add_argument("--height", type=int, default=600)
+    show.set_defaults(func=_show)
     return parser
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,39 @@
+"""The simulated world in MuJoCo: robots and ropes built in code, grasps, scenes, trials, snapshots, pictures.
+
+Importing this package sets ``MUJOCO_GL=egl`` unless the variable is already set, because rendering without a
+screen needs it before MuJoCo is first imported.
+"""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from ropeplan.sim.robot import GripperDescription, RobotDescription, ValRobot
+from ropeplan.sim.rope import PULLING_HOSE, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
+from ropeplan.sim.scenes import SCENES, PullingScene, Scene, ThreadingScene, UntangleScene, scene_by_name
+from ropeplan.sim.trial import Trial, TrialGenerationError, make_trial, make_world
+from ropeplan.sim.world import SimConfig, SimulationUnstable, Snapshot, World
+
+__all__ = [
+    "PULLING_HOSE",
+    "SCENES",
+    "THREADING_CABLE",
+    "UNTANGLE_CABLE",
+    "GripperDescription",
+    "PullingScene",
+    "RobotDescription",
+    "RopeConfig",
+    "Scene",
+    "SimConfig",
+    "SimulationUnstable",
+    "Snapshot",
+    "ThreadingScene",
+    "Trial",
+    "TrialGenerationError",
+    "UntangleScene",
+    "ValRobot",
+    "World",
+    "make_trial",
+    "make_world",
+    "scene_by_name",
+]

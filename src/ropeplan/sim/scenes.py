@@ -1,0 +1,289 @@
+"""The paper's three scenes as data: Pulling, Untangle and Threading (facts Sec. 5).
+
+World frame: the robot base at the origin facing +y, z up, the floor at z = -0.445. A scene holds its geometry
+parameters, its rope, its skeleton (the obstacle loops), its keypoint and its goal region; ``randomized(rng)``
+returns a new scene with the paper's randomisation applied (the initial robot pose and rope route are set up by
+:func:`ropeplan.sim.trial.make_trial`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from ropeplan.sim.robot import CONTACT
+from ropeplan.sim.rope import PULLING_HOSE, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
+from ropeplan.topology import Skeleton, frame, rectangle
+
+FLOOR_Z = -0.445
+OBSTACLE_RGBA = (0.55, 0.57, 0.62, 0.55)  # see-through, so the rope inside the rack shows
+WALL_RGBA = (0.8, 0.8, 0.78, 1.0)
+
+
+def _box(body: mujoco.MjsBody, name: str, center, half, rgba=OBSTACLE_RGBA, quat=None, collide=True) -> None:
+    contype, conaffinity = CONTACT["env"] if collide else (0, 0)
+    kwargs = {} if quat is None else {"quat": list(quat)}
+    body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=list(center),
+        size=list(half),
+        rgba=list(rgba),
+        contype=contype,
+        conaffinity=conaffinity,
+        friction=[0.01, 0.005, 0.0001],
+        **kwargs,
+    )
+
+
+def _floor(spec: mujoco.MjSpec) -> None:
+    contype, conaffinity = CONTACT["env"]
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        pos=[0, 0, FLOOR_Z],
+        size=[5, 5, 0.1],
+        rgba=[0.92, 0.92, 0.9, 1],
+        contype=contype,
+        conaffinity=conaffinity,
+        friction=[0.5, 0.005, 0.0001],
+    )
+    spec.worldbody.add_light(name="sun", pos=[0, -1, 3], dir=[0, 0.3, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What every scene has. Subclasses add their geometry parameters and build it.
+
+    Attributes:
+        name: ``"pulling"``, ``"untangle"`` or ``"threading"``.
+        rope: the rope's parameters.
+        rope_root: (3,) where the rope's first body hangs on its ball joint (the attach point).
+        keypoint_loc: the loc that must reach the goal.
+        goal_point: (3,) the goal region's centre.
+        goal_radius: m.
+        grasp_type: ``"connect"`` (hold a point) or ``"weld"`` (hold the pose, for threading).
+        weld_torquescale: how strongly a weld holds orientation relative to position (the paper's 0.1).
+        attachments: locs fixed to the environment.
+        max_iterations: the paper's iteration limit for a trial.
+    """
+
+    name: str = "scene"
+    rope: RopeConfig = field(default_factory=RopeConfig)
+    rope_root: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    keypoint_loc: float = 1.0
+    goal_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    goal_radius: float = 0.05
+    grasp_type: str = "connect"
+    weld_torquescale: float = 0.1
+    attachments: tuple[float, ...] = (0.0,)
+    max_iterations: int = 300
+
+    def build_environment(self, spec: mujoco.MjSpec) -> None:
+        _floor(spec)
+
+    def skeleton(self) -> Skeleton:
+        return Skeleton({})
+
+    def randomized(self, rng: np.random.Generator) -> Scene:
+        return self
+
+
+@dataclass(frozen=True)
+class PullingScene(Scene):
+    """A 3 m hose attached to a wall; pull its head to the goal on the floor near the robot (facts 5.3).
+
+    No skeletons, and the robot starts without a grasp.
+    """
+
+    name: str = "pulling"
+    rope: RopeConfig = PULLING_HOSE
+    rope_root: tuple[float, float, float] = (-0.92, 0.5, -0.25)
+    goal_point: tuple[float, float, float] = (0.0, 0.5, -0.415)
+    goal_radius: float = 0.07
+    wall_x: float = -1.0
+    attach_point: tuple[float, float, float] = (-0.95, 0.5, -0.25)
+
+    def build_environment(self, spec: mujoco.MjSpec) -> None:
+        _floor(spec)
+        wall = spec.worldbody.add_body(name="obstacles")
+        _box(wall, "wall", (self.wall_x, 0.0, 0.5), (0.05, 2.5, 1.0), rgba=WALL_RGBA)
+        _box(wall, "attach", self.attach_point, (0.03, 0.03, 0.03), rgba=(0.8, 0.1, 0.1, 1), collide=False)
+
+    def randomized(self, rng: np.random.Generator) -> PullingScene:
+        # attach y, z +- 0.05; wall x +- 0.05; goal ("mess") x, y +- 0.05
+        dy, dz = rng.uniform(-0.05, 0.05, size=2)
+        dwall = rng.uniform(-0.05, 0.05)
+        gx, gy = rng.uniform(-0.05, 0.05, size=2)
+        attach = (self.attach_point[0] + dwall, self.attach_point[1] + dy, self.attach_point[2] + dz)
+        return replace(
+            self,
+            wall_x=self.wall_x + dwall,
+            attach_point=attach,
+            rope_root=(attach[0] + 0.03, attach[1], attach[2]),
+            goal_point=(self.goal_point[0] + gx, self.goal_point[1] + gy, self.goal_point[2]),
+        )
+
+
+RACK_Y = (0.51, 1.01)
+RACK_LEVELS = ((-0.415, 0.085), (0.085, 0.585))
+
+
+@dataclass(frozen=True)
+class UntangleScene(Scene):
+    """A 1 m cable from the left wall, tangled in a two-level computer rack; bring its tip to the computer's port
+    on top of the rack (facts 5.1). The skeleton is the rack's 8 vertical faces.
+
+    Attributes:
+        half_width: the rack's half-width h in x (randomised in U(0.20, 0.40)).
+        computer_x: the computer's (and so the port's and goal's) x offset on the rack top.
+        route_level: which rack level (1 lower, 2 upper) the initial cable route passes through.
+    """
+
+    name: str = "untangle"
+    rope: RopeConfig = UNTANGLE_CABLE
+    rope_root: tuple[float, float, float] = (-0.665, 0.71, 0.23)
+    goal_point: tuple[float, float, float] = (-0.04, 0.45, 0.835)
+    goal_radius: float = 0.04
+    half_width: float = 0.3
+    computer_x: float = 0.0
+    route_level: int = 2
+
+    @property
+    def wall_x(self) -> float:
+        return self.rope_root[0] - 0.035
+
+    def build_environment(self, spec: mujoco.MjSpec) -> None:
+        _floor(spec)
+        rack = spec.worldbody.add_body(name="computer_rack")
+        h = self.half_width
+        y0, y1 = RACK_Y
+        yc = 0.5 * (y0 + y1)
+        for level, (z0, z1) in enumerate(RACK_LEVELS, start=1):
+            _box(rack, f"rack{level}_bottom", (0, yc, z0 + 0.03 if level == 1 else z0), (h + 0.039, 0.29, 0.03))
+            for px in (-h, h):
+                for py in (y0, y1):
+                    _box(rack, f"rack{level}_post_{px:+.2f}_{py:.2f}", (px, py, 0.5 * (z0 + z1)), (0.03, 0.03, 0.25))
+        _box(rack, "rack2_top", (0, yc, RACK_LEVELS[1][1] - 0.05), (h + 0.039, 0.3, 0.05))
+        cx = self.computer_x
+        _box(rack, "computer", (cx, 0.64, 0.785), (0.1, 0.15, 0.2), rgba=(0.2, 0.2, 0.25, 1))
+        _box(rack, "port", (cx - 0.04, 0.49, 0.835), (0.01, 0.01, 0.01), rgba=(0.9, 0.8, 0.1, 1))
+        _box(rack, "left_wall", (self.wall_x - 0.01, 0.76, 0.53), (0.01, 1.2, 1.0), rgba=WALL_RGBA)
+        _box(rack, "front_wall", (0, 1.36, 0.53), (1.5, 0.01, 1.0), rgba=WALL_RGBA)
+        _box(rack, "attach", self.rope_root, (0.02, 0.02, 0.02), rgba=(0.8, 0.1, 0.1, 1), collide=False)
+
+    def skeleton(self) -> Skeleton:
+        h = self.half_width
+        y0, y1 = RACK_Y
+        loops = {}
+        for level, (z0, z1) in enumerate(RACK_LEVELS, start=1):
+            for side, x in (("left", -h), ("right", h)):
+                loops[f"rack{level}_{side}"] = rectangle([(x, y0, z0), (x, y1, z0), (x, y1, z1)])
+            for face, y in (("front", y0), ("back", y1)):
+                loops[f"rack{level}_{face}"] = rectangle([(-h, y, z0), (h, y, z0), (h, y, z1)])
+        return Skeleton(loops)
+
+    def randomized(self, rng: np.random.Generator) -> UntangleScene:
+        h = float(rng.uniform(0.20, 0.40))
+        dx, dz = rng.uniform(-0.05, 0.05, size=2)
+        cx = float(rng.uniform(-h + 0.1, h - 0.1))
+        level = int(rng.integers(1, 3))
+        root = (-h - 0.265 + dx, self.rope_root[1], self.rope_root[2] + dz)
+        return replace(
+            self,
+            half_width=h,
+            computer_x=cx,
+            rope_root=root,
+            goal_point=(cx - 0.04, self.goal_point[1], self.goal_point[2]),
+            route_level=level,
+        )
+
+
+@dataclass(frozen=True)
+class Fixture:
+    """A 3-sided bracket sticking out of the threading wall (facts 5.2), placed by its hole's centre."""
+
+    x: float
+    z: float
+    angle: float = -0.5
+    depth: float = 0.19
+    height: float = 0.16
+
+    def corners(self, wall_y: float) -> NDArray[np.float64]:
+        """(4, 3): front top, front bottom, back bottom, back top; the back ones lie on the wall plane."""
+        out_dir = np.array([np.sin(self.angle), -np.cos(self.angle), 0.0])
+        # the back edge is virtual, 2.4 cm inside the wall (as in the authors' skeletons)
+        back = np.array([self.x - 0.5 * self.depth * out_dir[0], wall_y + 0.024, 0.0])
+        front = back + self.depth * out_dir
+        z0, z1 = self.z - 0.5 * self.height, self.z + 0.5 * self.height
+        return np.array([[*front[:2], z1], [*front[:2], z0], [*back[:2], z0], [*back[:2], z1]])
+
+
+@dataclass(frozen=True)
+class ThreadingScene(Scene):
+    """A 2 m cable attached high on a wall; thread it through three brackets in order, then bring the tip to the
+    goal (facts 5.2). Each bracket's skeleton loop closes through the wall. Grasps are welds.
+    """
+
+    name: str = "threading"
+    rope: RopeConfig = THREADING_CABLE
+    rope_root: tuple[float, float, float] = (0.75, 0.62, 0.9)
+    goal_point: tuple[float, float, float] = (-0.55, 0.59, 0.4)
+    goal_radius: float = 0.065
+    grasp_type: str = "weld"
+    max_iterations: int = 325
+    wall_y: float = 0.65
+    fixtures: tuple[Fixture, ...] = (Fixture(0.248, 0.34), Fixture(-0.021, 0.54), Fixture(-0.281, 0.44))
+
+    def build_environment(self, spec: mujoco.MjSpec) -> None:
+        _floor(spec)
+        body = spec.worldbody.add_body(name="obstacles")
+        _box(body, "wall", (0.0, self.wall_y + 0.05, 0.4), (1.0, 0.05, 1.0), rgba=WALL_RGBA)
+        _box(
+            body,
+            "attach1",
+            (self.rope_root[0], self.wall_y - 0.01, self.rope_root[2]),
+            (0.02, 0.01, 0.02),
+            rgba=(0.8, 0.1, 0.1, 1),
+            collide=False,
+        )
+        for k, fx in enumerate(self.fixtures, start=1):
+            c = fx.corners(self.wall_y)
+            ft, fb, bb, bt = c
+            yaw = np.arctan2(ft[1] - bt[1], ft[0] - bt[0])
+            quat = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+            half_len = 0.5 * fx.depth
+            for name, p, q in (("top", 0.5 * (ft + bt), quat), ("bottom", 0.5 * (fb + bb), quat)):
+                _box(body, f"loop{k}_{name}", p, (half_len, 0.01, 0.01), rgba=(0.3, 0.35, 0.8, 1), quat=q)
+            _box(
+                body,
+                f"loop{k}_front",
+                0.5 * (ft + fb),
+                (0.01, 0.01, 0.5 * fx.height + 0.01),
+                rgba=(0.3, 0.35, 0.8, 1),
+                quat=quat,
+            )
+
+    def skeleton(self) -> Skeleton:
+        return Skeleton({f"loop{k}": frame(fx.corners(self.wall_y)) for k, fx in enumerate(self.fixtures, start=1)})
+
+    def randomized(self, rng: np.random.Generator) -> ThreadingScene:
+        moved = tuple(
+            replace(fx, x=fx.x + float(rng.uniform(-0.06, 0.06)), z=fx.z + float(rng.uniform(-0.1, 0.1)))
+            for fx in self.fixtures
+        )
+        return replace(self, fixtures=moved)
+
+
+SCENES: dict[str, type[Scene]] = {"pulling": PullingScene, "untangle": UntangleScene, "threading": ThreadingScene}
+
+
+def scene_by_name(name: str) -> Scene:
+    """The default scene of that name."""
+    try:
+        return SCENES[name]()
+    except KeyError:
+        raise ValueError(f"scene: unknown scene {name!r}; known scenes are {sorted(SCENES)}") from None

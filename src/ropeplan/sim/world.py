@@ -1,0 +1,381 @@
+"""The simulated world: a robot, a rope and a scene in one MuJoCo model, with grasps, snapshots and a stability guard.
+
+Grasps are equality constraints. The model holds one inactive constraint per (gripper, rope body), so switching a
+grasp only writes ``data.eq_active`` and the rope-side anchor in ``model.eq_data``: no model is ever copied, and
+rollouts can carry grasp switches in their control (``mjSTATE_EQ_ACTIVE``). A CONNECT holds a point (Untangle,
+Pulling); a WELD also holds the orientation, with its relative pose written at the moment of grasping (Threading;
+MuJoCo's default relative pose is the one at qpos0, which would snap the rope).
+
+A :class:`Snapshot` holds everything that defines a state: MuJoCo's full integration state (time, qpos, qvel,
+actuator activations, controls, warm start, active constraints) and the anchors of the grasp constraints. Taking
+or restoring one costs a few microseconds and copies no model.
+
+MuJoCo silently resets a diverged simulation unless told not to; here auto-reset is disabled, and every step checks
+the warning counters and the finiteness and size of the state. A world that went unstable records why in
+:attr:`World.instability` and refuses to step further (:class:`SimulationUnstable`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ropeplan.sim.robot import RobotDescription, ValRobot
+from ropeplan.sim.rope import build_rope, loc_to_body
+from ropeplan.topology import GLSignature, grasp_loop_signature
+from ropeplan.validation import as_loc
+
+if TYPE_CHECKING:
+    from ropeplan.sim.scenes import Scene
+
+# |qvel| beyond this (rad/s or m/s) means the integration blew up even if nothing is NaN yet.
+MAX_SPEED = 1e3
+STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+WARNINGS = (
+    "mjWARN_BADQACC",
+    "mjWARN_BADQVEL",
+    "mjWARN_BADQPOS",
+    "mjWARN_INERTIA",
+    "mjWARN_CONTACTFULL",
+    "mjWARN_CNSTRFULL",
+)
+
+
+class SimulationUnstable(RuntimeError):
+    """Raised when stepping a world that has already gone unstable."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Physics settings. The defaults are the physics budget's stable and cheap choice.
+
+    dt = 0.02 s with Euler is 5-8x cheaper per control step than the paper's 0.004 s and stays stable thanks to
+    joint armature and the ball-joint rope root; the price is a softer grasp (MuJoCo raises the constraint time
+    constant to 2 dt), a few cm of grasp error under fast motion.
+
+    Attributes:
+        timestep: s.
+        integrator: ``"euler"`` or ``"implicitfast"``.
+        iterations: Newton iterations (cap).
+        ls_iterations: line-search iterations (cap).
+        viscosity: medium viscosity (the paper's 1.0 damps everything heavily).
+        grasp_solref: time constant and damping ratio of grasp constraints.
+        control_duration: simulated seconds per control step (the paper's 0.2 s).
+        windup_limit: after each control command the actuators' set-points are clamped to q +- this (rad).
+    """
+
+    timestep: float = 0.02
+    integrator: str = "euler"
+    iterations: int = 50
+    ls_iterations: int = 20
+    viscosity: float = 1.0
+    grasp_solref: tuple[float, float] = (0.02, 1.0)
+    control_duration: float = 0.2
+    windup_limit: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.integrator not in ("euler", "implicitfast"):
+            raise ValueError(f"integrator: expected 'euler' or 'implicitfast', got {self.integrator!r}")
+        if not 0 < self.timestep <= 0.05:
+            raise ValueError(f"timestep: expected a value in (0, 0.05] s, got {self.timestep}")
+        if self.control_duration < self.timestep:
+            raise ValueError("control_duration: must be at least one timestep")
+
+    @property
+    def steps_per_control(self) -> int:
+        return max(1, round(self.control_duration / self.timestep))
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """A world state: MuJoCo's integration state and the grasp constraints' anchors (see the module docs)."""
+
+    state: NDArray[np.float64]
+    eq_data: NDArray[np.float64]
+    instability: str | None
+
+
+class World:
+    """A robot, a rope and a scene, simulated together.
+
+    Build one with :func:`ropeplan.sim.make_world` or, for a randomised and checked initial state,
+    :func:`ropeplan.sim.make_trial`.
+    """
+
+    def __init__(self, scene: Scene, *, robot: ValRobot | None = None, sim: SimConfig | None = None) -> None:
+        self.scene = scene
+        self.sim = sim or SimConfig()
+        robot_builder = robot or ValRobot()
+        spec = mujoco.MjSpec()
+        spec.compiler.degree = False
+        spec.modelname = f"ropeplan_{scene.name}"
+        opt = spec.option
+        opt.timestep = self.sim.timestep
+        opt.integrator = (
+            mujoco.mjtIntegrator.mjINT_EULER
+            if self.sim.integrator == "euler"
+            else mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        )
+        opt.iterations = self.sim.iterations
+        opt.ls_iterations = self.sim.ls_iterations
+        opt.viscosity = self.sim.viscosity
+        opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+        self.robot: RobotDescription = robot_builder.build(spec)
+        scene.build_environment(spec)
+        self.rope_bodies = build_rope(spec, scene.rope, root=np.asarray(scene.rope_root, dtype=float))
+        self._grasp_eq_names: dict[str, list[str]] = {}
+        weld = scene.grasp_type == "weld"
+        for g in self.robot.grippers:
+            names = []
+            for i, body in enumerate(self.rope_bodies):
+                name = f"grasp_{g.name}_{i}"
+                spec.add_equality(
+                    name=name,
+                    type=mujoco.mjtEq.mjEQ_WELD if weld else mujoco.mjtEq.mjEQ_CONNECT,
+                    objtype=mujoco.mjtObj.mjOBJ_BODY,
+                    name1=g.grasp_body,
+                    name2=body,
+                    active=False,
+                    solref=list(self.sim.grasp_solref),
+                )
+                names.append(name)
+            self._grasp_eq_names[g.name] = names
+        self.spec = spec
+        self.model: mujoco.MjModel = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._grasp_eq = {g: np.array([m.equality(n).id for n in names]) for g, names in self._grasp_eq_names.items()}
+        self._all_grasp_eq = np.concatenate(list(self._grasp_eq.values()))
+        self._rope_ids = np.array([m.body(b).id for b in self.rope_bodies])
+        self._tool_sites = {g.name: m.site(g.tool_site).id for g in self.robot.grippers}
+        self._grasp_body = {g.name: m.body(g.grasp_body).id for g in self.robot.grippers}
+        self._skeleton_ids = {g.name: [m.body(b).id for b in g.skeleton_bodies] for g in self.robot.grippers}
+        self._base_id = m.body(self.robot.base_body).id
+        self._act_ids = np.array([m.actuator(a).id for a in self.robot.actuators])
+        self._act_qpos = np.array([m.jnt_qposadr[m.actuator_trnid[a, 0]] for a in self._act_ids])
+        self._warning_index = [int(getattr(mujoco.mjtWarning, w)) for w in WARNINGS]
+        self._warnings_seen = np.zeros(len(WARNINGS), dtype=np.int64)
+        self.skeleton = scene.skeleton()
+        self.instability: str | None = None
+        self._state_buf = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
+        mujoco.mj_forward(m, self.data)
+
+    # ---- stepping -------------------------------------------------------------------------------------------
+
+    def step(self, n: int = 1) -> bool:
+        """Advance ``n`` physics steps with the current controls. Returns False (and records why) on instability."""
+        if self.instability is not None:
+            raise SimulationUnstable(f"the world went unstable earlier: {self.instability}")
+        m, d = self.model, self.data
+        for _ in range(int(n)):
+            mujoco.mj_step(m, d)
+        return self._check()
+
+    def control_step(self, ctrl: ArrayLike, duration: float | None = None) -> bool:
+        """Apply a velocity command (one entry per actuator, in :attr:`RobotDescription.actuators` order) for one
+        control step, as the paper does: set ctrl, clamp the integrated set-points to q +- windup, then step."""
+        command = np.asarray(ctrl, dtype=np.float64)
+        if command.shape != (len(self._act_ids),):
+            raise ValueError(f"ctrl: expected shape ({len(self._act_ids)},), got {command.shape}")
+        if not np.all(np.isfinite(command)):
+            raise ValueError("ctrl: contains NaN or infinite values")
+        d = self.data
+        d.ctrl[self._act_ids] = command
+        self.clamp_windup()
+        steps = self.sim.steps_per_control if duration is None else max(1, round(duration / self.sim.timestep))
+        return self.step(steps)
+
+    def clamp_windup(self) -> None:
+        """Clamp each actuator's integrated set-point to its joint's position +- the wind-up limit."""
+        d = self.data
+        q = d.qpos[self._act_qpos]
+        lim = self.sim.windup_limit
+        d.act[self._act_ids] = np.clip(d.act[self._act_ids], q - lim, q + lim)
+
+    def settle(self, *, max_time: float = 3.0, speed_tol: float = 0.05, hold: bool = True) -> bool:
+        """Step with zero velocity commands until the rope and robot are still (max |qvel| < ``speed_tol``) or
+        ``max_time`` simulated seconds pass. Returns whether it came to rest (and stayed stable)."""
+        d = self.data
+        if hold:
+            d.ctrl[self._act_ids] = 0.0
+        steps = max(1, round(0.1 / self.sim.timestep))
+        for _ in range(max(1, round(max_time / 0.1))):
+            if not self.step(steps):
+                return False
+            if np.abs(d.qvel).max() < speed_tol:
+                return True
+        return False
+
+    def _check(self) -> bool:
+        d = self.data
+        counts = np.array([d.warning[i].number for i in self._warning_index])
+        new = counts > self._warnings_seen
+        if new.any():
+            first = WARNINGS[int(np.argmax(new))]
+            self.instability = f"MuJoCo warning {first} at t = {d.time:.3f} s"
+            self._warnings_seen = counts
+            return False
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            self.instability = f"non-finite state at t = {d.time:.3f} s"
+            return False
+        speed = float(np.abs(d.qvel).max()) if d.qvel.size else 0.0
+        if speed > MAX_SPEED:
+            self.instability = f"joint speed {speed:.3g} exceeds {MAX_SPEED:g} at t = {d.time:.3f} s"
+            return False
+        return True
+
+    # ---- grasps ---------------------------------------------------------------------------------------------
+
+    def grasp(self, gripper: str, loc: float) -> None:
+        """Attach the rope at ``loc`` to ``gripper``'s tool point (the constraint pulls it there over the next
+        steps). Any previous grasp of that gripper is released first."""
+        g = self.robot.gripper(gripper)
+        loc = as_loc(loc, "loc")
+        self.release(gripper)
+        i, frac = loc_to_body(loc, self.scene.rope.n_segments)
+        eq = int(self._grasp_eq[gripper][i])
+        m, d = self.model, self.data
+        rope_anchor = np.array([frac * self.scene.rope.segment_length, 0.0, 0.0])
+        if self.scene.grasp_type == "weld":
+            # weld data (MuJoCo 4): [0:3] anchor in body2 (the rope), [3:6] the same point in body1 (the tool
+            # point), [6:10] body2's orientation relative to body1, taken now so nothing snaps, [10] torquescale,
+            # [11] 0 so that mj_setConst keeps our relative pose.
+            mujoco.mj_kinematics(m, d)
+            inv = np.empty(4)
+            mujoco.mju_negQuat(inv, d.xquat[self._grasp_body[gripper]])
+            rel = np.empty(4)
+            mujoco.mju_mulQuat(rel, inv, d.xquat[self._rope_ids[i]])
+            m.eq_data[eq, 0:3] = rope_anchor
+            m.eq_data[eq, 3:6] = g.grasp_anchor
+            m.eq_data[eq, 6:10] = rel
+            m.eq_data[eq, 10] = self.scene.weld_torquescale
+            m.eq_data[eq, 11] = 0.0
+        else:
+            m.eq_data[eq, 0:3] = g.grasp_anchor
+            m.eq_data[eq, 3:6] = rope_anchor
+        d.eq_active[eq] = 1
+
+    def release(self, gripper: str) -> None:
+        """Detach ``gripper`` from the rope (no-op when it holds nothing)."""
+        self.robot.gripper(gripper)
+        self.data.eq_active[self._grasp_eq[gripper]] = 0
+
+    def grasp_locs(self) -> dict[str, float | None]:
+        """gripper -> the loc it holds, or None."""
+        out: dict[str, float | None] = {}
+        n = self.scene.rope.n_segments
+        seg = self.scene.rope.segment_length
+        for g, eqs in self._grasp_eq.items():
+            active = np.flatnonzero(self.data.eq_active[eqs])
+            if active.size == 0:
+                out[g] = None
+                continue
+            i = int(active[0])
+            eq = int(eqs[i])
+            x = self.model.eq_data[eq, 0] if self.scene.grasp_type == "weld" else self.model.eq_data[eq, 3]
+            out[g] = float(np.clip((i + x / seg) / n, 0.0, 1.0))
+        return out
+
+    def grasp_error(self, gripper: str) -> float | None:
+        """Distance (m) between the gripper's tool point and the grasped rope point, or None."""
+        loc = self.grasp_locs()[gripper]
+        if loc is None:
+            return None
+        return float(np.linalg.norm(self.tool_position(gripper) - self.rope_point(loc)))
+
+    # ---- geometry -------------------------------------------------------------------------------------------
+
+    def rope_points(self) -> NDArray[np.float64]:
+        """(n + 1, 3) points along the rope: the bodies' origins and the tip, loc 0 to 1."""
+        d = self.data
+        origins = d.xpos[self._rope_ids]
+        last = self._rope_ids[-1]
+        tip = origins[-1] + d.xmat[last].reshape(3, 3)[:, 0] * self.scene.rope.segment_length
+        return np.vstack([origins, tip])
+
+    def rope_point(self, loc: float) -> NDArray[np.float64]:
+        """The rope point at ``loc`` (interpolated between body origins)."""
+        from ropeplan.topology import rope_point
+
+        return rope_point(self.rope_points(), as_loc(loc, "loc"))
+
+    def tool_position(self, gripper: str) -> NDArray[np.float64]:
+        self.robot.gripper(gripper)
+        return self.data.site_xpos[self._tool_sites[gripper]].copy()
+
+    def arm_paths(self) -> dict[str, NDArray[np.float64]]:
+        """gripper -> (K, 3): the robot skeleton from the base through each link origin to the tool point."""
+        d = self.data
+        return {g: np.vstack([d.xpos[ids], d.site_xpos[self._tool_sites[g]]]) for g, ids in self._skeleton_ids.items()}
+
+    def base_position(self) -> NDArray[np.float64]:
+        return self.data.xpos[self._base_id].copy()
+
+    def keypoint(self) -> NDArray[np.float64]:
+        """The position of the scene's keypoint on the rope."""
+        return self.rope_point(self.scene.keypoint_loc)
+
+    def signature(self) -> GLSignature:
+        """The G_L-signature of the current state (grasps, attachments, arm skeletons, the scene's skeleton)."""
+        if self.instability is not None:
+            raise SimulationUnstable(f"no signature of an unstable state: {self.instability}")
+        grasps = {g: loc for g, loc in self.grasp_locs().items() if loc is not None}
+        return grasp_loop_signature(
+            rope=self.rope_points(),
+            grasps=grasps,
+            arm_paths=self.arm_paths(),
+            skeletons=self.skeleton,
+            attachments=self.scene.attachments,
+            base=self.base_position(),
+        )
+
+    # ---- robot configuration --------------------------------------------------------------------------------
+
+    def joint_positions(self, names: tuple[str, ...]) -> NDArray[np.float64]:
+        m = self.model
+        return np.array([self.data.qpos[m.jnt_qposadr[m.joint(n).id]] for n in names])
+
+    def set_joint_positions(self, values: Mapping[str, float]) -> None:
+        """Teleport robot joints (and their actuators' set-points) to the given angles, then recompute kinematics."""
+        m, d = self.model, self.data
+        for name, value in values.items():
+            try:
+                jid = m.joint(name).id
+            except KeyError:
+                raise ValueError(f"joint: unknown joint {name!r}") from None
+            lo, hi = m.jnt_range[jid]
+            d.qpos[m.jnt_qposadr[jid]] = float(np.clip(value, lo, hi))
+        # actuator set-points follow their joints, so the servos hold the new pose
+        d.act[self._act_ids] = d.qpos[self._act_qpos]
+        mujoco.mj_forward(m, d)
+
+    # ---- snapshots ------------------------------------------------------------------------------------------
+
+    def snapshot(self) -> Snapshot:
+        mujoco.mj_getState(self.model, self.data, self._state_buf, STATE_SPEC)
+        return Snapshot(
+            state=self._state_buf.copy(),
+            eq_data=self.model.eq_data[self._all_grasp_eq].copy(),
+            instability=self.instability,
+        )
+
+    def restore(self, snapshot: Snapshot, *, forward: bool = True) -> None:
+        """Return to a snapshot's state. ``forward=False`` skips recomputing positions and contacts (about 100 us);
+        stepping right after does that anyway, but reading positions before stepping then sees stale values."""
+        if snapshot.state.shape != self._state_buf.shape:
+            raise ValueError("snapshot: it was taken from a different model")
+        mujoco.mj_setState(self.model, self.data, snapshot.state, STATE_SPEC)
+        self.model.eq_data[self._all_grasp_eq] = snapshot.eq_data
+        self.instability = snapshot.instability
+        self._warnings_seen = np.array([self.data.warning[i].number for i in self._warning_index])
+        if forward:
+            mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def n_contacts(self) -> int:
+        return int(self.data.ncon)

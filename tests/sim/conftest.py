@@ -1,0 +1,20 @@
+from __future__ import annotations
+
+import pytest
+
+from ropeplan.sim import make_trial
+
+
+@pytest.fixture(scope="session")
+def untangle_trial():
+    return make_trial("untangle", 0)
+
+
+@pytest.fixture(scope="session")
+def threading_trial():
+    return make_trial("threading", 0)
+
+
+@pytest.fixture(scope="session")
+def pulling_trial():
+    return make_trial("pulling", 0)

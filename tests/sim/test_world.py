@@ -1,0 +1,111 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ropeplan.sim import PullingScene, SimulationUnstable, ThreadingScene, UntangleScene, World, make_world
+from ropeplan.sim.rope import RopeConfig, chain_quaternions, loc_to_body, resample_chain
+
+
+@pytest.mark.parametrize("scene", [PullingScene(), UntangleScene(), ThreadingScene()])
+def test_each_scene_builds(scene):
+    world = World(scene)
+    m = world.model
+    assert m.nu == 18
+    assert len(world.rope_bodies) == scene.rope.n_segments
+    # one inactive grasp constraint per (gripper, rope body), plus the two finger mimics
+    assert m.neq == 2 * scene.rope.n_segments + 2
+    assert not world.data.eq_active[world._all_grasp_eq].any()
+    assert world.rope_points().shape == (scene.rope.n_segments + 1, 3)
+    rope_len = np.linalg.norm(np.diff(world.rope_points(), axis=0), axis=1).sum()
+    assert rope_len == pytest.approx(scene.rope.length, rel=1e-9)
+
+
+def test_robot_kinematics_match_the_papers_robot():
+    world = make_world("untangle")
+    # facts Sec. 3: tool sites at q = 0
+    np.testing.assert_allclose(world.tool_position("left"), [-0.226, 0.593, 0.262], atol=1e-9)
+    np.testing.assert_allclose(world.tool_position("right"), [0.220, 0.593, 0.262], atol=1e-9)
+    paths = world.arm_paths()
+    assert set(paths) == {"left", "right"}
+    np.testing.assert_allclose(paths["right"][0], [0, 0, 0])
+    assert len(paths["right"]) == 11  # base, 2 torso links, 7 arm links, tool
+
+
+def test_scene_skeletons():
+    assert len(PullingScene().skeleton()) == 0
+    untangle = UntangleScene().skeleton()
+    assert len(untangle) == 8
+    threading = ThreadingScene().skeleton()
+    assert list(threading) == ["loop1", "loop2", "loop3"]
+    # the facts' loop1 corners (HEAD default), to 1 mm
+    np.testing.assert_allclose(
+        threading["loop1"],
+        [[0.2029, 0.5071, 0.42], [0.2029, 0.5071, 0.26], [0.2940, 0.6739, 0.26], [0.2940, 0.6739, 0.42]],
+        atol=1e-3,
+    )
+
+
+def test_loc_to_body():
+    assert loc_to_body(0.0, 10) == (0, 0.0)
+    assert loc_to_body(1.0, 10) == (9, pytest.approx(1.0))
+    i, frac = loc_to_body(0.55, 10)
+    assert i == 5 and frac == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="loc: expected a rope location"):
+        loc_to_body(1.2, 10)
+
+
+def test_chain_follows_a_route_with_exact_segments():
+    route = np.array([[0, 0, 0], [0.5, 0, 0], [0.5, 0.5, 0.2]])
+    pts = resample_chain(route, 6, 0.15)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(pts, axis=0), axis=1), 0.15)
+    quats = chain_quaternions(pts)
+    assert quats.shape == (6, 4)
+    np.testing.assert_allclose(np.linalg.norm(quats, axis=1), 1.0)
+
+
+def test_rope_config_validation():
+    with pytest.raises(ValueError, match="n_segments: a rope needs at least 2"):
+        RopeConfig(n_segments=1)
+    with pytest.raises(ValueError, match=r"radius: .* too thick"):
+        RopeConfig(n_segments=10, length=0.1, radius=0.01)
+    with pytest.raises(ValueError, match="length: expected a positive number"):
+        RopeConfig(length=-1.0)
+
+
+def test_unknown_names_are_rejected():
+    world = make_world("untangle")
+    with pytest.raises(ValueError, match=r"gripper: unknown gripper 'middle'; this robot has \('left', 'right'\)"):
+        world.grasp("middle", 0.5)
+    with pytest.raises(ValueError, match="scene: unknown scene 'kitchen'"):
+        make_world("kitchen")
+    with pytest.raises(ValueError, match="joint: unknown joint 'elbow'"):
+        world.set_joint_positions({"elbow": 0.1})
+    with pytest.raises(ValueError, match=r"ctrl: expected shape \(18,\)"):
+        world.control_step(np.zeros(3))
+    with pytest.raises(ValueError, match="ctrl: contains NaN"):
+        world.control_step(np.full(18, np.nan))
+
+
+def test_injected_instability_is_reported_not_reset():
+    world = make_world("untangle")
+    world.step(5)
+    t0 = world.data.time
+    rope_dof = world.model.jnt_dofadr[world.model.joint("rope_joint_3").id]
+    world.data.qvel[rope_dof] = np.nan
+    assert world.step(3) is False
+    assert world.instability is not None
+    assert "t = " in world.instability
+    # not silently reset to the initial state: time went on
+    assert world.data.time > t0
+    with pytest.raises(SimulationUnstable, match="went unstable earlier"):
+        world.step(1)
+    with pytest.raises(SimulationUnstable, match="no signature of an unstable state"):
+        world.signature()
+
+
+def test_absurd_speed_is_reported():
+    world = make_world("threading")
+    world.data.qvel[world.model.jnt_dofadr[world.model.joint("rope_joint_5").id]] = 1e6
+    assert world.step(1) is False
+    assert world.instability is not None
