@@ -66,8 +66,16 @@ def _show(args: argparse.Namespace) -> int:
         print(f"error: the simulator is not installed ({exc}): pip install 'ropeplan[sim]'", file=sys.stderr)
         return 2
 
+    robot = None
+    if args.robot == "openarm":
+        from ropeplan.sim.openarm import OpenArmRobot
+
+        robot = OpenArmRobot()
     try:
-        trial = make_trial(args.scene, args.seed)
+        trial = make_trial(args.scene, args.seed, robot=robot)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     except TrialGenerationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -121,6 +129,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     show.add_argument("scene", choices=["pulling", "untangle", "threading"])
     show.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
+    show.add_argument(
+        "--robot",
+        choices=["val", "openarm"],
+        default="val",
+        help="the paper's dual-arm robot (default) or OpenArm (needs ropeplan[openarm])",
+    )
     show.add_argument("--out", default="scene.png", help="PNG file to write (default scene.png)")
     show.add_argument("--width", type=int, default=800)
     show.add_argument("--height", type=int, default=600)

@@ -23,6 +23,8 @@ def test_each_scene_builds(scene):
 
 def test_robot_kinematics_match_the_papers_robot():
     world = make_world("untangle")
+    assert world.joint_positions(("joint42", "joint2")).tolist() == [0.15, -0.15]  # the paper's q_home
+    world.set_joint_positions({"joint42": 0.0, "joint2": 0.0})
     # facts Sec. 3: tool sites at q = 0
     np.testing.assert_allclose(world.tool_position("left"), [-0.226, 0.593, 0.262], atol=1e-9)
     np.testing.assert_allclose(world.tool_position("right"), [0.220, 0.593, 0.262], atol=1e-9)

@@ -9,7 +9,9 @@ simulation is cheap. :mod:`ropeplan.sim.openarm` describes a second, real robot 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -43,6 +45,8 @@ class GripperDescription:
         grasp_anchor: (3,) the tool point in ``grasp_body``'s frame.
         skeleton_bodies: the bodies whose origins, base to tool body, form the arm's skeleton path for the signature
             (the tool site's position is appended).
+        finger_open: finger angle (rad) past which (away from ``finger_closed``) the gripper counts as open.
+        finger_closed: finger angle (rad) of a closed gripper.
     """
 
     name: str
@@ -54,6 +58,13 @@ class GripperDescription:
     grasp_body: str
     grasp_anchor: tuple[float, float, float]
     skeleton_bodies: tuple[str, ...]
+    finger_open: float = 0.3
+    finger_closed: float = 0.06
+
+    def is_open(self, finger_angle: float) -> bool:
+        """Whether a finger angle counts as open (the sign of the opening direction is taken into account)."""
+        direction = np.sign(self.finger_open - self.finger_closed)
+        return bool(direction * (finger_angle - self.finger_open) >= 0.0)
 
 
 @dataclass(frozen=True)
@@ -66,8 +77,7 @@ class RobotDescription:
         torso_joints: joints shared by both arms (may be empty).
         torso_actuators: their actuators.
         grippers: one description per gripper, left first.
-        finger_open: finger angle (rad) above which a gripper counts as open.
-        finger_closed: finger angle (rad) commanded for a closed gripper.
+        home: joint angles of a neutral pose (joints not named stay at 0).
     """
 
     name: str
@@ -75,8 +85,7 @@ class RobotDescription:
     torso_joints: tuple[str, ...]
     torso_actuators: tuple[str, ...]
     grippers: tuple[GripperDescription, ...]
-    finger_open: float
-    finger_closed: float
+    home: Mapping[str, float] = field(default_factory=dict)
 
     def gripper(self, name: str) -> GripperDescription:
         for g in self.grippers:
@@ -95,6 +104,12 @@ class RobotDescription:
         for g in self.grippers:
             out += [*g.arm_actuators, g.gripper_actuator]
         return tuple(out)
+
+
+class RobotModel(Protocol):
+    """Anything that can add a robot to a spec and describe it (:class:`ValRobot`, ``OpenArmRobot``)."""
+
+    def build(self, spec: mujoco.MjSpec) -> RobotDescription: ...
 
 
 @dataclass(frozen=True)
@@ -145,11 +160,14 @@ TORSO = (
 class ValRobot:
     """A dual-arm robot like the paper's Val, with its kinematics and actuators (facts Sec. 3).
 
-    The two model changes that make dt = 0.02 s stable (physics budget) are parameters: ``armature`` on the robot
-    joints (fingers get a tenth). Every joint gets the scenes' default ``joint_stiffness`` spring towards q = 0.
+    The model change that makes dt = 0.02 s stable (physics budget) is a parameter: ``armature`` on the robot joints
+    (fingers get a tenth). Every joint gets the scenes' default ``joint_stiffness`` spring towards q = 0.
 
     Attributes:
-        armature: joint armature, kg m^2 (the paper's model has none; 0.1 removes servo chatter at dt 0.02).
+        armature: joint armature, kg m^2. The paper's model has none. The physics budget found 0.1 enough to avoid
+            divergence at dt 0.02 s, but its servos still chatter at rest (0.4-0.5 rad/s) and overshoot random
+            commands by 1.6x the velocity limit; 0.5 is still at rest and stays within the limit (measured, see
+            docs/sim.md).
         joint_stiffness: spring towards q = 0 on every robot joint, N m / rad (the paper's scene default 0.5).
         frictionloss: whether to keep the joints' friction loss (about 10 % of the step cost).
         link_radius: capsule radius of the arm links, m.
@@ -158,7 +176,7 @@ class ValRobot:
         finger_closed: finger angle commanded to close (rad).
     """
 
-    armature: float = 0.1
+    armature: float = 0.5
     joint_stiffness: float = 0.5
     frictionloss: bool = True
     link_radius: float = 0.035
@@ -203,21 +221,14 @@ class ValRobot:
             for j in chain:
                 self._actuator(spec, j)
             act = spec.add_actuator(name=g.gripper_actuator, target=g.finger_joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            act.set_to_intvelocity(kp=self.finger_kp)
-            act.ctrlrange = [-0.5, 0.5]
-            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.forcerange = [-1.0, 1.0]
-            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.actrange = [-0.11, 1.0]
-            act.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            set_intvelocity(act, kp=self.finger_kp, velocity=0.5, force=1.0, position_range=(-0.11, 1.0))
         return RobotDescription(
             name=self.name,
             base_body="val_base",
             torso_joints=tuple(j.name for j in TORSO),
             torso_actuators=tuple(f"{j.name}_vel" for j in TORSO),
             grippers=tuple(grippers),
-            finger_open=self.finger_open,
-            finger_closed=self.finger_closed,
+            home={"joint42": 0.15, "joint2": -0.15},
         )
 
     def _joint(self, body: mujoco.MjsBody, j: JointSpec) -> None:
@@ -235,13 +246,7 @@ class ValRobot:
 
     def _actuator(self, spec: mujoco.MjSpec, j: JointSpec) -> None:
         act = spec.add_actuator(name=f"{j.name}_vel", target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_intvelocity(kp=j.kp)
-        act.ctrlrange = [-j.ctrl, j.ctrl]
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.forcerange = [-j.force, j.force]
-        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.actrange = list(j.range)
-        act.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        set_intvelocity(act, kp=j.kp, velocity=j.ctrl, force=j.force, position_range=j.range)
 
     def _arm(
         self,
@@ -321,7 +326,21 @@ class ValRobot:
             grasp_body=hand.name,
             grasp_anchor=tuple(float(v) for v in tool_local),
             skeleton_bodies=("val_base", *torso_bodies, *bodies),
+            finger_open=self.finger_open,
+            finger_closed=self.finger_closed,
         )
+
+
+def set_intvelocity(act: mujoco.MjsActuator, *, kp: float, velocity: float, force: float, position_range) -> None:
+    """Make ``act`` an integrated-velocity servo: ctrl is a velocity (|ctrl| <= ``velocity``), the activation
+    integrates it into a position set-point clamped to ``position_range``, tracked with gain ``kp``."""
+    act.set_to_intvelocity(kp=kp)
+    act.ctrlrange = [-velocity, velocity]
+    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    act.forcerange = [-force, force]
+    act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    act.actrange = list(position_range)
+    act.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
 def _geom(body: mujoco.MjsBody, role: str, **kwargs: object) -> mujoco.MjsGeom:

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ropeplan.sim.robot import CONTACT, ROBOT_BIT, ROPE_BIT, ValRobot
+from ropeplan.sim.robot import CONTACT, ROBOT_BIT, ROPE_BIT, RobotModel
 from ropeplan.sim.rope import chain_quaternions, resample_chain
 from ropeplan.sim.scenes import (
     RACK_LEVELS,
@@ -65,7 +65,7 @@ class Trial:
     rejected: list[str] = field(default_factory=list)
 
 
-def make_world(scene: Scene | str, *, robot: ValRobot | None = None, sim: SimConfig | None = None) -> World:
+def make_world(scene: Scene | str, *, robot: RobotModel | None = None, sim: SimConfig | None = None) -> World:
     """A world of the scene with the robot at q = 0 and the rope straight along +x from its root (not settled)."""
     return World(scene_by_name(scene) if isinstance(scene, str) else scene, robot=robot, sim=sim)
 
@@ -74,7 +74,7 @@ def make_trial(
     scene: Scene | str,
     seed: int,
     *,
-    robot: ValRobot | None = None,
+    robot: RobotModel | None = None,
     sim: SimConfig | None = None,
     max_attempts: int = 8,
 ) -> Trial:
@@ -223,8 +223,8 @@ def _setup_untangle(world: World, rng: np.random.Generator) -> GLSignature:
     z0, z1 = RACK_LEVELS[level - 1]
     zc = 0.5 * (z0 + z1) + rng.uniform(-0.05, 0.05)
     tool_target = np.array([rng.uniform(0.05, 0.2), rng.uniform(0.3, 0.4), zc + rng.uniform(-0.05, 0.05)])
-    torso = {"joint56": rng.uniform(-0.087, 0.087), "joint57": rng.uniform(-0.087, 0.087)}
-    world.set_joint_positions({**torso, "joint2": -0.15, "joint42": 0.15})
+    torso = {j: rng.uniform(-0.087, 0.087) for j in world.robot.torso_joints}
+    world.set_joint_positions({**world.robot.home, **torso})
     if (miss := reach(world, "right", tool_target)) > 0.01:
         raise _Rejected(f"right tool cannot reach {np.round(tool_target, 3).tolist()} (off by {miss:.3f} m)")
     tool = world.tool_position("right")
@@ -262,7 +262,8 @@ def _setup_threading(world: World, rng: np.random.Generator) -> GLSignature:
     """The cable hangs from its wall attachment in front of the wall, right of the fixtures; the right gripper
     holds it near the tip. One grasp loop, through no fixture: {(0, 0, 0)}."""
     scene: ThreadingScene = world.scene  # type: ignore[assignment]
-    world.set_joint_positions({"joint56": rng.uniform(-0.3, 0.0), "joint57": rng.uniform(-0.1, 0.1)})
+    torso = dict(zip(world.robot.torso_joints, (rng.uniform(-0.3, 0.0), rng.uniform(-0.1, 0.1)), strict=False))
+    world.set_joint_positions({**world.robot.home, **torso})
     tool_target = np.array([rng.uniform(0.4, 0.55), rng.uniform(0.3, 0.42), rng.uniform(0.15, 0.35)])
     if (miss := reach(world, "right", tool_target)) > 0.01:
         raise _Rejected(f"right tool cannot reach {np.round(tool_target, 3).tolist()} (off by {miss:.3f} m)")

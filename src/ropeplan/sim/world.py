@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ropeplan.sim.robot import RobotDescription, ValRobot
+from ropeplan.sim.robot import RobotDescription, RobotModel, ValRobot
 from ropeplan.sim.rope import build_rope, loc_to_body
 from ropeplan.topology import GLSignature, grasp_loop_signature
 from ropeplan.validation import as_loc
@@ -65,6 +65,8 @@ class SimConfig:
         ls_iterations: line-search iterations (cap).
         viscosity: medium viscosity (the paper's 1.0 damps everything heavily).
         grasp_solref: time constant and damping ratio of grasp constraints.
+        grasp_solimp: their impedance; 0.95-0.99 (MuJoCo's default 0.9-0.95) halves the static sag under the rope's
+            weight at dt = 0.02 s.
         control_duration: simulated seconds per control step (the paper's 0.2 s).
         windup_limit: after each control command the actuators' set-points are clamped to q +- this (rad).
     """
@@ -75,6 +77,7 @@ class SimConfig:
     ls_iterations: int = 20
     viscosity: float = 1.0
     grasp_solref: tuple[float, float] = (0.02, 1.0)
+    grasp_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
     control_duration: float = 0.2
     windup_limit: float = 0.02
 
@@ -107,7 +110,7 @@ class World:
     :func:`ropeplan.sim.make_trial`.
     """
 
-    def __init__(self, scene: Scene, *, robot: ValRobot | None = None, sim: SimConfig | None = None) -> None:
+    def __init__(self, scene: Scene, *, robot: RobotModel | None = None, sim: SimConfig | None = None) -> None:
         self.scene = scene
         self.sim = sim or SimConfig()
         robot_builder = robot or ValRobot()
@@ -142,6 +145,7 @@ class World:
                     name2=body,
                     active=False,
                     solref=list(self.sim.grasp_solref),
+                    solimp=list(self.sim.grasp_solimp),
                 )
                 names.append(name)
             self._grasp_eq_names[g.name] = names
@@ -163,6 +167,8 @@ class World:
         self.skeleton = scene.skeleton()
         self.instability: str | None = None
         self._state_buf = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
+        if self.robot.home:
+            self.set_joint_positions(self.robot.home)
         mujoco.mj_forward(m, self.data)
 
     # ---- stepping -------------------------------------------------------------------------------------------
