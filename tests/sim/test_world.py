@@ -13,8 +13,8 @@ def test_each_scene_builds(scene):
     m = world.model
     assert m.nu == 18
     assert len(world.rope_bodies) == scene.rope.n_segments
-    # one inactive grasp constraint per (gripper, rope body), plus the two finger mimics
-    assert m.neq == 2 * scene.rope.n_segments + 2
+    # one inactive grasp constraint per (gripper, rope body), one attach per rope body, the two finger mimics
+    assert m.neq == 3 * scene.rope.n_segments + 2
     assert not world.data.eq_active[world._all_grasp_eq].any()
     assert world.rope_points().shape == (scene.rope.n_segments + 1, 3)
     rope_len = np.linalg.norm(np.diff(world.rope_points(), axis=0), axis=1).sum()
@@ -104,6 +104,36 @@ def test_injected_instability_is_reported_not_reset():
         world.step(1)
     with pytest.raises(SimulationUnstable, match="no signature of an unstable state"):
         world.signature()
+
+
+def test_absurd_force_is_reported():
+    world = make_world("untangle")
+    body = world.model.body("rope_6").id
+    world.data.xfrc_applied[body, :3] = 1e12
+    ok = all(world.step(1) for _ in range(20))
+    assert not ok
+    assert world.instability is not None
+
+
+def test_attach_points_are_constraints_to_the_world():
+    world = make_world("untangle")
+    world.set_joint_positions({})
+    world.settle(max_time=1.0)
+    assert world.attachments() == (0.0,)
+    held = world.rope_point(0.5).copy()
+    world.attach(0.5)
+    assert world.attachments() == (0.0, pytest.approx(0.5))
+    world.settle(max_time=1.0)
+    assert np.linalg.norm(world.rope_point(0.5) - held) < 0.01
+    with pytest.raises(ValueError, match="already carries an attach point"):
+        world.attach(0.5)
+    world.detach(0.5)
+    assert world.attachments() == (0.0,)
+
+
+def test_threading_subgoals():
+    goals = ThreadingScene().subgoals()
+    assert [g.elements for g in goals] == [((1, 0, 0),), ((1, 1, 0),), ((1, 1, 1),)]
 
 
 def test_absurd_speed_is_reported():

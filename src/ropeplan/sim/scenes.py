@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from ropeplan.sim.robot import CONTACT
 from ropeplan.sim.rope import PULLING_HOSE, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
-from ropeplan.topology import Skeleton, frame, rectangle
+from ropeplan.topology import GLSignature, Skeleton, frame, rectangle
 
 FLOOR_Z = -0.445
 OBSTACLE_RGBA = (0.55, 0.57, 0.62, 0.55)  # see-through, so the rope inside the rack shows
@@ -237,6 +237,14 @@ class ThreadingScene(Scene):
     max_iterations: int = 325
     wall_y: float = 0.65
     fixtures: tuple[Fixture, ...] = (Fixture(0.248, 0.34), Fixture(-0.021, 0.54), Fixture(-0.281, 0.44))
+    threading_order: tuple[str, ...] = ("loop1", "loop2", "loop3")
+
+    def subgoals(self) -> tuple[GLSignature, ...]:
+        """The goal signatures in order: through fixture 1; 1 and 2; 1, 2 and 3 (the paper's Alg. 2)."""
+        names = list(self.skeleton())
+        return tuple(
+            GLSignature.through(names, self.threading_order[: k + 1]) for k in range(len(self.threading_order))
+        )
 
     def build_environment(self, spec: mujoco.MjSpec) -> None:
         _floor(spec)

@@ -149,12 +149,25 @@ class World:
                 )
                 names.append(name)
             self._grasp_eq_names[g.name] = names
+        # attach points beyond the rope's root: the same mechanism, a CONNECT from the world to a rope body
+        for i, body in enumerate(self.rope_bodies):
+            spec.add_equality(
+                name=f"attach_{i}",
+                type=mujoco.mjtEq.mjEQ_CONNECT,
+                objtype=mujoco.mjtObj.mjOBJ_BODY,
+                name1="world",
+                name2=body,
+                active=False,
+                solref=list(self.sim.grasp_solref),
+                solimp=list(self.sim.grasp_solimp),
+            )
         self.spec = spec
         self.model: mujoco.MjModel = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._grasp_eq = {g: np.array([m.equality(n).id for n in names]) for g, names in self._grasp_eq_names.items()}
-        self._all_grasp_eq = np.concatenate(list(self._grasp_eq.values()))
+        self._attach_eq = np.array([m.equality(f"attach_{i}").id for i in range(len(self.rope_bodies))])
+        self._all_grasp_eq = np.concatenate([*self._grasp_eq.values(), self._attach_eq])
         self._rope_ids = np.array([m.body(b).id for b in self.rope_bodies])
         self._tool_sites = {g.name: m.site(g.tool_site).id for g in self.robot.grippers}
         self._grasp_body = {g.name: m.body(g.grasp_body).id for g in self.robot.grippers}
@@ -271,6 +284,37 @@ class World:
         self.robot.gripper(gripper)
         self.data.eq_active[self._grasp_eq[gripper]] = 0
 
+    def attach(self, loc: float, point: ArrayLike | None = None) -> None:
+        """Fix the rope at ``loc`` to the world at ``point`` (3,) (default: where that rope point is now), as an
+        attach point of the G_L graph. The scene's own attachments (the rope's root) are built into the model."""
+        loc = as_loc(loc, "loc")
+        i, frac = loc_to_body(loc, self.scene.rope.n_segments)
+        eq = int(self._attach_eq[i])
+        if self.data.eq_active[eq]:
+            raise ValueError(f"loc: rope body {i} already carries an attach point")
+        target = self.rope_point(loc) if point is None else np.asarray(point, dtype=float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            raise ValueError(f"point: expected a finite (3,) position, got {point!r}")
+        self.model.eq_data[eq, 0:3] = target
+        self.model.eq_data[eq, 3:6] = [frac * self.scene.rope.segment_length, 0.0, 0.0]
+        self.data.eq_active[eq] = 1
+
+    def detach(self, loc: float) -> None:
+        """Remove the attach point added at ``loc`` (no-op when there is none)."""
+        i, _ = loc_to_body(as_loc(loc, "loc"), self.scene.rope.n_segments)
+        self.data.eq_active[self._attach_eq[i]] = 0
+
+    def attachments(self) -> tuple[float, ...]:
+        """The locs fixed to the environment: the scene's, then any added with :meth:`attach`."""
+        seg = self.scene.rope.segment_length
+        n = self.scene.rope.n_segments
+        extra = [
+            float(np.clip((i + self.model.eq_data[eq, 3] / seg) / n, 0.0, 1.0))
+            for i, eq in enumerate(self._attach_eq)
+            if self.data.eq_active[eq]
+        ]
+        return (*self.scene.attachments, *extra)
+
     def grasp_locs(self) -> dict[str, float | None]:
         """gripper -> the loc it holds, or None."""
         out: dict[str, float | None] = {}
@@ -336,7 +380,7 @@ class World:
             grasps=grasps,
             arm_paths=self.arm_paths(),
             skeletons=self.skeleton,
-            attachments=self.scene.attachments,
+            attachments=self.attachments(),
             base=self.base_position(),
         )
 
