@@ -98,6 +98,67 @@ def _show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reach(args: argparse.Namespace) -> int:
+    try:
+        from ropeplan.control import MPPIConfig
+        from ropeplan.sim import TrialGenerationError, make_trial
+        from ropeplan.tasks.reach import ReachConfig, StepReport, reach
+    except ImportError as exc:
+        print(f"error: the simulator is not installed ({exc}): pip install 'ropeplan[sim]'", file=sys.stderr)
+        return 2
+    try:
+        trial = make_trial(args.scene, args.seed)
+    except TrialGenerationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    world = trial.world
+    print(
+        f"{trial.scene.name} trial {trial.seed}: {trial.signature}; grasps "
+        f"{ {g: loc for g, loc in world.grasp_locs().items() if loc is not None} or 'none' }"
+    )
+    config = ReachConfig(max_steps=args.steps, mppi=MPPIConfig(samples=args.samples, seed=args.seed))
+    recorder = renderer = None
+    if args.video:
+        from ropeplan.sim.render import RenderingUnavailable, VideoRecorder, WorldRenderer
+
+        try:
+            renderer = WorldRenderer(world, width=640, height=480)
+        except RenderingUnavailable as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        recorder = VideoRecorder(args.video, fps=5)
+        recorder.add(renderer.render())
+    limit = args.steps or trial.scene.max_iterations
+    tty = sys.stdout.isatty()
+
+    def progress(s: StepReport) -> None:
+        bar = "#" * int(20 * s.step / limit)
+        line = (
+            f"step {s.step:4d}/{limit} [{bar:<20}] keypoint {s.distance:.3f} m  cost {s.cost:7.2f}  "
+            f"MPC {s.mpc_time * 1e3:4.0f} ms"
+        )
+        print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
+        if recorder is not None and renderer is not None:
+            recorder.add(renderer.render())
+
+    try:
+        result = reach(world, config=config, on_step=progress)
+    finally:
+        if recorder is not None and renderer is not None:
+            recorder.close()
+            renderer.close()
+    if tty:
+        print()
+    print(
+        f"{'reached' if result.success else 'not reached'} ({result.reason}) after {result.steps} steps: keypoint "
+        f"{result.distance:.3f} m from the goal (radius {trial.scene.goal_radius} m); {result.sim_time:.1f} s "
+        f"simulated in {result.wall_time:.1f} s (real-time factor {result.real_time_factor:.2f})"
+    )
+    if args.video:
+        print(f"wrote {args.video}")
+    return 0 if result.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ropeplan",
@@ -139,7 +200,27 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--width", type=int, default=800)
     show.add_argument("--height", type=int, default=600)
     show.set_defaults(func=_show)
+
+    rch = sub.add_parser(
+        "reach",
+        help="run MPPI until the keypoint reaches the goal",
+        description="From a generated trial, run MPPI with the current grasp until the keypoint reaches the goal, "
+        "the robot is trapped, or the step limit. Exit status 0 when the goal is reached, 1 when not.",
+    )
+    rch.add_argument("scene", choices=["pulling", "untangle", "threading"])
+    rch.add_argument("--seed", type=_seed, default=0, help="trial and controller seed (default 0)")
+    rch.add_argument("--steps", type=_positive, default=None, help="MPPI steps at most (default: the scene's limit)")
+    rch.add_argument("--samples", type=_positive, default=32, help="MPPI samples per step (default 32)")
+    rch.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
+    rch.set_defaults(func=_reach)
     return parser
+
+
+def _positive(text: str) -> int:
+    value = _seed(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("expected a positive integer, got 0")
+    return value
 
 
 def _seed(text: str) -> int:

@@ -69,6 +69,8 @@ class Scene:
         weld_torquescale: how strongly a weld holds orientation relative to position (the paper's 0.1).
         attachments: locs fixed to the environment.
         max_iterations: the paper's iteration limit for a trial.
+        obstacle_body: the body whose subtree holds the scene's obstacles (with the floor, what robot contacts
+            are counted against).
     """
 
     name: str = "scene"
@@ -81,6 +83,7 @@ class Scene:
     weld_torquescale: float = 0.1
     attachments: tuple[float, ...] = (0.0,)
     max_iterations: int = 300
+    obstacle_body: str = "obstacles"
 
     def build_environment(self, spec: mujoco.MjSpec) -> None:
         _floor(spec)
@@ -144,6 +147,7 @@ class UntangleScene(Scene):
     """
 
     name: str = "untangle"
+    obstacle_body: str = "computer_rack"
     rope: RopeConfig = UNTANGLE_CABLE
     rope_root: tuple[float, float, float] = (-0.665, 0.71, 0.23)
     goal_point: tuple[float, float, float] = (-0.04, 0.45, 0.835)

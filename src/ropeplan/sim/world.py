@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ropeplan.sim.robot import RobotDescription, RobotModel, ValRobot
 from ropeplan.sim.rope import build_rope, loc_to_body
-from ropeplan.topology import GLSignature, grasp_loop_signature
+from ropeplan.topology import GLSignature, grasp_loop_signature, rope_point
 from ropeplan.validation import as_loc
 
 if TYPE_CHECKING:
@@ -161,6 +161,7 @@ class World:
                 solref=list(self.sim.grasp_solref),
                 solimp=list(self.sim.grasp_solimp),
             )
+        self._add_sensors(spec)
         self.spec = spec
         self.model: mujoco.MjModel = spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -175,6 +176,19 @@ class World:
         self._base_id = m.body(self.robot.base_body).id
         self._act_ids = np.array([m.actuator(a).id for a in self.robot.actuators])
         self._act_qpos = np.array([m.jnt_qposadr[m.actuator_trnid[a, 0]] for a in self._act_ids])
+        self._finger_qpos = np.array([m.jnt_qposadr[m.joint(g.finger_joint).id] for g in self.robot.grippers])
+        self._torso_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in self.robot.torso_joints], dtype=int)
+        rope_joints = {m.joint(f"rope_joint_{i}").id for i in range(len(self.rope_bodies))}
+        self._rope_qpos = np.concatenate(
+            [np.arange(m.jnt_qposadr[j], m.jnt_qposadr[j] + 4) for j in sorted(rope_joints)]
+        )
+        self._robot_qpos = np.array(
+            [
+                m.jnt_qposadr[j]
+                for j in range(m.njnt)
+                if j not in rope_joints and m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+            ]
+        )
         self._warning_index = [int(getattr(mujoco.mjtWarning, w)) for w in WARNINGS]
         self._warnings_seen = np.zeros(len(WARNINGS), dtype=np.int64)
         self.skeleton = scene.skeleton()
@@ -183,6 +197,62 @@ class World:
         if self.robot.home:
             self.set_joint_positions(self.robot.home)
         mujoco.mj_forward(m, self.data)
+
+    def _add_sensors(self, spec: mujoco.MjSpec) -> None:
+        """Sensors that rollouts record at every step: rope points, tool points, robot-obstacle contacts."""
+        obj = mujoco.mjtObj
+        seg = self.scene.rope.segment_length
+        spec.body(self.rope_bodies[-1]).add_site(name="rope_tip", pos=[seg, 0, 0], size=[0.005, 0, 0])
+        names = []
+        for body in self.rope_bodies:
+            spec.add_sensor(
+                name=f"pos_{body}", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=obj.mjOBJ_XBODY, objname=body
+            )
+            names.append(f"pos_{body}")
+        spec.add_sensor(
+            name="pos_rope_tip", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=obj.mjOBJ_SITE, objname="rope_tip"
+        )
+        for g in self.robot.grippers:
+            spec.add_sensor(
+                name=f"pos_{g.name}_tool",
+                type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+                objtype=obj.mjOBJ_SITE,
+                objname=g.tool_site,
+            )
+        for name, reftype, ref in (
+            ("contacts_obstacles", obj.mjOBJ_XBODY, self.scene.obstacle_body),
+            ("contacts_floor", obj.mjOBJ_GEOM, "floor"),
+        ):
+            sensor = spec.add_sensor(
+                name=name,
+                type=mujoco.mjtSensor.mjSENS_CONTACT,
+                objtype=obj.mjOBJ_XBODY,
+                objname=self.robot.base_body,
+                reftype=reftype,
+                refname=ref,
+            )
+            sensor.intprm[0] = 1  # report "found": the number of matching contacts
+            sensor.intprm[1] = 0
+            sensor.intprm[2] = 1
+
+    def sensor_layout(self) -> dict[str, slice]:
+        """Where each recorded quantity sits in ``data.sensordata``: ``rope`` (n+1 points x 3), ``tools``
+        (grippers x 3), ``contacts`` (2 counts: obstacles, floor)."""
+        m = self.model
+        adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
+        n_rope = len(self.rope_bodies) + 1
+        start = adr[f"pos_{self.rope_bodies[0]}"]
+        tools = adr[f"pos_{self.robot.grippers[0].name}_tool"]
+        contacts = adr["contacts_obstacles"]
+        return {
+            "rope": slice(start, start + 3 * n_rope),
+            "tools": slice(tools, tools + 3 * len(self.robot.grippers)),
+            "contacts": slice(contacts, contacts + 2),
+        }
+
+    def robot_contacts(self) -> int:
+        """Contacts between the robot and the obstacles or the floor, now."""
+        return int(self.data.sensordata[self.sensor_layout()["contacts"]].sum())
 
     # ---- stepping -------------------------------------------------------------------------------------------
 
@@ -331,6 +401,36 @@ class World:
             out[g] = float(np.clip((i + x / seg) / n, 0.0, 1.0))
         return out
 
+    def trap_state(self, rope_weight: float = 0.5) -> NDArray[np.float64]:
+        """The trap detector's state (facts 7): the rope's joint coordinates times ``rope_weight``, then the robot's
+        joint angles."""
+        q = self.data.qpos
+        return np.concatenate([rope_weight * q[self._rope_qpos], q[self._robot_qpos]])
+
+    def finger_angles(self) -> NDArray[np.float64]:
+        """(G,) the finger joint angle of each gripper."""
+        return self.data.qpos[self._finger_qpos].copy()
+
+    def update_grasps(self, *, radius: float = 0.045, closed_tol: float = np.deg2rad(5.0), n_locs: int = 25) -> None:
+        """The paper's grasp dynamics (facts 6.2): a grasping gripper whose fingers are open releases; a free gripper
+        whose fingers are closed and whose tool point is within ``radius`` of the rope grasps the nearest of
+        ``n_locs`` evenly spaced locs."""
+        angles = self.finger_angles()
+        locs = self.grasp_locs()
+        candidates = np.linspace(0.0, 1.0, n_locs)
+        for g, angle in zip(self.robot.grippers, angles, strict=True):
+            if locs[g.name] is not None:
+                if g.is_open(angle):
+                    self.release(g.name)
+                continue
+            if abs(angle - g.finger_closed) > closed_tol:
+                continue
+            pts = self.rope_points()
+            dist = [np.linalg.norm(rope_point(pts, c) - self.tool_position(g.name)) for c in candidates]
+            best = int(np.argmin(dist))
+            if dist[best] < radius:
+                self.grasp(g.name, float(candidates[best]))
+
     def grasp_error(self, gripper: str) -> float | None:
         """Distance (m) between the gripper's tool point and the grasped rope point, or None."""
         loc = self.grasp_locs()[gripper]
@@ -350,8 +450,6 @@ class World:
 
     def rope_point(self, loc: float) -> NDArray[np.float64]:
         """The rope point at ``loc`` (interpolated between body origins)."""
-        from ropeplan.topology import rope_point
-
         return rope_point(self.rope_points(), as_loc(loc, "loc"))
 
     def tool_position(self, gripper: str) -> NDArray[np.float64]:

@@ -50,11 +50,13 @@ class GraspVertex:
 
 
 def rope_point(rope: NDArray[np.float64], loc: float) -> NDArray[np.float64]:
-    """The point at ``loc`` in [0, 1] of a rope given as ``(R, 3)`` points evenly spaced in material coordinate."""
-    s = loc * (len(rope) - 1)
-    i = min(int(np.floor(s)), len(rope) - 2)
+    """The point at ``loc`` in [0, 1] of a rope given as ``(..., R, 3)`` points evenly spaced in material coordinate
+    (leading dimensions, e.g. samples and time, are kept)."""
+    n = rope.shape[-2] - 1
+    s = loc * n
+    i = min(int(np.floor(s)), n - 1)
     frac = s - i
-    return (1.0 - frac) * rope[i] + frac * rope[i + 1]
+    return (1.0 - frac) * rope[..., i, :] + frac * rope[..., i + 1, :]
 
 
 def rope_between(rope: NDArray[np.float64], loc_a: float, loc_b: float) -> NDArray[np.float64]:

@@ -1,0 +1,34 @@
+"""Low-level control: MPPI over MuJoCo rollouts, the paper's costs, trap detection."""
+
+from ropeplan.control.costs import (
+    Cost,
+    CostTerm,
+    GraspGoal,
+    PointReachingWeights,
+    disc_penetrated,
+    field_angle,
+    point_reaching_cost,
+    threading_cost,
+)
+from ropeplan.control.mppi import MPPI, MPPICommand, MPPIConfig
+from ropeplan.control.rollout import MujocoRollout, RolloutBackend, RolloutResult
+from ropeplan.control.trap import TrapConfig, TrapDetector
+
+__all__ = [
+    "MPPI",
+    "Cost",
+    "CostTerm",
+    "GraspGoal",
+    "MPPICommand",
+    "MPPIConfig",
+    "MujocoRollout",
+    "PointReachingWeights",
+    "RolloutBackend",
+    "RolloutResult",
+    "TrapConfig",
+    "TrapDetector",
+    "disc_penetrated",
+    "field_angle",
+    "point_reaching_cost",
+    "threading_cost",
+]

@@ -1,0 +1,157 @@
+r"""Model predictive path integral control (MPPI) over MuJoCo rollouts, as the paper uses it (facts 6.1).
+
+The controller keeps a mean sequence :math:`\mu \in \mathbb{R}^{H \times n_u}` of joint-velocity commands (all
+arms, torso and grippers), a per-actuator variance :math:`\sigma^2`, and a mean control-step duration
+:math:`\tau`. Each :meth:`MPPI.command` solves, approximately,
+
+.. math:: \min_{U, \tau}\; \mathbb{E}\left[ C(\text{rollout}(s, U, \tau)) \right]
+
+by sampling :math:`U_k \sim \mathcal{N}(\mu, \operatorname{diag}(\sigma^2))` (clipped to the actuators' ranges) and
+:math:`\tau_k \sim \mathcal{N}(\tau, 0.03^2)` (clipped to [0.1, 0.3] s), simulating all samples, and weighting them
+with :math:`w_k \propto \exp(-(C_k - \min C) / \lambda)`:
+
+.. math:: \sigma^2 \leftarrow \textstyle\sum_k w_k \operatorname{mean}_t (U_{k,t} - \mu_t)^2, \quad
+          \mu \leftarrow \mu + \sum_k w_k (U_k - \mu), \quad \tau \leftarrow \tau + \sum_k w_k (\tau_k - \tau).
+
+It returns :math:`\mu_0` and :math:`\tau`; :meth:`MPPI.roll` shifts :math:`\mu` one step after execution and
+:meth:`MPPI.reset` starts over (after a regrasp). Every random draw comes from the controller's seeded generator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ropeplan.control.costs import Cost
+from ropeplan.control.rollout import RolloutBackend, RolloutResult
+from ropeplan.sim.world import World
+
+
+@dataclass(frozen=True)
+class MPPIConfig:
+    """MPPI's parameters, with the paper's defaults except the sample count (see the README for why 32).
+
+    Attributes:
+        horizon: H, control steps per sample (the paper's 15).
+        samples: K, samples per command (the paper's 50).
+        temperature: lambda of the softmax weights (0.15).
+        noise_variance: initial per-actuator variance of the commands, (rad/s)^2; the paper's deg2rad(2) for
+            Untangle and Pulling, deg2rad(1) for Threading (used as a variance, so a std of 0.19 or 0.13 rad/s).
+        min_variance: floor of the adapted variance (the paper has none; without one the sampling can collapse).
+        duration: initial mean control-step duration, s.
+        duration_std: spread of the sampled durations, s (0 samples every step at the mean).
+        duration_range: (min, max) duration, s.
+        seed: seeds the controller's generator.
+    """
+
+    horizon: int = 15
+    samples: int = 32
+    temperature: float = 0.15
+    noise_variance: float = float(np.deg2rad(2.0))
+    min_variance: float = 1e-4
+    duration: float = 0.2
+    duration_std: float = 0.03
+    duration_range: tuple[float, float] = (0.1, 0.3)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.horizon < 1 or self.samples < 1:
+            raise ValueError(f"horizon and samples must be positive, got {self.horizon} and {self.samples}")
+        if not self.temperature > 0:
+            raise ValueError(f"temperature: expected a positive number, got {self.temperature}")
+        lo, hi = self.duration_range
+        if not 0 < lo <= self.duration <= hi:
+            raise ValueError(f"duration: {self.duration} must lie in duration_range {self.duration_range}")
+
+
+@dataclass(frozen=True)
+class MPPICommand:
+    """One command: the velocity to execute, for how long, and what the samples cost.
+
+    Attributes:
+        ctrl: (nu,) the first mean command.
+        duration: s.
+        cost: the weighted mean sample cost.
+        best_cost: the lowest sample cost.
+        terms: each cost term's weighted mean over samples (which term drives the behaviour).
+        unstable: how many samples went unstable.
+        result: the rollouts (for drawing and diagnostics).
+    """
+
+    ctrl: NDArray[np.float64]
+    duration: float
+    cost: float
+    best_cost: float
+    terms: dict[str, float]
+    unstable: int
+    result: RolloutResult = field(repr=False)
+
+
+class MPPI:
+    """The sampling controller. ``ctrl_range`` is (nu, 2): the actuators' velocity limits."""
+
+    def __init__(self, ctrl_range: ArrayLike, config: MPPIConfig | None = None) -> None:
+        self.config = config or MPPIConfig()
+        rng_ = np.asarray(ctrl_range, dtype=np.float64)
+        if rng_.ndim != 2 or rng_.shape[1] != 2 or np.any(rng_[:, 0] > rng_[:, 1]):
+            raise ValueError(f"ctrl_range: expected (nu, 2) with low <= high, got shape {rng_.shape}")
+        self.low, self.high = rng_[:, 0], rng_[:, 1]
+        self.nu = len(self.low)
+        self.rng = np.random.default_rng(self.config.seed)
+        self.reset()
+
+    @classmethod
+    def for_world(cls, world: World, config: MPPIConfig | None = None) -> MPPI:
+        return cls(world.model.actuator_ctrlrange[world._act_ids], config)
+
+    def reset(self) -> None:
+        """Forget the plan: zero mean, initial variance and duration."""
+        c = self.config
+        self.mean = np.zeros((c.horizon, self.nu))
+        self.variance = np.full(self.nu, c.noise_variance)
+        self.duration = c.duration
+
+    def roll(self) -> None:
+        """Shift the plan one step after the first command was executed; the last step becomes zero."""
+        self.mean = np.roll(self.mean, -1, axis=0)
+        self.mean[-1] = 0.0
+
+    def sample(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(K, H, nu) commands and (K,) durations around the current plan."""
+        c = self.config
+        noise = self.rng.standard_normal((c.samples, c.horizon, self.nu)) * np.sqrt(self.variance)
+        controls = np.clip(self.mean + noise, self.low, self.high)
+        durations = np.clip(self.duration + c.duration_std * self.rng.standard_normal(c.samples), *c.duration_range)
+        return controls, durations
+
+    def update(
+        self, controls: NDArray[np.float64], durations: NDArray[np.float64], costs: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Move the plan towards the low-cost samples; returns the sample weights."""
+        c = self.config
+        w = np.exp(-(costs - costs.min()) / c.temperature)
+        w /= w.sum()
+        diff = controls - self.mean
+        self.variance = np.maximum(np.einsum("k,ktu->u", w, diff**2) / c.horizon, c.min_variance)
+        self.mean = self.mean + np.einsum("k,ktu->tu", w, diff)
+        self.duration = float(np.clip(self.duration + w @ (durations - self.duration), *c.duration_range))
+        return w
+
+    def command(self, world: World, cost: Cost, backend: RolloutBackend) -> MPPICommand:
+        """Sample, simulate from the world's current state (which is not changed), score, update; return the
+        command to execute now."""
+        controls, durations = self.sample()
+        result = backend.rollout(world, controls, durations)
+        total, per_term = cost.evaluate(result)
+        w = self.update(controls, result.durations, total)
+        return MPPICommand(
+            ctrl=self.mean[0].copy(),
+            duration=self.duration,
+            cost=float(w @ total),
+            best_cost=float(total.min()),
+            terms={name: float(w @ v) for name, v in per_term.items()},
+            unstable=int(result.unstable.sum()),
+            result=result,
+        )

@@ -1,0 +1,174 @@
+"""Rollouts: simulate many control sequences from one world state, on all cores, with `mujoco.rollout`.
+
+A backend takes ``K`` sequences of ``H`` velocity commands, each sample with its own control-step duration, and
+returns what the costs need at every control-step boundary: rope points, tool points, robot-obstacle contact
+counts, finger angles, and which samples went unstable. :class:`MujocoRollout` runs them through a persistent
+``mujoco.rollout.Rollout`` thread pool (one thread per core, created once per world). Positions and contact counts
+come from sensors that MuJoCo evaluates inside the rollout, so nothing is recomputed in Python. A GPU backend (MJX,
+MuJoCo Warp) only has to implement :class:`RolloutBackend`.
+
+Grasps inside rollouts follow the paper (facts 6.2): the grasp state is decided once, from the initial state, by
+:meth:`ropeplan.sim.World.update_grasps`, and carried into every sample through ``mjSTATE_EQ_ACTIVE``. Samples whose
+control steps are shorter finish early; they are padded with zero commands, which the results never read.
+
+A sample is unstable when its simulated time stops advancing (MuJoCo stops a diverged sample), when its state is not
+finite, or when a joint speed exceeds :data:`ropeplan.sim.world.MAX_SPEED`; with auto-reset disabled such samples
+are never silently reset to a plausible pose.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+from numpy.typing import NDArray
+
+from ropeplan.sim.world import MAX_SPEED
+
+WARMSTART = "qfrc_warmstart" if hasattr(mujoco.MjData, "qfrc_warmstart") else "qacc_warmstart"
+
+if TYPE_CHECKING:
+    from ropeplan.sim.world import World
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """What happened in each sample, at the H + 1 control-step boundaries (t = 0 is the start state).
+
+    Attributes:
+        rope: (K, H + 1, R, 3) rope points.
+        tools: (K, H + 1, G, 3) tool points, grippers in the robot description's order.
+        contacts: (K, H + 1) robot contacts with the obstacles and the floor.
+        fingers: (K, H + 1, G) finger angles.
+        torso: (K, H + 1, T) torso joint angles (T may be 0).
+        grasping: (G,) bool, which grippers hold the rope during the rollout.
+        grasp_locs: (G,) the held locs (NaN where not grasping).
+        unstable: (K,) bool.
+        controls: (K, H, nu) the commands that were simulated (after clipping).
+        durations: (K,) the control-step durations (s).
+    """
+
+    rope: NDArray[np.float64]
+    tools: NDArray[np.float64]
+    contacts: NDArray[np.float64]
+    fingers: NDArray[np.float64]
+    torso: NDArray[np.float64]
+    grasping: NDArray[np.bool_]
+    grasp_locs: NDArray[np.float64]
+    unstable: NDArray[np.bool_]
+    controls: NDArray[np.float64]
+    durations: NDArray[np.float64]
+
+
+class RolloutBackend(Protocol):
+    """Simulates control sequences from a world's current state without changing it."""
+
+    def rollout(self, world: World, controls: NDArray[np.float64], durations: NDArray[np.float64]) -> RolloutResult:
+        """Simulate ``controls`` (K, H, nu) with per-sample control-step ``durations`` (K,) seconds."""
+        ...
+
+    def close(self) -> None: ...
+
+
+class MujocoRollout:
+    """`mujoco.rollout` on a persistent thread pool.
+
+    Args:
+        nthread: threads (default: one per core).
+    """
+
+    def __init__(self, nthread: int | None = None) -> None:
+        self.nthread = max(1, int(nthread or os.cpu_count() or 1))
+        self._pool = mj_rollout.Rollout(nthread=self.nthread)
+        self._datas: list[mujoco.MjData] = []
+        self._model: mujoco.MjModel | None = None
+
+    def close(self) -> None:
+        self._pool.close()
+
+    def __enter__(self) -> MujocoRollout:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _data_for(self, model: mujoco.MjModel) -> list[mujoco.MjData]:
+        if self._model is not model:
+            self._model = model
+            self._datas = [mujoco.MjData(model) for _ in range(self.nthread)]
+        return self._datas
+
+    def rollout(self, world: World, controls: NDArray[np.float64], durations: NDArray[np.float64]) -> RolloutResult:
+        m, d = world.model, world.data
+        controls = np.asarray(controls, dtype=np.float64)
+        durations = np.asarray(durations, dtype=np.float64)
+        n_act = len(world.robot.actuators)
+        if controls.ndim != 3 or controls.shape[2] != n_act:
+            raise ValueError(f"controls: expected shape (K, H, {n_act}), got {controls.shape}")
+        k_samples, horizon, _ = controls.shape
+        if durations.shape != (k_samples,):
+            raise ValueError(f"durations: expected shape ({k_samples},), got {durations.shape}")
+        if not (np.all(np.isfinite(controls)) and np.all(np.isfinite(durations))):
+            raise ValueError("controls/durations: contain NaN or infinite values")
+        dt = m.opt.timestep
+        per_step = np.maximum(1, np.round(durations / dt).astype(int))  # physics steps per control step
+        nstep = int(per_step.max()) * horizon
+
+        full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        x0 = np.empty(mujoco.mj_stateSize(m, full))
+        mujoco.mj_getState(m, d, x0, full)
+        spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_EQ_ACTIVE
+        width = mujoco.mj_stateSize(m, spec)
+        control = np.zeros((k_samples, nstep, width))
+        control[..., m.nu :] = d.eq_active
+        acts = world._act_ids
+        for k in range(k_samples):
+            control[k, : per_step[k] * horizon][:, acts] = np.repeat(controls[k], per_step[k], axis=0)
+        state = np.empty((k_samples, nstep, mujoco.mj_stateSize(m, full)))
+        sensordata = np.empty((k_samples, nstep, m.nsensordata))
+        # the solver's warm start is not part of the physics state; passing the world's makes every sample start
+        # exactly as stepping the world would (and independent of what the thread's MjData ran before)
+        warmstart = np.tile(getattr(d, WARMSTART), (k_samples, 1))
+        self._pool.rollout(
+            m,
+            self._data_for(m),
+            np.tile(x0, (k_samples, 1)),
+            control,
+            control_spec=spec,
+            state=state,
+            sensordata=sensordata,
+            initial_warmstart=warmstart,
+        )
+        # readouts at the end of each control step; t = 0 is the world's current sensor data
+        ends = per_step[:, None] * np.arange(1, horizon + 1)[None, :] - 1  # (K, H)
+        rows = np.arange(k_samples)[:, None]
+        sens = np.concatenate([np.broadcast_to(d.sensordata, (k_samples, 1, m.nsensordata)), sensordata[rows, ends]], 1)
+        st = np.concatenate([np.broadcast_to(x0, (k_samples, 1, x0.size)), state[rows, ends]], 1)
+        layout = world.sensor_layout()
+        n_rope = len(world.rope_bodies) + 1
+        n_g = len(world.robot.grippers)
+        qpos = st[..., 1 : 1 + m.nq]
+        qvel = st[..., 1 + m.nq : 1 + m.nq + m.nv]
+        time_ok = np.isclose(st[:, -1, 0], x0[0] + per_step * horizon * dt, atol=0.5 * dt)
+        finite = np.all(np.isfinite(st), axis=(1, 2))
+        with np.errstate(invalid="ignore"):
+            slow = np.all(np.abs(qvel) < MAX_SPEED, axis=(1, 2))
+        unstable = ~(time_ok & finite & slow)
+        locs = world.grasp_locs()
+        names = world.robot.gripper_names
+        return RolloutResult(
+            rope=sens[..., layout["rope"]].reshape(k_samples, horizon + 1, n_rope, 3),
+            tools=sens[..., layout["tools"]].reshape(k_samples, horizon + 1, n_g, 3),
+            contacts=sens[..., layout["contacts"]].sum(axis=-1),
+            fingers=qpos[..., world._finger_qpos],
+            torso=qpos[..., world._torso_qpos],
+            grasping=np.array([locs[g] is not None for g in names]),
+            grasp_locs=np.array([np.nan if locs[g] is None else locs[g] for g in names]),
+            unstable=unstable,
+            controls=controls,
+            durations=per_step * dt,
+        )

@@ -1,0 +1,73 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ropeplan.control import MujocoRollout
+
+
+@pytest.fixture(scope="module")
+def backend():
+    b = MujocoRollout()
+    yield b
+    b.close()
+
+
+def test_rollouts_match_stepping_by_hand(backend, untangle_trial):
+    w = untangle_trial.world
+    w.restore(untangle_trial.initial)
+    rng = np.random.default_rng(0)
+    controls = rng.uniform(-0.1, 0.1, size=(3, 4, 18))
+    durations = np.array([0.2, 0.1, 0.3])
+    res = backend.rollout(w, controls, durations)
+    assert res.rope.shape == (3, 5, 12, 3)
+    assert res.tools.shape == (3, 5, 2, 3)
+    assert not res.unstable.any()
+    layout = w.sensor_layout()
+    for k in range(3):
+        w.restore(untangle_trial.initial)
+        steps = round(durations[k] / w.sim.timestep)
+        for t in range(4):
+            w.data.ctrl[w._act_ids] = controls[k, t]
+            w.step(steps)
+            by_hand = w.data.sensordata[layout["rope"]].reshape(-1, 3)
+            np.testing.assert_allclose(res.rope[k, t + 1], by_hand, atol=1e-12)
+    w.restore(untangle_trial.initial)
+
+
+def test_grasp_is_carried_into_rollouts(backend, untangle_trial):
+    w = untangle_trial.world
+    w.restore(untangle_trial.initial)
+    controls = np.zeros((2, 6, 18))
+    controls[:, :, w.robot.actuators.index("joint1_vel")] = -0.3
+    res = backend.rollout(w, controls, np.array([0.2, 0.2]))
+    assert res.grasping.tolist() == [False, True]
+    tip, tool = res.rope[:, -1, -1], res.tools[:, -1, 1]
+    assert np.linalg.norm(tool - res.tools[:, 0, 1], axis=-1).min() > 0.05  # the gripper moved
+    assert np.linalg.norm(tip - tool, axis=-1).max() < 0.03  # and the tip came along
+    # released, the tip does not follow
+    w.release("right")
+    res = backend.rollout(w, controls, np.array([0.2, 0.2]))
+    assert res.grasping.tolist() == [False, False]
+    assert np.linalg.norm(res.rope[:, -1, -1] - res.tools[:, -1, 1], axis=-1).min() > 0.05
+    w.restore(untangle_trial.initial)
+
+
+def test_unstable_samples_are_flagged(backend, untangle_trial):
+    w = untangle_trial.world
+    w.restore(untangle_trial.initial)
+    dof = w.model.jnt_dofadr[w.model.joint("rope_joint_5").id]
+    w.data.qvel[dof] = 1e7  # an absurd start state diverges in every sample
+    res = backend.rollout(w, np.zeros((2, 3, 18)), np.array([0.2, 0.2]))
+    assert res.unstable.all()
+    w.restore(untangle_trial.initial)
+    assert not backend.rollout(w, np.zeros((2, 3, 18)), np.array([0.2, 0.2])).unstable.any()
+    w.restore(untangle_trial.initial)
+
+
+def test_bad_shapes(backend, untangle_trial):
+    w = untangle_trial.world
+    with pytest.raises(ValueError, match=r"controls: expected shape \(K, H, 18\)"):
+        backend.rollout(w, np.zeros((2, 3, 5)), np.array([0.2, 0.2]))
+    with pytest.raises(ValueError, match=r"durations: expected shape \(2,\)"):
+        backend.rollout(w, np.zeros((2, 3, 18)), np.array([0.2]))
