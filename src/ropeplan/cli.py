@@ -211,9 +211,28 @@ def build_parser() -> argparse.ArgumentParser:
     rch.add_argument("--seed", type=_seed, default=0, help="trial and controller seed (default 0)")
     rch.add_argument("--steps", type=_positive, default=None, help="MPPI steps at most (default: the scene's limit)")
     rch.add_argument("--samples", type=_positive, default=32, help="MPPI samples per step (default 32)")
+    rch.add_argument(
+        "--grasp",
+        type=_grasp,
+        action="append",
+        default=[],
+        metavar="GRIPPER=LOC",
+        help="plan (IK + OMPL) and execute this grasp first, e.g. right=0.9; may repeat",
+    )
     rch.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
     rch.set_defaults(func=_reach)
     return parser
+
+
+def _grasp(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    try:
+        loc = float(value)
+    except ValueError:
+        loc = float("nan")
+    if not sep or not name or not 0.0 <= loc <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected GRIPPER=LOC with LOC in [0, 1], got {text!r}")
+    return name, loc
 
 
 def _positive(text: str) -> int:

@@ -31,7 +31,8 @@ from ropeplan.sim.world import World
 
 @dataclass(frozen=True)
 class MPPIConfig:
-    """MPPI's parameters, with the paper's defaults except the sample count (see the README for why 32).
+    """MPPI's parameters, with the paper's defaults except the sample count (see the README for why 32) and the
+    duration spread.
 
     Attributes:
         horizon: H, control steps per sample (the paper's 15).
@@ -41,7 +42,10 @@ class MPPIConfig:
             Untangle and Pulling, deg2rad(1) for Threading (used as a variance, so a std of 0.19 or 0.13 rad/s).
         min_variance: floor of the adapted variance (the paper has none; without one the sampling can collapse).
         duration: initial mean control-step duration, s.
-        duration_std: spread of the sampled durations, s (0 samples every step at the mean).
+        duration_std: spread of the sampled durations, s. The paper samples N(mean, 0.03^2); here the default is 0
+            (every sample at the mean): at dt = 0.02 s the spread splits the samples into ~6 groups of different
+            step counts, which cost 35-50 % more wall time on 2 cores (samples cannot share one rollout call).
+            Set 0.03 to reproduce the paper.
         duration_range: (min, max) duration, s.
         seed: seeds the controller's generator.
     """
@@ -52,7 +56,7 @@ class MPPIConfig:
     noise_variance: float = float(np.deg2rad(2.0))
     min_variance: float = 1e-4
     duration: float = 0.2
-    duration_std: float = 0.03
+    duration_std: float = 0.0
     duration_range: tuple[float, float] = (0.1, 0.3)
     seed: int = 0
 

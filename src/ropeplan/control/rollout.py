@@ -8,8 +8,9 @@ come from sensors that MuJoCo evaluates inside the rollout, so nothing is recomp
 MuJoCo Warp) only has to implement :class:`RolloutBackend`.
 
 Grasps inside rollouts follow the paper (facts 6.2): the grasp state is decided once, from the initial state, by
-:meth:`ropeplan.sim.World.update_grasps`, and carried into every sample through ``mjSTATE_EQ_ACTIVE``. Samples whose
-control steps are shorter finish early; they are padded with zero commands, which the results never read.
+:meth:`ropeplan.sim.World.update_grasps`, and carried into every sample through ``mjSTATE_EQ_ACTIVE``. Samples are
+grouped by their control-step length (in physics steps) and each group runs in one call, so no sample simulates
+steps that nobody reads.
 
 A sample is unstable when its simulated time stops advancing (MuJoCo stops a diverged sample), when its state is not
 finite, or when a joint speed exceeds :data:`ropeplan.sim.world.MAX_SPEED`; with auto-reset disabled such samples
@@ -116,38 +117,41 @@ class MujocoRollout:
             raise ValueError("controls/durations: contain NaN or infinite values")
         dt = m.opt.timestep
         per_step = np.maximum(1, np.round(durations / dt).astype(int))  # physics steps per control step
-        nstep = int(per_step.max()) * horizon
 
         full = mujoco.mjtState.mjSTATE_FULLPHYSICS
         x0 = np.empty(mujoco.mj_stateSize(m, full))
         mujoco.mj_getState(m, d, x0, full)
         spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_EQ_ACTIVE
         width = mujoco.mj_stateSize(m, spec)
-        control = np.zeros((k_samples, nstep, width))
-        control[..., m.nu :] = d.eq_active
-        acts = world._act_ids
-        for k in range(k_samples):
-            control[k, : per_step[k] * horizon][:, acts] = np.repeat(controls[k], per_step[k], axis=0)
-        state = np.empty((k_samples, nstep, mujoco.mj_stateSize(m, full)))
-        sensordata = np.empty((k_samples, nstep, m.nsensordata))
         # the solver's warm start is not part of the physics state; passing the world's makes every sample start
         # exactly as stepping the world would (and independent of what the thread's MjData ran before)
-        warmstart = np.tile(getattr(d, WARMSTART), (k_samples, 1))
-        self._pool.rollout(
-            m,
-            self._data_for(m),
-            np.tile(x0, (k_samples, 1)),
-            control,
-            control_spec=spec,
-            state=state,
-            sensordata=sensordata,
-            initial_warmstart=warmstart,
-        )
-        # readouts at the end of each control step; t = 0 is the world's current sensor data
-        ends = per_step[:, None] * np.arange(1, horizon + 1)[None, :] - 1  # (K, H)
-        rows = np.arange(k_samples)[:, None]
-        sens = np.concatenate([np.broadcast_to(d.sensordata, (k_samples, 1, m.nsensordata)), sensordata[rows, ends]], 1)
-        st = np.concatenate([np.broadcast_to(x0, (k_samples, 1, x0.size)), state[rows, ends]], 1)
+        warmstart = getattr(d, WARMSTART)
+        # readouts at the end of each control step; t = 0 is the world's current state and sensors
+        sens = np.empty((k_samples, horizon + 1, m.nsensordata))
+        st = np.empty((k_samples, horizon + 1, x0.size))
+        sens[:, 0], st[:, 0] = d.sensordata, x0
+        # samples with the same step length run in one call, so no sample is padded with steps nobody reads
+        for steps in np.unique(per_step):
+            group = np.flatnonzero(per_step == steps)
+            nstep = int(steps) * horizon
+            control = np.zeros((len(group), nstep, width))
+            control[..., m.nu :] = d.eq_active
+            control[..., world._act_ids] = np.repeat(controls[group], steps, axis=1)
+            state = np.empty((len(group), nstep, x0.size))
+            sensordata = np.empty((len(group), nstep, m.nsensordata))
+            self._pool.rollout(
+                m,
+                self._data_for(m),
+                np.tile(x0, (len(group), 1)),
+                control,
+                control_spec=spec,
+                state=state,
+                sensordata=sensordata,
+                initial_warmstart=np.tile(warmstart, (len(group), 1)),
+            )
+            ends = steps * np.arange(1, horizon + 1) - 1
+            sens[group, 1:] = sensordata[:, ends]
+            st[group, 1:] = state[:, ends]
         layout = world.sensor_layout()
         n_rope = len(world.rope_bodies) + 1
         n_g = len(world.robot.grippers)

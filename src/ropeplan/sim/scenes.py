@@ -143,7 +143,9 @@ class UntangleScene(Scene):
     Attributes:
         half_width: the rack's half-width h in x (randomised in U(0.20, 0.40)).
         computer_x: the computer's (and so the port's and goal's) x offset on the rack top.
-        route_level: which rack level (1 lower, 2 upper) the initial cable route passes through.
+        route_level: which rack level (1 lower, 2 upper) the initial cable route passes through; 0 routes it in
+            front of the rack, untangled (not one of the paper's trials; a test of the controller alone).
+        route_levels: the levels the randomisation chooses from.
     """
 
     name: str = "untangle"
@@ -155,6 +157,7 @@ class UntangleScene(Scene):
     half_width: float = 0.3
     computer_x: float = 0.0
     route_level: int = 2
+    route_levels: tuple[int, ...] = (1, 2)
 
     @property
     def wall_x(self) -> float:
@@ -194,7 +197,7 @@ class UntangleScene(Scene):
         h = float(rng.uniform(0.20, 0.40))
         dx, dz = rng.uniform(-0.05, 0.05, size=2)
         cx = float(rng.uniform(-h + 0.1, h - 0.1))
-        level = int(rng.integers(1, 3))
+        level = int(self.route_levels[int(rng.integers(0, len(self.route_levels)))])
         root = (-h - 0.265 + dx, self.rope_root[1], self.rope_root[2] + dz)
         return replace(
             self,

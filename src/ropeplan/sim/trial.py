@@ -121,6 +121,8 @@ def check_state(world: World, expected: GLSignature) -> list[str]:
     m, d = world.model, world.data
     problems = []
     deepest = min((d.contact[i].dist for i in range(d.ncon)), default=0.0)
+    if world.robot_contacts() > 0:
+        problems.append(f"the robot touches an obstacle ({world.robot_contacts()} contacts)")
     if deepest < -PENETRATION_TOL:
         c = d.contact[int(np.argmin([d.contact[i].dist for i in range(d.ncon)]))]
         names = [m.geom(int(g)).name or f"geom {int(g)}" for g in c.geom]
@@ -180,6 +182,14 @@ def reach(world: World, gripper: str, target: NDArray[np.float64], *, iterations
     return err
 
 
+def _tuck(world: World, gripper: str, rng: np.random.Generator) -> None:
+    """Put an idle arm's tool in front of the robot on its own side, clear of the scene's obstacles."""
+    side = -1.0 if gripper == "left" else 1.0
+    target = np.array([side * rng.uniform(0.3, 0.4), rng.uniform(0.25, 0.32), rng.uniform(0.1, 0.25)])
+    if (miss := reach(world, gripper, target)) > 0.02:
+        raise _Rejected(f"{gripper} tool cannot be tucked at {np.round(target, 3).tolist()} (off by {miss:.3f} m)")
+
+
 def lay_rope(world: World, route: NDArray[np.float64]) -> NDArray[np.float64]:
     """Lay the rope along ``route`` (K, 3), which must start at the rope's root; returns the chain's points."""
     m, d = world.model, world.data
@@ -220,11 +230,12 @@ def _setup_untangle(world: World, rng: np.random.Generator) -> GLSignature:
     scene: UntangleScene = world.scene  # type: ignore[assignment]
     h = scene.half_width
     level = scene.route_level
-    z0, z1 = RACK_LEVELS[level - 1]
+    z0, z1 = RACK_LEVELS[max(level, 2) - 1]
     zc = 0.5 * (z0 + z1) + rng.uniform(-0.05, 0.05)
     tool_target = np.array([rng.uniform(0.05, 0.2), rng.uniform(0.3, 0.4), zc + rng.uniform(-0.05, 0.05)])
     torso = {j: rng.uniform(-0.087, 0.087) for j in world.robot.torso_joints}
     world.set_joint_positions({**world.robot.home, **torso})
+    _tuck(world, "left", rng)
     if (miss := reach(world, "right", tool_target)) > 0.01:
         raise _Rejected(f"right tool cannot reach {np.round(tool_target, 3).tolist()} (off by {miss:.3f} m)")
     tool = world.tool_position("right")
@@ -233,6 +244,9 @@ def _setup_untangle(world: World, rng: np.random.Generator) -> GLSignature:
     x_out = rng.uniform(-0.5 * h, 0.2 * h)
 
     def route(sag: float) -> NDArray[np.float64]:
+        if level == 0:  # in front of the rack, around its left front post
+            front = RACK_Y[0] - 0.08
+            return np.array([root, [-h - 0.08, front, zc], [x_out, front - 0.05, zc - sag], tool])
         enter = np.array([-h, y_in, zc])
         exit_ = np.array([x_out, RACK_Y[0], zc])
         return np.array(
@@ -254,7 +268,7 @@ def _setup_untangle(world: World, rng: np.random.Generator) -> GLSignature:
     world.grasp("right", 1.0)
     world.settle(max_time=3.0)
     names = list(world.skeleton)
-    linked = {f"rack{level}_left", f"rack{level}_front"}
+    linked = {f"rack{level}_left", f"rack{level}_front"} if level else set()
     return GLSignature.from_elements([[1 if n in linked else 0 for n in names]])
 
 
@@ -264,6 +278,7 @@ def _setup_threading(world: World, rng: np.random.Generator) -> GLSignature:
     scene: ThreadingScene = world.scene  # type: ignore[assignment]
     torso = dict(zip(world.robot.torso_joints, (rng.uniform(-0.3, 0.0), rng.uniform(-0.1, 0.1)), strict=False))
     world.set_joint_positions({**world.robot.home, **torso})
+    _tuck(world, "left", rng)
     tool_target = np.array([rng.uniform(0.4, 0.55), rng.uniform(0.3, 0.42), rng.uniform(0.15, 0.35)])
     if (miss := reach(world, "right", tool_target)) > 0.01:
         raise _Rejected(f"right tool cannot reach {np.round(tool_target, 3).tolist()} (off by {miss:.3f} m)")

@@ -1,0 +1,111 @@
+"""Wall time of MPPI per scene and sample count, and what the sample count buys.
+
+    pip install ".[sim]"
+    python benchmarks/mppi_speed.py [--quick] [--samples 16 32 50] [--json benchmarks/results/mppi_speed.json]
+
+For each scene's trial 0 (seed 0) and each sample count K (horizon H = 15, dt = 0.02 s, all cores):
+
+1. the wall time of one ``MPPI.command`` (sampling, ``mujoco.rollout`` of K x 15 control steps, costs, update),
+   median over repeats, and the rollouts (sample-control-steps) per second;
+2. a closed-loop run of the reaching skill for a fixed number of steps from the same start, with K samples:
+   simulated time over wall time (the real-time factor of the MPPI loop), and how far the keypoint got (the
+   distance to the goal at the start and at the end, and the best reached), which is what a smaller K could cost.
+
+The paper's system took 12 minutes of wall time for 1.4 minutes of simulated Untangle (real-time factor 0.12,
+planning included). Results are medians/values on whatever machine runs this; the README lists the last figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from ropeplan import __version__
+from ropeplan.control import MPPI, MPPIConfig, MujocoRollout, point_reaching_cost
+from ropeplan.sim import make_trial
+from ropeplan.tasks.reach import ReachConfig, reach
+
+
+def command_time(trial, backend, samples: int, repeat: int) -> float:
+    w = trial.world
+    w.restore(trial.initial)
+    cost = point_reaching_cost(
+        goal_point=trial.scene.goal_point, keypoint_loc=trial.scene.keypoint_loc, grippers=w.robot.grippers
+    )
+    mppi = MPPI.for_world(w, MPPIConfig(samples=samples))
+    mppi.command(w, cost, backend)  # warm up
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        mppi.command(w, cost, backend)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def closed_loop(trial, backend, samples: int, steps: int, seed: int) -> dict[str, float]:
+    w = trial.world
+    w.restore(trial.initial)
+    res = reach(
+        w,
+        config=ReachConfig(max_steps=steps, stop_when_trapped=False, mppi=MPPIConfig(samples=samples, seed=seed)),
+        backend=backend,
+    )
+    return {
+        "rtf": res.real_time_factor,
+        "start_distance": res.distances[0],
+        "final_distance": res.distance,
+        "best_distance": min(res.distances),
+        "reason": res.reason,
+        "median_mpc_ms": 1e3 * statistics.median(res.mpc_times),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and steps (a smoke run)")
+    parser.add_argument("--samples", type=int, nargs="+", default=[16, 32, 50])
+    parser.add_argument("--scenes", nargs="+", default=["untangle", "threading", "pulling"])
+    parser.add_argument("--json", type=Path, help="also write the results here")
+    args = parser.parse_args()
+    repeat = 2 if args.quick else 5
+    steps = 5 if args.quick else 25
+    results: dict[str, object] = {
+        "version": __version__,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cpus",
+        "horizon": 15,
+        "closed_loop_steps": steps,
+        "scenes": {},
+    }
+    print(f"ropeplan {__version__}, {results['machine']}, H = 15, closed loop {steps} steps")
+    print(
+        f"{'scene':<10}{'K':>4}{'command ms':>12}{'rollouts/s':>12}{'loop RTF':>10}{'keypoint start':>16}"
+        f"{'end':>7}{'best':>7}"
+    )
+    with MujocoRollout() as backend:
+        for name in args.scenes:
+            trial = make_trial(name, 0)
+            rows = {}
+            for k in args.samples:
+                t = command_time(trial, backend, k, repeat)
+                loop = closed_loop(trial, backend, k, steps, seed=0)
+                rows[str(k)] = {"command_s": t, "rollouts_per_s": k * 15 / t, **loop}
+                print(
+                    f"{name:<10}{k:>4}{t * 1e3:>12.0f}{k * 15 / t:>12,.0f}{loop['rtf']:>10.2f}"
+                    f"{loop['start_distance']:>16.3f}{loop['final_distance']:>7.3f}{loop['best_distance']:>7.3f}"
+                )
+            results["scenes"][name] = rows  # type: ignore[index]
+    print("command ms: one MPPI.command (median); rollouts/s: sample-control-steps per second; loop RTF: simulated")
+    print("seconds per wall second of the MPPI loop; keypoint: distance to the goal (m) at the start, end and best.")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2))
+        print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()

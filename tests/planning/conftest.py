@@ -1,0 +1,16 @@
+from __future__ import annotations
+
+import pytest
+
+from ropeplan.planning import seed_ompl
+from ropeplan.sim import make_trial
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _seed_ompl():
+    seed_ompl(0)
+
+
+@pytest.fixture()
+def untangle_trial():
+    return make_trial("untangle", 0)
