@@ -9,13 +9,14 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from ropeplan.sim.robot import GripperDescription, RobotDescription, ValRobot
-from ropeplan.sim.rope import PULLING_HOSE, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
+from ropeplan.sim.rope import PULLING_HOSE, PULLING_HOSE_LEAN, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
 from ropeplan.sim.scenes import SCENES, PullingScene, Scene, ThreadingScene, UntangleScene, scene_by_name
 from ropeplan.sim.trial import Trial, TrialGenerationError, make_trial, make_world
 from ropeplan.sim.world import SimConfig, SimulationUnstable, Snapshot, World
 
 __all__ = [
     "PULLING_HOSE",
+    "PULLING_HOSE_LEAN",
     "SCENES",
     "THREADING_CABLE",
     "UNTANGLE_CABLE",

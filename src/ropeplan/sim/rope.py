@@ -70,6 +70,12 @@ THREADING_CABLE = RopeConfig(n_segments=14, length=2.0, radius=0.01, stiffness=0
 PULLING_HOSE = RopeConfig(
     n_segments=34, length=3.0, radius=0.018, stiffness=0.2, damping=0.02, mass=3.88, rgba=(0.1, 0.5, 0.2, 1.0)
 )
+# The same hose with half the segments: about half the floor contacts and 4.4x the physics speed (measured with
+# /tmp-style random commands on trial 0: 6,231 vs 1,427 steps/s on one core). Pulling has no skeleton, so the
+# coarser chain changes no signature.
+PULLING_HOSE_LEAN = RopeConfig(
+    n_segments=17, length=3.0, radius=0.018, stiffness=0.2, damping=0.02, mass=3.88, rgba=(0.1, 0.5, 0.2, 1.0)
+)
 
 
 def rope_body_name(i: int) -> str:
