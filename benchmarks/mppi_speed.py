@@ -9,7 +9,10 @@ For each scene's trial 0 (seed 0) and each sample count K (horizon H = 15, dt = 
    median over repeats, and the rollouts (sample-control-steps) per second;
 2. a closed-loop run of the reaching skill for a fixed number of steps from the same start, with K samples:
    simulated time over wall time (the real-time factor of the MPPI loop), and how far the keypoint got (the
-   distance to the goal at the start and at the end, and the best reached), which is what a smaller K could cost.
+   distance to the goal at the start and at the end, and the best reached);
+3. success: on the Untangle scene with the cable routed in front of the rack (no loop through it, so MPPI alone can
+   succeed), for each K and each of ``--success-seeds`` trials, whether the tip reaches the port within 150 steps,
+   in how many steps, and the loop's real-time factor. This is what justifies the sample count.
 
 The paper's system took 12 minutes of wall time for 1.4 minutes of simulated Untangle (real-time factor 0.12,
 planning included). Results are medians/values on whatever machine runs this; the README lists the last figures.
@@ -27,7 +30,7 @@ from pathlib import Path
 
 from ropeplan import __version__
 from ropeplan.control import MPPI, MPPIConfig, MujocoRollout, point_reaching_cost
-from ropeplan.sim import make_trial
+from ropeplan.sim import UntangleScene, make_trial
 from ropeplan.tasks.reach import ReachConfig, reach
 
 
@@ -70,6 +73,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repeats and steps (a smoke run)")
     parser.add_argument("--samples", type=int, nargs="+", default=[16, 32, 50])
     parser.add_argument("--scenes", nargs="+", default=["untangle", "threading", "pulling"])
+    parser.add_argument("--success-seeds", type=int, default=3, help="trials per K for the success part (0: skip)")
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
     repeat = 2 if args.quick else 5
@@ -99,6 +103,36 @@ def main() -> None:
                     f"{loop['start_distance']:>16.3f}{loop['final_distance']:>7.3f}{loop['best_distance']:>7.3f}"
                 )
             results["scenes"][name] = rows  # type: ignore[index]
+        if args.success_seeds:
+            print(f"\nsuccess on untangled Untangle trials 0..{args.success_seeds - 1} (150 steps at most):")
+            print(f"{'K':>4}{'reached':>9}{'median steps':>14}{'median loop RTF':>17}")
+            success = {}
+            for k in args.samples:
+                runs = []
+                for seed in range(args.success_seeds):
+                    trial = make_trial(UntangleScene(route_levels=(0,)), seed)
+                    res = reach(
+                        trial.world,
+                        config=ReachConfig(max_steps=150, mppi=MPPIConfig(samples=k, seed=seed)),
+                        backend=backend,
+                    )
+                    runs.append(
+                        {
+                            "seed": seed,
+                            "success": res.success,
+                            "steps": res.steps,
+                            "rtf": res.real_time_factor,
+                            "reason": res.reason,
+                        }
+                    )
+                success[str(k)] = runs
+                ok = [r for r in runs if r["success"]]
+                steps_med = statistics.median(r["steps"] for r in ok) if ok else float("nan")
+                print(
+                    f"{k:>4}{len(ok):>5}/{len(runs):<3}{steps_med:>14.0f}"
+                    f"{statistics.median(r['rtf'] for r in runs):>17.2f}"
+                )
+            results["success_untangled"] = success
     print("command ms: one MPPI.command (median); rollouts/s: sample-control-steps per second; loop RTF: simulated")
     print("seconds per wall second of the MPPI loop; keypoint: distance to the goal (m) at the start, end and best.")
     if args.json:

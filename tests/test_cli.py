@@ -56,3 +56,20 @@ def test_help_exits_zero(capsys):
         main(["--help"])
     assert exc.value.code == 0
     assert "signature" in capsys.readouterr().out
+
+
+def test_run_rejects_what_is_not_there_yet(capsys):
+    assert main(["run", "threading"]) == 2
+    assert "not implemented yet" in capsys.readouterr().err
+    assert main(["run", "untangle", "--method", "tamp5"]) == 2
+    assert "available: ['always-blocklist', 'no-signature', 'signature']" in capsys.readouterr().err
+
+
+def test_reach_rejects_a_bad_grasp_argument(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exc:
+        main(["reach", "untangle", "--grasp", "right=1.7"])
+    assert exc.value.code == 2
+    assert main(["reach", "untangle", "--grasp", "middle=0.5", "--steps", "1"]) == 2
+    assert "unknown gripper 'middle'" in capsys.readouterr().err

@@ -116,6 +116,29 @@ def _reach(args: argparse.Namespace) -> int:
         f"{trial.scene.name} trial {trial.seed}: {trial.signature}; grasps "
         f"{ {g: loc for g, loc in world.grasp_locs().items() if loc is not None} or 'none' }"
     )
+    for gripper, _ in args.grasp:
+        if gripper not in world.robot.gripper_names:
+            print(
+                f"error: --grasp: unknown gripper {gripper!r}; the robot has {world.robot.gripper_names}",
+                file=sys.stderr,
+            )
+            return 2
+    if args.grasp:
+        import numpy as np
+
+        from ropeplan.planning import execute_grasp, seed_ompl
+
+        seed_ompl(args.seed)
+        rng = np.random.default_rng(args.seed)
+        for gripper, loc in args.grasp:
+            outcome = execute_grasp(world, gripper, loc, rng=rng)
+            print(
+                f"grasp {gripper} at {loc}: {'done' if outcome.success else 'failed'} ({outcome.reason}; "
+                f"{outcome.sim_time:.1f} s simulated)"
+            )
+            if not outcome.success:
+                return 1
+        print(f"  signature now {world.signature()}")
     config = ReachConfig(max_steps=args.steps, mppi=MPPIConfig(samples=args.samples, seed=args.seed))
     recorder = renderer = None
     if args.video:
@@ -157,6 +180,88 @@ def _reach(args: argparse.Namespace) -> int:
     if args.video:
         print(f"wrote {args.video}")
     return 0 if result.success else 1
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        from ropeplan.sim import TrialGenerationError, make_trial
+        from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, TrialRecord, point_reaching
+    except ImportError as exc:
+        print(f"error: the simulator is not installed ({exc}): pip install 'ropeplan[sim]'", file=sys.stderr)
+        return 2
+    if args.task == "threading":
+        print("error: the threading task (Alg. 2) is not implemented yet; use pulling or untangle", file=sys.stderr)
+        return 2
+    if args.method not in METHODS:
+        print(f"error: --method {args.method!r} is not implemented yet; available: {sorted(METHODS)}", file=sys.stderr)
+        return 2
+    import dataclasses
+
+    from ropeplan import __version__
+    from ropeplan.planning import seed_ompl
+
+    seed_ompl(args.seed)
+    try:
+        trial = make_trial(args.task, args.seed)
+    except TrialGenerationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    world = trial.world
+    config = PointReachingConfig(max_iterations=args.iterations)
+    renderer = recorder = None
+    if args.video:
+        from ropeplan.sim.render import RenderingUnavailable, VideoRecorder, WorldRenderer
+
+        try:
+            renderer = WorldRenderer(world, width=640, height=480)
+        except RenderingUnavailable as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        recorder = VideoRecorder(args.video, fps=5)
+    print(f"{args.task} trial {args.seed}, method {args.method}: start signature {trial.signature}")
+    shown = {"grasps": 1}
+
+    def progress(rec: TrialRecord) -> None:
+        if len(rec.grasps) > shown["grasps"]:
+            shown["grasps"] = len(rec.grasps)
+            print(
+                f"  regrasp {len(rec.grasps) - 1}: {rec.grasps[-1]} -> signature {rec.signatures[-1]}, "
+                f"blocklist {rec.blocklist}"
+            )
+        if rec.iterations % 10 == 0:
+            print(
+                f"  iteration {rec.iterations:4d}: keypoint {rec.distances[-1]:.3f} m, "
+                f"signature {rec.signatures[-1]}, grasps {len(rec.grasps) - 1}",
+                flush=True,
+            )
+        if recorder is not None and renderer is not None:
+            recorder.add(renderer.render())
+
+    try:
+        record = point_reaching(
+            world, method=METHODS[args.method], seed=args.seed, config=config, on_iteration=progress
+        )
+    finally:
+        if recorder is not None and renderer is not None:
+            recorder.close()
+            renderer.close()
+    record.config = {
+        "version": __version__,
+        "scene": dataclasses.asdict(trial.scene),
+        "method": dataclasses.asdict(METHODS[args.method]),
+        "point_reaching": dataclasses.asdict(config),
+    }
+    print(
+        f"{'success' if record.success else 'failure'} ({record.reason}) after {record.iterations} iterations and "
+        f"{len(record.grasps) - 1} grasp changes: {record.sim_time_s:.1f} s simulated, {record.wall_time_s:.1f} s "
+        f"wall ({sum(record.planning_times_s):.1f} s planning)"
+    )
+    if args.out:
+        Path(args.out).write_text(json.dumps(record.to_dict(), indent=2, default=str))
+        print(f"wrote {args.out}")
+    if args.video:
+        print(f"wrote {args.video}")
+    return 0 if record.success else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -221,6 +326,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rch.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
     rch.set_defaults(func=_reach)
+
+    run = sub.add_parser(
+        "run",
+        help="run a task with a method (the paper's Algorithm 1)",
+        description="Run a generated trial of a task with a planning method and write its record. Exit status 0 on "
+        "success, 1 on task failure, 2 for bad arguments.",
+    )
+    run.add_argument("task", choices=["pulling", "untangle", "threading"])
+    run.add_argument(
+        "--method",
+        default="signature",
+        help="signature (the paper's), always-blocklist, no-signature (tamp and wang come next)",
+    )
+    run.add_argument("--seed", type=_seed, default=0)
+    run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
+    run.add_argument("--out", metavar="TRIAL.json", help="write the trial record here")
+    run.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
+    run.set_defaults(func=_run)
     return parser
 
 

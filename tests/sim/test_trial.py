@@ -122,3 +122,23 @@ def test_weld_grasp_holds_in_threading(threading_trial):
     w.settle(max_time=2.0)
     assert w.grasp_error("right") < 0.005
     w.restore(threading_trial.initial)
+
+
+def test_grasp_dynamics_open_releases_and_closed_near_the_rope_grasps(untangle_trial):
+    w = untangle_trial.world
+    w.restore(untangle_trial.initial)
+    right = w.robot.gripper("right")
+    adr = w.model.jnt_qposadr[w.model.joint(right.finger_joint).id]
+    w.data.qpos[adr] = 0.5  # fingers open
+    w.update_grasps()
+    assert w.grasp_locs()["right"] is None
+    w.data.qpos[adr] = right.finger_closed  # closed again, next to the tip
+    w.update_grasps()
+    assert w.grasp_locs()["right"] == pytest.approx(1.0)
+    # a closed gripper far from the rope grasps nothing
+    w.release("right")
+    w.set_joint_positions({"joint1": 1.5})
+    w.data.qpos[adr] = right.finger_closed
+    w.update_grasps()
+    assert w.grasp_locs()["right"] is None
+    w.restore(untangle_trial.initial)

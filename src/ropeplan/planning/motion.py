@@ -49,14 +49,16 @@ def seed_ompl(seed: int) -> bool:
 @dataclass(frozen=True)
 class MotionConfig:
     """Attributes: time_limit (s per plan), resolution (rad between collision checks along motions), clearance (m),
-    simplify_time (s), waypoints (states of the returned path after interpolation), check_resolution (rad, the finer
-    re-check of the final path)."""
+    simplify_time (s), waypoints (states of the returned path after interpolation), planner_range (rad, RRTConnect's
+    step; OMPL's default of a fifth of the space's extent, ~5 rad here, made hard queries 10x slower), and
+    check_resolution (rad, the finer re-check of the final path)."""
 
     time_limit: float = 2.0
     resolution: float = 0.02
     clearance: float = 0.005
     simplify_time: float = 0.5
     waypoints: int = 12
+    planner_range: float = 0.5
     check_resolution: float = 0.005
 
 
@@ -161,7 +163,9 @@ def plan_motion(
     for i in range(n):
         s[i], g[i] = float(start[i]), float(q_goal[i])
     setup.setStartAndGoalStates(s, g)
-    setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
+    planner = og.RRTConnect(setup.getSpaceInformation())
+    planner.setRange(cfg.planner_range)
+    setup.setPlanner(planner)
     status = setup.solve(cfg.time_limit)
     if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
         return MotionPlan(False, f"no path: {status.asString()}", joints, empty, time.perf_counter() - t0)

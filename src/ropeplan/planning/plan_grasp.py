@@ -1,0 +1,331 @@
+r"""PlanGrasp: choose the next grasp change with the G_L-signature (the paper's Sec. IV-B, Eq. (graspCost)).
+
+Candidates come from per-gripper strategies (STAY, GRASP, MOVE, RELEASE) with the paper's validity rules, each with
+a sampled loc. Each candidate is simulated from a snapshot (release, IK + motion, grasp, settle) and scored:
+
+.. math:: C_\text{grasp}(l) = \mathbb{1}_\text{feasible} + \mathbb{1}_\mathcal{B}(s) + \mathbb{1}_{\mathcal{G}_L}(s,
+          \mathcal{G}_{L,\text{goal}}) + w_g \min_{i\,\text{grasping}} |l_i - l_k| + \beta_1 \Delta s
+
+with the constants of the authors' code (facts 8.3): 1000 for an infeasible candidate or one that keeps a
+gripper's loc while claiming to change it, 100 for a blocklisted signature, 100 x the L1 distance to the goal
+signature, 30 x the geodesic distance, 0.01 x the squared joint motion (clipped at 50) and 6 x the mean rope
+displacement (clipped at 50). Ties are broken by candidate order, which is deterministic.
+
+The simulated end state of the chosen candidate is the executed grasp change: restoring it is the same as
+executing the change again in the deterministic simulator, so nothing is simulated twice.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
+from ropeplan.sim.world import Snapshot, World
+from ropeplan.topology import GLSignature
+
+
+class Strategy(Enum):
+    """What one gripper does in a grasp change."""
+
+    STAY = "stay"
+    GRASP = "grasp"
+    MOVE = "move"
+    RELEASE = "release"
+
+
+def strategies(grasping: Mapping[str, bool]) -> list[dict[str, Strategy]]:
+    """The valid strategy combinations for grippers that do (True) or do not grasp now.
+
+    A grasping gripper may RELEASE, MOVE or STAY; a free one may GRASP or STAY. A combination is valid when at least
+    one gripper grasps afterwards, not every gripper stays, and at most one gripper MOVEs or GRASPs. For two
+    grippers this gives 2, 3 and 6 combinations with 0, 1 and 2 grasping (the authors' counts).
+    """
+    names = list(grasping)
+    options = [
+        (Strategy.RELEASE, Strategy.MOVE, Strategy.STAY) if grasping[n] else (Strategy.GRASP, Strategy.STAY)
+        for n in names
+    ]
+    out = []
+    for combo in itertools.product(*options):
+        holds_after = any(
+            s in (Strategy.MOVE, Strategy.GRASP) or (s is Strategy.STAY and grasping[n])
+            for n, s in zip(names, combo, strict=True)
+        )
+        changing = sum(s in (Strategy.MOVE, Strategy.GRASP) for s in combo)
+        if holds_after and changing <= 1 and not all(s is Strategy.STAY for s in combo):
+            out.append(dict(zip(names, combo, strict=True)))
+    return out
+
+
+@dataclass(frozen=True)
+class GraspCandidate:
+    """A strategy per gripper and the locs the grippers hold afterwards (None: free)."""
+
+    strategy: Mapping[str, Strategy]
+    locs: Mapping[str, float | None]
+
+    @property
+    def moving(self) -> tuple[str, ...]:
+        return tuple(g for g, s in self.strategy.items() if s in (Strategy.MOVE, Strategy.GRASP))
+
+    @property
+    def releasing(self) -> tuple[str, ...]:
+        return tuple(g for g, s in self.strategy.items() if s in (Strategy.MOVE, Strategy.RELEASE))
+
+
+def sample_candidates(
+    current: Mapping[str, float | None], keypoint_loc: float, *, per_strategy: int, rng: np.random.Generator
+) -> list[GraspCandidate]:
+    """For each valid strategy, ``per_strategy`` locs for its moving gripper: the keypoint loc, the two ends, then
+    uniform samples (facts 8.1). Strategies without a moving gripper give one candidate."""
+    out = []
+    for strat in strategies({g: loc is not None for g, loc in current.items()}):
+        movers = [g for g, s in strat.items() if s in (Strategy.MOVE, Strategy.GRASP)]
+        fixed = {g: (None if s is Strategy.RELEASE else current[g]) for g, s in strat.items()}
+        if not movers:
+            out.append(GraspCandidate(strat, fixed))
+            continue
+        seeds = [keypoint_loc, 0.0, 1.0]
+        locs = list(dict.fromkeys(seeds))[:per_strategy]
+        locs += list(rng.uniform(0.0, 1.0, size=max(0, per_strategy - len(locs))))
+        for loc in locs:
+            out.append(GraspCandidate(strat, {**fixed, movers[0]: float(loc)}))
+    return out
+
+
+class Blocklist:
+    """The set of G_L-signatures in which the planner failed to reach the goal (the paper's B)."""
+
+    def __init__(self, signatures: Iterable[GLSignature] = ()) -> None:
+        self._set: set[GLSignature] = set(signatures)
+
+    def add(self, signature: GLSignature) -> bool:
+        """Add a signature; returns False when it was already there."""
+        if signature in self._set:
+            return False
+        self._set.add(signature)
+        return True
+
+    def __contains__(self, signature: object) -> bool:
+        return signature in self._set
+
+    def __len__(self) -> int:
+        return len(self._set)
+
+    def __iter__(self):
+        return iter(sorted(self._set, key=repr))
+
+
+@dataclass(frozen=True)
+class GraspCostWeights:
+    """The constants of Eq. (graspCost) (facts 8.3)."""
+
+    infeasible: float = 1000.0
+    unchanged: float = 1000.0
+    blocklisted: float = 100.0
+    goal_signature: float = 100.0
+    geodesic: float = 30.0
+    joint_motion: float = 0.01
+    rope_motion: float = 6.0
+    loc_tolerance: float = 0.025
+
+
+def geodesic(locs: Mapping[str, float | None], keypoint_loc: float) -> float:
+    """min over grasping grippers of |loc - l_k| (the paper's form); 1 when nothing is grasped."""
+    held = [abs(loc - keypoint_loc) for loc in locs.values() if loc is not None]
+    return min(held) if held else 1.0
+
+
+@dataclass(frozen=True)
+class CandidateResult:
+    """A simulated candidate: whether it worked, its end state, signature and cost terms."""
+
+    candidate: GraspCandidate
+    feasible: bool
+    reason: str
+    end: Snapshot | None
+    signature: GLSignature | None
+    sim_time: float
+    terms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def cost(self) -> float:
+        return float(sum(self.terms.values()))
+
+
+def simulate_candidate(
+    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
+) -> CandidateResult:
+    """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state)."""
+    world.restore(start)
+    t0 = world.data.time
+    for g in candidate.releasing:
+        if candidate.strategy[g] is Strategy.RELEASE:
+            ok, reason = release(world, g, config)
+            if not ok:
+                return CandidateResult(candidate, False, reason, None, None, world.data.time - t0)
+    for g in candidate.moving:
+        loc = candidate.locs[g]
+        assert loc is not None
+        outcome = execute_grasp(world, g, loc, rng=rng, config=config)
+        if not outcome.success:
+            return CandidateResult(candidate, False, outcome.reason, None, None, world.data.time - t0)
+    return CandidateResult(candidate, True, "ok", world.snapshot(), world.signature(), world.data.time - t0)
+
+
+def score(
+    result: CandidateResult,
+    *,
+    start_locs: Mapping[str, float | None],
+    start_qpos: np.ndarray,
+    start_rope: np.ndarray,
+    end_qpos: np.ndarray | None,
+    end_rope: np.ndarray | None,
+    keypoint_loc: float,
+    blocklist: Blocklist,
+    goal_signature: GLSignature | None,
+    weights: GraspCostWeights,
+) -> dict[str, float]:
+    """The cost terms of one candidate (Eq. graspCost with the authors' constants)."""
+    c = result.candidate
+    if _unchanged(c, start_locs, weights.loc_tolerance):
+        return {"unchanged": weights.unchanged}
+    if not result.feasible or result.signature is None:
+        return {"infeasible": weights.infeasible}
+    terms = {"geodesic": weights.geodesic * geodesic(c.locs, keypoint_loc)}
+    if result.signature in blocklist:
+        terms["blocklisted"] = weights.blocklisted
+    if goal_signature is not None:
+        terms["goal_signature"] = weights.goal_signature * signature_distance(result.signature, goal_signature)
+    if end_qpos is not None and end_rope is not None:
+        terms["joint_motion"] = weights.joint_motion * float(np.clip(np.sum((end_qpos - start_qpos) ** 2), 0, 50))
+        drope = float(np.linalg.norm(end_rope - start_rope, axis=1).mean())
+        terms["rope_motion"] = weights.rope_motion * float(np.clip(drope, 0, 50))
+    return terms
+
+
+def _unchanged(c: GraspCandidate, start_locs: Mapping[str, float | None], tol: float) -> bool:
+    """A MOVE to (almost) the loc the gripper already holds."""
+    for g, s in c.strategy.items():
+        before, after = start_locs[g], c.locs[g]
+        if s is Strategy.MOVE and before is not None and after is not None and abs(before - after) < tol:
+            return True
+    return False
+
+
+def signature_distance(a: GLSignature, b: GLSignature) -> float:
+    """Distance between two signatures as multisets: the L1 distance of the best matching of their elements, plus
+    one per unmatched loop. (The authors flatten both and take L1, which only works for equal sizes.)"""
+    small, large = sorted((list(a.elements), list(b.elements)), key=len)
+    if not small:
+        return float(len(large))
+    best = min(
+        sum(int(np.abs(np.subtract(x, y)).sum()) for x, y in zip(small, perm, strict=True))
+        for perm in itertools.permutations(large, len(small))
+    )
+    return float(best + len(large) - len(small))
+
+
+@dataclass(frozen=True)
+class PlanGraspConfig:
+    """Attributes: per_strategy (locs sampled per strategy; about 50 candidates in all, as the paper's n_x),
+    weights, execution."""
+
+    per_strategy: int = 17
+    weights: GraspCostWeights = field(default_factory=GraspCostWeights)
+    execution: ExecutionConfig = field(default_factory=ExecutionConfig)
+
+
+@dataclass(frozen=True)
+class GraspPlan:
+    """Attributes: best (the chosen candidate's result, or None if none is feasible), results (all, in order)."""
+
+    best: CandidateResult | None
+    results: tuple[CandidateResult, ...]
+
+    def rescore(self, blocklist: Blocklist, weights: GraspCostWeights) -> GraspPlan:
+        """The same candidates, re-scored after the blocklist changed (Alg. 1 line 11: no re-simulation)."""
+        updated = []
+        for r in self.results:
+            terms = dict(r.terms)
+            if r.signature is not None and "infeasible" not in terms and "unchanged" not in terms:
+                if r.signature in blocklist:
+                    terms["blocklisted"] = weights.blocklisted
+            updated.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
+        return GraspPlan(_best(updated), tuple(updated))
+
+
+def _best(results: Sequence[CandidateResult]) -> CandidateResult | None:
+    feasible = [r for r in results if r.feasible and "unchanged" not in r.terms]
+    if not feasible:
+        return None
+    return min(feasible, key=lambda r: r.cost)  # min keeps the first of equal costs: deterministic ties
+
+
+def plan_grasp(
+    world: World,
+    *,
+    keypoint_loc: float,
+    blocklist: Blocklist,
+    rng: np.random.Generator,
+    goal_signature: GLSignature | None = None,
+    config: PlanGraspConfig | None = None,
+) -> GraspPlan:
+    """Sample, simulate and score grasp changes from the world's current state; the world is returned to it."""
+    cfg = config or PlanGraspConfig()
+    start = world.snapshot()
+    start_locs = world.grasp_locs()
+    start_qpos = world.data.qpos[world._robot_qpos].copy()
+    start_rope = world.rope_points()
+    results = []
+    for cand in sample_candidates(start_locs, keypoint_loc, per_strategy=cfg.per_strategy, rng=rng):
+        if _unchanged(cand, start_locs, cfg.weights.loc_tolerance):
+            # priced out before simulating: a MOVE to the loc it already holds
+            results.append(
+                CandidateResult(cand, False, "unchanged", None, None, 0.0, {"unchanged": cfg.weights.unchanged})
+            )
+            continue
+        r = simulate_candidate(world, start, cand, rng=rng, config=cfg.execution)
+        end_qpos = world.data.qpos[world._robot_qpos].copy() if r.feasible else None
+        end_rope = world.rope_points() if r.feasible else None
+        terms = score(
+            r,
+            start_locs=start_locs,
+            start_qpos=start_qpos,
+            start_rope=start_rope,
+            end_qpos=end_qpos,
+            end_rope=end_rope,
+            keypoint_loc=keypoint_loc,
+            blocklist=blocklist,
+            goal_signature=goal_signature,
+            weights=cfg.weights,
+        )
+        results.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
+    world.restore(start)
+    return GraspPlan(_best(results), tuple(results))
+
+
+def apply_blocklist_rule(
+    plan: GraspPlan,
+    *,
+    current: GLSignature,
+    current_locs: Mapping[str, float | None],
+    keypoint_loc: float,
+    blocklist: Blocklist,
+    weights: GraspCostWeights,
+    improvement: float = 0.025,
+) -> GraspPlan:
+    """Alg. 1 lines 8-12: when the best candidate cannot get meaningfully closer to the keypoint than the current
+    grasps (its geodesic distance is not below the current one minus ``improvement``), blocklist the current
+    signature and re-score the same candidates. Returns the (possibly re-scored) plan."""
+    d0 = geodesic(current_locs, keypoint_loc)
+    best = plan.best
+    if best is None or not geodesic(best.candidate.locs, keypoint_loc) < d0 - improvement:
+        if blocklist.add(current):
+            return plan.rescore(blocklist, weights)
+    return plan

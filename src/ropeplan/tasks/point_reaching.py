@@ -1,0 +1,196 @@
+"""DOO point reaching with the G_L-signature (the paper's Algorithm 1) and its ablations, as method objects.
+
+Each iteration runs one MPPI command towards the goal. When the trap detector fires (or nothing is grasped),
+PlanGrasp samples and simulates grasp changes; if the best one cannot get meaningfully closer to the keypoint
+(geodesic distance not below the current one by 0.025), the current signature is blocklisted and the same
+candidates are re-scored (lines 8-12), and the chosen change is executed (its simulated end state becomes the
+world's state: the deterministic simulator would reproduce it exactly). The trial succeeds when the keypoint is
+inside the goal radius and fails at the iteration limit or on instability, with the reason recorded.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
+from ropeplan.control.costs import point_reaching_cost
+from ropeplan.planning.plan_grasp import Blocklist, GraspPlan, PlanGraspConfig, apply_blocklist_rule, plan_grasp
+from ropeplan.sim.world import World
+
+
+@dataclass(frozen=True)
+class PointReachingMethod:
+    """A method of the paper's Untangle/Pulling table.
+
+    Attributes:
+        name: ``"signature"`` (the paper's), ``"always-blocklist"`` or ``"no-signature"``.
+        use_signature: whether blocklisted signatures are penalised in the grasp cost.
+        always_blocklist: blocklist the current signature at every regrasp, not only when no closer grasp exists.
+    """
+
+    name: str = "signature"
+    use_signature: bool = True
+    always_blocklist: bool = False
+
+
+METHODS = {
+    "signature": PointReachingMethod(),
+    "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True),
+    "no-signature": PointReachingMethod("no-signature", use_signature=False),
+}
+
+
+@dataclass(frozen=True)
+class PointReachingConfig:
+    """Attributes: max_iterations (None: the scene's limit), improvement (how much closer, in loc, a new grasp must
+    get to avoid blocklisting), mppi, trap, plan_grasp."""
+
+    max_iterations: int | None = None
+    improvement: float = 0.025
+    mppi: MPPIConfig = field(default_factory=MPPIConfig)
+    trap: TrapConfig = field(default_factory=TrapConfig)
+    plan_grasp: PlanGraspConfig = field(default_factory=PlanGraspConfig)
+
+
+@dataclass
+class TrialRecord:
+    """What happened in a trial (JSON-ready with :meth:`to_dict`)."""
+
+    task: str
+    method: str
+    seed: int
+    success: bool = False
+    reason: str = ""
+    iterations: int = 0
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    planning_times_s: list[float] = field(default_factory=list)
+    mpc_times_s: list[float] = field(default_factory=list)
+    grasps: list[dict[str, float | None]] = field(default_factory=list)
+    signatures: list[list[list[int]]] = field(default_factory=list)
+    blocklist: list[list[list[int]]] = field(default_factory=list)
+    distances: list[float] = field(default_factory=list)
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrialRecord:
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"trial record: unknown keys {sorted(unknown)}")
+        return cls(**data)
+
+
+def point_reaching(
+    world: World,
+    *,
+    method: PointReachingMethod,
+    seed: int,
+    config: PointReachingConfig | None = None,
+    backend: RolloutBackend | None = None,
+    on_iteration: Callable[[TrialRecord], None] | None = None,
+) -> TrialRecord:
+    """Algorithm 1 on ``world`` (advanced in place) towards its scene's goal."""
+    cfg = config or PointReachingConfig()
+    scene = world.scene
+    goal = np.asarray(scene.goal_point, dtype=float)
+    rng = np.random.default_rng(seed)
+    record = TrialRecord(task=scene.name, method=method.name, seed=seed)
+    record.grasps.append(dict(world.grasp_locs()))
+    record.signatures.append([list(e) for e in world.signature().elements])
+    mppi = MPPI.for_world(world, MPPIConfig(**{**cfg.mppi.__dict__, "seed": seed}))
+    trap = TrapDetector(cfg.trap)
+    blocklist = Blocklist()
+    held = GraspGoal(dict(world.grasp_locs()))
+    own_backend = backend is None
+    rollouts = backend or MujocoRollout()
+    limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
+    t_start, sim_start = time.perf_counter(), world.data.time
+    trapped = False
+
+    def cost_for(g: GraspGoal):
+        return point_reaching_cost(
+            goal_point=goal, keypoint_loc=scene.keypoint_loc, grippers=world.robot.grippers, grasp_goal=g
+        )
+
+    cost = cost_for(held)
+    try:
+        for itr in range(limit):
+            record.iterations = itr
+            distance = float(np.linalg.norm(world.keypoint() - goal))
+            record.distances.append(distance)
+            if distance < scene.goal_radius:
+                record.success, record.reason = True, "reached"
+                break
+            if trapped or all(loc is None for loc in world.grasp_locs().values()):
+                t0 = time.perf_counter()
+                plan = _regrasp(world, method, blocklist, rng, cfg)
+                record.planning_times_s.append(time.perf_counter() - t0)
+                record.blocklist = [[list(e) for e in s.elements] for s in blocklist]
+                if plan.best is None or plan.best.end is None:
+                    record.reason = "no feasible grasp change"
+                    break
+                world.restore(plan.best.end)
+                held = GraspGoal(dict(world.grasp_locs()))
+                cost = cost_for(held)
+                record.grasps.append(dict(held.locs))
+                record.signatures.append([list(e) for e in world.signature().elements])
+                mppi.reset()
+                trap.reset()
+                trapped = False
+            t0 = time.perf_counter()
+            command = mppi.command(world, cost, rollouts)
+            record.mpc_times_s.append(time.perf_counter() - t0)
+            if not world.control_step(command.ctrl, command.duration):
+                record.reason = f"unstable: {world.instability}"
+                break
+            world.update_grasps()
+            mppi.roll()
+            trapped = trap.update(world.trap_state())
+            if on_iteration is not None:
+                on_iteration(record)
+        else:
+            record.iterations = limit
+            record.reason = "iteration limit"
+    finally:
+        if own_backend:
+            rollouts.close()
+        record.sim_time_s = world.data.time - sim_start
+        record.wall_time_s = time.perf_counter() - t_start
+    return record
+
+
+def _regrasp(
+    world: World,
+    method: PointReachingMethod,
+    blocklist: Blocklist,
+    rng: np.random.Generator,
+    cfg: PointReachingConfig,
+) -> GraspPlan:
+    """Alg. 1 lines 8-12."""
+    scene = world.scene
+    used = blocklist if method.use_signature else Blocklist()
+    current = world.signature()
+    if method.always_blocklist and method.use_signature:
+        blocklist.add(current)
+    locs = world.grasp_locs()
+    plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=cfg.plan_grasp)
+    if method.use_signature and not method.always_blocklist:
+        plan = apply_blocklist_rule(
+            plan,
+            current=current,
+            current_locs=locs,
+            keypoint_loc=scene.keypoint_loc,
+            blocklist=blocklist,
+            weights=cfg.plan_grasp.weights,
+            improvement=cfg.improvement,
+        )
+    return plan

@@ -1,0 +1,180 @@
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ropeplan.planning.plan_grasp import (
+    Blocklist,
+    CandidateResult,
+    GraspCandidate,
+    GraspCostWeights,
+    GraspPlan,
+    Strategy,
+    _best,
+    apply_blocklist_rule,
+    geodesic,
+    sample_candidates,
+    score,
+    signature_distance,
+    strategies,
+)
+from ropeplan.tasks.point_reaching import TrialRecord
+from ropeplan.topology import GLSignature
+
+S = Strategy
+
+
+@pytest.mark.parametrize(
+    ("grasping", "expected"),
+    [
+        ({"left": False, "right": False}, [{"left": S.GRASP, "right": S.STAY}, {"left": S.STAY, "right": S.GRASP}]),
+        (
+            {"left": False, "right": True},
+            [
+                {"left": S.GRASP, "right": S.RELEASE},
+                {"left": S.GRASP, "right": S.STAY},
+                {"left": S.STAY, "right": S.MOVE},
+            ],
+        ),
+    ],
+)
+def test_strategy_enumeration_follows_the_papers_rules(grasping, expected):
+    assert strategies(grasping) == expected
+
+
+def test_strategy_counts():
+    assert len(strategies({"l": False, "r": False})) == 2
+    assert len(strategies({"l": True, "r": False})) == 3
+    both = strategies({"l": True, "r": True})
+    assert len(both) == 6
+    for combo in both:
+        assert sum(s in (S.MOVE, S.GRASP) for s in combo.values()) <= 1
+        assert any(s in (S.MOVE, S.STAY) for s in combo.values())  # someone still grasps
+
+
+def test_candidate_sampling():
+    rng = np.random.default_rng(0)
+    cands = sample_candidates({"left": None, "right": 1.0}, 1.0, per_strategy=5, rng=rng)
+    assert len(cands) == 3 * 5
+    first = cands[0]
+    assert first.strategy == {"left": S.GRASP, "right": S.RELEASE}
+    assert first.locs == {"left": 1.0, "right": None}  # keypoint loc first, then the ends
+    assert [c.locs["left"] for c in cands[:2]] == [1.0, 0.0]
+    again = sample_candidates({"left": None, "right": 1.0}, 1.0, per_strategy=5, rng=np.random.default_rng(0))
+    assert again == cands
+
+
+def _result(locs, sig, feasible=True, strategy=None):
+    strategy = strategy or {g: S.GRASP if loc is not None else S.RELEASE for g, loc in locs.items()}
+    return CandidateResult(GraspCandidate(strategy, locs), feasible, "ok", None, sig, 1.0)
+
+
+LINKED = GLSignature.from_elements([(1, 0)])
+FREE = GLSignature.from_elements([(0, 0)])
+
+
+def _scored(results, blocklist, goal=None, start_locs=None):
+    w = GraspCostWeights()
+    out = []
+    for r in results:
+        terms = score(
+            r,
+            start_locs=start_locs or {"left": None, "right": 1.0},
+            start_qpos=np.zeros(3),
+            start_rope=np.zeros((4, 3)),
+            end_qpos=None,
+            end_rope=None,
+            keypoint_loc=1.0,
+            blocklist=blocklist,
+            goal_signature=goal,
+            weights=w,
+        )
+        out.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
+    return GraspPlan(_best(out), tuple(out))
+
+
+def test_grasp_cost_prefers_the_goal_signature():
+    near_wrong = _result({"left": 0.95, "right": None}, LINKED)
+    far_right = _result({"left": 0.6, "right": None}, FREE)
+    plan = _scored([near_wrong, far_right], Blocklist(), goal=FREE)
+    assert plan.best.candidate.locs["left"] == 0.6
+    plan = _scored([near_wrong, far_right], Blocklist())  # without a goal signature, nearer wins
+    assert plan.best.candidate.locs["left"] == 0.95
+
+
+def test_infeasible_and_blocklisted_candidates_are_priced_out():
+    infeasible = _result({"left": 1.0, "right": None}, None, feasible=False)
+    blocked = _result({"left": 0.9, "right": None}, LINKED)
+    ok = _result({"left": 0.5, "right": None}, FREE)
+    plan = _scored([infeasible, blocked, ok], Blocklist([LINKED]))
+    assert plan.results[0].terms == {"infeasible": 1000.0}
+    assert plan.results[1].terms["blocklisted"] == 100.0
+    assert plan.best.candidate.locs["left"] == 0.5
+
+
+def test_blocklist_rule_when_no_closer_grasp_exists():
+    # current grasp at the keypoint (geodesic 0): nothing can get closer, so the current signature is blocklisted
+    same_sig_near = _result({"left": 0.98, "right": None}, LINKED)
+    other_sig_far = _result({"left": 0.3, "right": None}, FREE)
+    blocklist = Blocklist()
+    plan = _scored([same_sig_near, other_sig_far], blocklist)
+    assert plan.best.signature == LINKED
+    plan = apply_blocklist_rule(
+        plan,
+        current=LINKED,
+        current_locs={"left": None, "right": 1.0},
+        keypoint_loc=1.0,
+        blocklist=blocklist,
+        weights=GraspCostWeights(),
+    )
+    assert LINKED in blocklist
+    assert plan.best.signature == FREE
+
+
+def test_blocklist_rule_keeps_a_closer_grasp():
+    closer = _result({"left": 0.9, "right": None}, LINKED)
+    blocklist = Blocklist()
+    plan = _scored([closer], blocklist, start_locs={"left": None, "right": 0.5})
+    plan = apply_blocklist_rule(
+        plan,
+        current=LINKED,
+        current_locs={"left": None, "right": 0.5},
+        keypoint_loc=1.0,
+        blocklist=blocklist,
+        weights=GraspCostWeights(),
+    )
+    assert len(blocklist) == 0
+    assert plan.best.candidate.locs["left"] == 0.9
+
+
+def test_geodesic_and_signature_distance():
+    assert geodesic({"left": 0.2, "right": 0.9}, 1.0) == pytest.approx(0.1)
+    assert geodesic({"left": None, "right": None}, 1.0) == 1.0
+    assert signature_distance(LINKED, FREE) == 1.0
+    assert signature_distance(LINKED, GLSignature.from_elements([(1, 0), (0, 0)])) == 1.0
+    assert signature_distance(FREE, FREE) == 0.0
+
+
+def test_trial_record_round_trips():
+    rec = TrialRecord(
+        task="untangle",
+        method="signature",
+        seed=3,
+        success=True,
+        reason="reached",
+        iterations=12,
+        sim_time_s=4.2,
+        wall_time_s=9.0,
+        grasps=[{"left": None, "right": 1.0}],
+        signatures=[[[0, 1]]],
+        blocklist=[[[1, 0]]],
+        distances=[0.5, 0.03],
+    )
+    back = TrialRecord.from_dict(json.loads(json.dumps(rec.to_dict())))
+    assert back == rec
+    for key in ("success", "reason", "sim_time_s", "wall_time_s", "grasps", "seed", "method", "task"):
+        assert key in rec.to_dict()
+    with pytest.raises(ValueError, match="unknown keys"):
+        TrialRecord.from_dict({**rec.to_dict(), "bogus": 1})
