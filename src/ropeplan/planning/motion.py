@@ -50,8 +50,9 @@ def seed_ompl(seed: int) -> bool:
 class MotionConfig:
     """Attributes: time_limit (s per plan), resolution (rad between collision checks along motions), clearance (m),
     simplify_time (s), waypoints (states of the returned path after interpolation), planner_range (rad, RRTConnect's
-    step; OMPL's default of a fifth of the space's extent, ~5 rad here, made hard queries 10x slower), and
-    check_resolution (rad, the finer re-check of the final path)."""
+    step; OMPL's default of a fifth of the space's extent, ~5 rad here, made hard queries 10x slower),
+    check_resolution (rad, the finer re-check of the final path), start_fix_tries / start_fix_seed (a start in
+    collision is replaced by the first clear one of this many 2-degree perturbations, as the authors do)."""
 
     time_limit: float = 2.0
     resolution: float = 0.02
@@ -59,6 +60,8 @@ class MotionConfig:
     simplify_time: float = 0.5
     waypoints: int = 12
     planner_range: float = 0.5
+    start_fix_tries: int = 100
+    start_fix_seed: int = 0
     check_resolution: float = 0.005
 
 
@@ -140,9 +143,20 @@ def plan_motion(
         raise ValueError(f"goal: expected a finite ({n},) joint vector, got shape {q_goal.shape}")
     t0 = time.perf_counter()
     empty = np.zeros((0, n))
-    for name, q in (("start", start), ("goal", q_goal)):
-        if not checker.valid(q):
-            return MotionPlan(False, f"{name} configuration in collision or out of range", joints, empty, 0.0)
+    prefix = [start]
+    if not checker.valid(start):
+        # the authors' fix: a slightly perturbed start (within 2 degrees) that is clear; the path begins there
+        rng = np.random.default_rng(cfg.start_fix_seed)
+        for _ in range(cfg.start_fix_tries):
+            trial = np.clip(start + rng.uniform(-1, 1, n) * np.deg2rad(2.0), checker.low, checker.high)
+            if checker.valid(trial):
+                start = trial
+                prefix = [prefix[0], trial]
+                break
+        else:
+            return MotionPlan(False, "start configuration in collision", joints, empty, 0.0)
+    if not checker.valid(q_goal):
+        return MotionPlan(False, "goal configuration in collision or out of range", joints, empty, 0.0)
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
     for i in range(n):
@@ -173,6 +187,9 @@ def plan_motion(
     path = setup.getSolutionPath()
     path.interpolate(max(cfg.waypoints, path.getStateCount()))
     waypoints = np.array([[st[i] for i in range(n)] for st in path.getStates()])
-    if not checker.path_valid(waypoints, cfg.check_resolution):
+    clear = checker.path_valid(waypoints, cfg.check_resolution)  # the planned part, from the clear start
+    if len(prefix) > 1:
+        waypoints = np.vstack([prefix[0], waypoints])
+    if not clear:
         return MotionPlan(False, "path collides at the finer check", joints, waypoints, time.perf_counter() - t0)
     return MotionPlan(True, "ok", joints, waypoints, time.perf_counter() - t0)

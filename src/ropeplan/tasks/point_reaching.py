@@ -75,6 +75,7 @@ class TrialRecord:
     signatures: list[list[list[int]]] = field(default_factory=list)
     blocklist: list[list[list[int]]] = field(default_factory=list)
     distances: list[float] = field(default_factory=list)
+    regrasps: list[dict[str, Any]] = field(default_factory=list)
     config: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -135,6 +136,14 @@ def point_reaching(
                 plan = _regrasp(world, method, blocklist, rng, cfg)
                 record.planning_times_s.append(time.perf_counter() - t0)
                 record.blocklist = [[list(e) for e in s.elements] for s in blocklist]
+                reasons: dict[str, int] = {}
+                for r in plan.results:
+                    key = r.reason.split(" (")[0].split(":")[0]
+                    reasons[key] = reasons.get(key, 0) + 1
+                record.regrasps.append(
+                    {"iteration": itr, "candidates": len(plan.results), "outcomes": reasons,
+                     "best_cost": None if plan.best is None else plan.best.cost}
+                )
                 if plan.best is None or plan.best.end is None:
                     record.reason = "no feasible grasp change"
                     break
