@@ -141,8 +141,12 @@ def point_reaching(
                     key = r.reason.split(" (")[0].split(":")[0]
                     reasons[key] = reasons.get(key, 0) + 1
                 record.regrasps.append(
-                    {"iteration": itr, "candidates": len(plan.results), "outcomes": reasons,
-                     "best_cost": None if plan.best is None else plan.best.cost}
+                    {
+                        "iteration": itr,
+                        "candidates": len(plan.results),
+                        "outcomes": reasons,
+                        "best_cost": None if plan.best is None else plan.best.cost,
+                    }
                 )
                 if plan.best is None or plan.best.end is None:
                     record.reason = "no feasible grasp change"
