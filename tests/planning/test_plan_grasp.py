@@ -178,3 +178,28 @@ def test_trial_record_round_trips():
         assert key in rec.to_dict()
     with pytest.raises(ValueError, match="unknown keys"):
         TrialRecord.from_dict({**rec.to_dict(), "bogus": 1})
+
+
+def test_parallel_candidates_are_reproducible():
+    from ropeplan.planning.candidate_pool import CandidatePool
+    from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
+    from ropeplan.sim import make_trial
+
+    trial = make_trial("untangle", 0)
+    w = trial.world
+    cfg = PlanGraspConfig(per_strategy=2)
+    runs = []
+    for _ in range(2):
+        with CandidatePool(trial.scene, w.robot_model, w.sim, workers=2, seed=0) as pool:
+            runs.append(
+                plan_grasp(
+                    w, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(0), config=cfg, pool=pool
+                )
+            )
+    a, b = runs
+    assert len(a.results) == 3 * 2
+    assert [r.reason for r in a.results] == [r.reason for r in b.results]
+    assert [r.cost for r in a.results] == [r.cost for r in b.results]
+    assert any(r.feasible for r in a.results)
+    # the world is left where it was
+    np.testing.assert_array_equal(w.snapshot().state, trial.initial.state)

@@ -24,6 +24,7 @@ from enum import Enum
 
 import numpy as np
 
+from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
 from ropeplan.sim.world import Snapshot, World
 from ropeplan.topology import GLSignature
@@ -275,24 +276,46 @@ def plan_grasp(
     rng: np.random.Generator,
     goal_signature: GLSignature | None = None,
     config: PlanGraspConfig | None = None,
+    pool: CandidatePool | None = None,
 ) -> GraspPlan:
-    """Sample, simulate and score grasp changes from the world's current state; the world is returned to it."""
+    """Sample, simulate and score grasp changes from the world's current state; the world is returned to it.
+
+    With a :class:`~ropeplan.planning.candidate_pool.CandidatePool` the candidates are simulated in parallel in its
+    worker processes; without one, one after another in ``world``. Each candidate gets its own generator seed from
+    ``rng`` either way.
+    """
     cfg = config or PlanGraspConfig()
     start = world.snapshot()
     start_locs = world.grasp_locs()
     start_qpos = world.data.qpos[world._robot_qpos].copy()
     start_rope = world.rope_points()
+    candidates = sample_candidates(start_locs, keypoint_loc, per_strategy=cfg.per_strategy, rng=rng)
+    seeds = rng.integers(0, 2**62, size=len(candidates))
+    # a MOVE to the loc a gripper already holds is priced out before anything is simulated
+    todo = [i for i, c in enumerate(candidates) if not _unchanged(c, start_locs, cfg.weights.loc_tolerance)]
+    simulated: dict[int, tuple[CandidateResult, np.ndarray | None, np.ndarray | None]] = {}
+    if pool is not None:
+        outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg.execution)
+        for i, o in zip(todo, outs, strict=True):
+            r = CandidateResult(candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time)
+            simulated[i] = (r, o.end_qpos, o.end_rope)
+    else:
+        for i in todo:
+            r = simulate_candidate(
+                world, start, candidates[i], rng=np.random.default_rng(int(seeds[i])), config=cfg.execution
+            )
+            end_qpos = world.data.qpos[world._robot_qpos].copy() if r.feasible else None
+            end_rope = world.rope_points() if r.feasible else None
+            simulated[i] = (r, end_qpos, end_rope)
+        world.restore(start)
     results = []
-    for cand in sample_candidates(start_locs, keypoint_loc, per_strategy=cfg.per_strategy, rng=rng):
-        if _unchanged(cand, start_locs, cfg.weights.loc_tolerance):
-            # priced out before simulating: a MOVE to the loc it already holds
+    for i, cand in enumerate(candidates):
+        if i not in simulated:
             results.append(
                 CandidateResult(cand, False, "unchanged", None, None, 0.0, {"unchanged": cfg.weights.unchanged})
             )
             continue
-        r = simulate_candidate(world, start, cand, rng=rng, config=cfg.execution)
-        end_qpos = world.data.qpos[world._robot_qpos].copy() if r.feasible else None
-        end_rope = world.rope_points() if r.feasible else None
+        r, end_qpos, end_rope = simulated[i]
         terms = score(
             r,
             start_locs=start_locs,
@@ -306,7 +329,6 @@ def plan_grasp(
             weights=cfg.weights,
         )
         results.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
-    world.restore(start)
     return GraspPlan(_best(results), tuple(results))
 
 

@@ -230,7 +230,7 @@ def _setup_untangle(world: World, rng: np.random.Generator) -> GLSignature:
     scene: UntangleScene = world.scene  # type: ignore[assignment]
     h = scene.half_width
     level = scene.route_level
-    z0, z1 = RACK_LEVELS[max(level, 2) - 1]
+    z0, z1 = RACK_LEVELS[(level or 2) - 1]
     zc = 0.5 * (z0 + z1) + rng.uniform(-0.05, 0.05)
     tool_target = np.array([rng.uniform(0.05, 0.2), rng.uniform(0.3, 0.4), zc + rng.uniform(-0.05, 0.05)])
     torso = {j: rng.uniform(-0.087, 0.087) for j in world.robot.torso_joints}

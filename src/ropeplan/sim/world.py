@@ -114,6 +114,7 @@ class World:
         self.scene = scene
         self.sim = sim or SimConfig()
         robot_builder = robot or ValRobot()
+        self.robot_model: RobotModel = robot_builder
         spec = mujoco.MjSpec()
         spec.compiler.degree = False
         spec.modelname = f"ropeplan_{scene.name}"

@@ -10,6 +10,7 @@ inside the goal radius and fails at the iteration limit or on instability, with 
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
@@ -19,6 +20,7 @@ import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
+from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.plan_grasp import Blocklist, GraspPlan, PlanGraspConfig, apply_blocklist_rule, plan_grasp
 from ropeplan.sim.world import World
 
@@ -48,9 +50,11 @@ METHODS = {
 @dataclass(frozen=True)
 class PointReachingConfig:
     """Attributes: max_iterations (None: the scene's limit), improvement (how much closer, in loc, a new grasp must
-    get to avoid blocklisting), mppi, trap, plan_grasp."""
+    get to avoid blocklisting), planning_workers (processes simulating grasp candidates; 1 simulates them in the
+    trial's own world), mppi, trap, plan_grasp."""
 
     max_iterations: int | None = None
+    planning_workers: int | None = None
     improvement: float = 0.025
     mppi: MPPIConfig = field(default_factory=MPPIConfig)
     trap: TrapConfig = field(default_factory=TrapConfig)
@@ -114,6 +118,8 @@ def point_reaching(
     own_backend = backend is None
     rollouts = backend or MujocoRollout()
     limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
+    workers = cfg.planning_workers or os.cpu_count() or 1
+    pool = CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed) if workers > 1 else None
     t_start, sim_start = time.perf_counter(), world.data.time
     trapped = False
 
@@ -133,7 +139,7 @@ def point_reaching(
                 break
             if trapped or all(loc is None for loc in world.grasp_locs().values()):
                 t0 = time.perf_counter()
-                plan = _regrasp(world, method, blocklist, rng, cfg)
+                plan = _regrasp(world, method, blocklist, rng, cfg, pool)
                 record.planning_times_s.append(time.perf_counter() - t0)
                 record.blocklist = [[list(e) for e in s.elements] for s in blocklist]
                 reasons: dict[str, int] = {}
@@ -176,6 +182,8 @@ def point_reaching(
     finally:
         if own_backend:
             rollouts.close()
+        if pool is not None:
+            pool.close()
         record.sim_time_s = world.data.time - sim_start
         record.wall_time_s = time.perf_counter() - t_start
     return record
@@ -187,6 +195,7 @@ def _regrasp(
     blocklist: Blocklist,
     rng: np.random.Generator,
     cfg: PointReachingConfig,
+    pool: CandidatePool | None,
 ) -> GraspPlan:
     """Alg. 1 lines 8-12."""
     scene = world.scene
@@ -195,7 +204,7 @@ def _regrasp(
     if method.always_blocklist and method.use_signature:
         blocklist.add(current)
     locs = world.grasp_locs()
-    plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=cfg.plan_grasp)
+    plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=cfg.plan_grasp, pool=pool)
     if method.use_signature and not method.always_blocklist:
         plan = apply_blocklist_rule(
             plan,

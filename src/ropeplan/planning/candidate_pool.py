@@ -1,0 +1,108 @@
+"""Simulating grasp candidates in parallel on all cores, reproducibly.
+
+Candidate simulation is mostly Python (IK iterations, OMPL's validity callbacks, the tracking loop), so threads
+would serialise on the GIL; each worker is a process holding its own copy of the world, built from the scene's
+data (scenes, robots and physics settings are plain frozen dataclasses). A candidate travels as its start snapshot's
+arrays and comes back as its end snapshot, signature and the quantities the grasp cost needs.
+
+Reproducibility: every candidate gets its own generator seed drawn from the trial's generator, and OMPL's global
+generator is seeded once per worker. Candidates are dealt to the workers round-robin and each worker is a
+single-process queue, so every worker sees the same candidates in the same order on every run with the same seed,
+whatever the timing. (The results differ from a sequential run, where all plans share one OMPL sequence.)
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ropeplan.planning.execution import ExecutionConfig
+from ropeplan.sim.world import SimConfig, Snapshot, World
+
+_WORLD: World | None = None
+
+
+@dataclass(frozen=True)
+class SimulatedCandidate:
+    """What a worker sends back for one candidate."""
+
+    feasible: bool
+    reason: str
+    end: Snapshot | None
+    signature: Any
+    sim_time: float
+    end_qpos: NDArray[np.float64] | None
+    end_rope: NDArray[np.float64] | None
+
+
+def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int) -> None:
+    global _WORLD
+    from ropeplan.planning.motion import seed_ompl
+
+    seed_ompl(ompl_seed)
+    _WORLD = World(scene, robot=robot, sim=sim)
+
+
+def _simulate(start: Snapshot, candidate: Any, seed: int, config: ExecutionConfig) -> SimulatedCandidate:
+    from ropeplan.planning.plan_grasp import simulate_candidate
+
+    world = _WORLD
+    assert world is not None, "worker not initialised"
+    r = simulate_candidate(world, start, candidate, rng=np.random.default_rng(seed), config=config)
+    if not r.feasible:
+        return SimulatedCandidate(False, r.reason, None, None, r.sim_time, None, None)
+    return SimulatedCandidate(
+        True,
+        r.reason,
+        r.end,
+        r.signature,
+        r.sim_time,
+        world.data.qpos[world._robot_qpos].copy(),
+        world.rope_points(),
+    )
+
+
+class CandidatePool:
+    """Worker processes, each with its own world of ``scene``; use as a context manager or call :meth:`close`.
+
+    Args:
+        scene, robot, sim: what the trial's world was built from (``robot`` None means the default robot).
+        workers: processes (default: one per core).
+        seed: seeds OMPL in worker k with ``seed * 1000 + k``.
+    """
+
+    def __init__(self, scene: Any, robot: Any, sim: SimConfig, *, workers: int | None = None, seed: int = 0) -> None:
+        self.workers = max(1, int(workers or os.cpu_count() or 1))
+        ctx = multiprocessing.get_context("spawn")  # no fork of a process that runs MuJoCo threads
+        self._executors = [
+            ProcessPoolExecutor(
+                1, mp_context=ctx, initializer=_init_worker, initargs=(scene, robot, sim, seed * 1000 + k)
+            )
+            for k in range(self.workers)
+        ]
+
+    def simulate(
+        self, start: Snapshot, candidates: Sequence[Any], seeds: Sequence[int], config: ExecutionConfig
+    ) -> list[SimulatedCandidate]:
+        futures: list[Future[SimulatedCandidate]] = [
+            self._executors[i % self.workers].submit(_simulate, start, c, int(s), config)
+            for i, (c, s) in enumerate(zip(candidates, seeds, strict=True))
+        ]
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        for ex in self._executors:
+            ex.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> CandidatePool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
