@@ -203,3 +203,23 @@ def test_parallel_candidates_are_reproducible():
     assert any(r.feasible for r in a.results)
     # the world is left where it was
     np.testing.assert_array_equal(w.snapshot().state, trial.initial.state)
+
+
+def test_tamp_lookahead_scores_feasible_candidates_by_final_distance():
+    from ropeplan.control import MPPIConfig
+    from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
+    from ropeplan.sim import make_trial
+
+    trial = make_trial("untangle", 0)
+    w = trial.world
+    cfg = PlanGraspConfig(per_strategy=2, tamp_horizon=2, tamp_mppi=MPPIConfig(samples=6, horizon=5, seed=0))
+    plan = plan_grasp(w, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(0), config=cfg)
+    feasible = [r for r in plan.results if r.feasible]
+    assert feasible
+    for r in feasible:
+        assert r.terms["lookahead"] > 0  # 20 x the keypoint's distance after the look-ahead
+        assert "blocklisted" not in r.terms
+    for r in plan.results:
+        if not r.feasible:
+            assert "lookahead" not in r.terms
+    np.testing.assert_array_equal(w.snapshot().state, trial.initial.state)

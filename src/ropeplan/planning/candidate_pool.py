@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ropeplan.planning.execution import ExecutionConfig
 from ropeplan.sim.world import SimConfig, Snapshot, World
 
 _WORLD: World | None = None
+_BACKEND: Any = None
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,7 @@ class SimulatedCandidate:
     sim_time: float
     end_qpos: NDArray[np.float64] | None
     end_rope: NDArray[np.float64] | None
+    lookahead: float | None = None
 
 
 def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int) -> None:
@@ -50,23 +51,25 @@ def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int) -> None
     _WORLD = World(scene, robot=robot, sim=sim)
 
 
-def _simulate(start: Snapshot, candidate: Any, seed: int, config: ExecutionConfig) -> SimulatedCandidate:
-    from ropeplan.planning.plan_grasp import simulate_candidate
+def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> SimulatedCandidate:
+    """Simulate one candidate in this worker's world (``config`` is the PlanGraspConfig)."""
+    from ropeplan.control import MujocoRollout
+    from ropeplan.planning.plan_grasp import lookahead, simulate_candidate
 
+    global _BACKEND
     world = _WORLD
     assert world is not None, "worker not initialised"
-    r = simulate_candidate(world, start, candidate, rng=np.random.default_rng(seed), config=config)
+    r = simulate_candidate(world, start, candidate, rng=np.random.default_rng(seed), config=config.execution)
     if not r.feasible:
         return SimulatedCandidate(False, r.reason, None, None, r.sim_time, None, None)
-    return SimulatedCandidate(
-        True,
-        r.reason,
-        r.end,
-        r.signature,
-        r.sim_time,
-        world.data.qpos[world._robot_qpos].copy(),
-        world.rope_points(),
-    )
+    end_qpos = world.data.qpos[world._robot_qpos].copy()
+    end_rope = world.rope_points()
+    ahead = None
+    if config.tamp_horizon:
+        if _BACKEND is None:
+            _BACKEND = MujocoRollout(nthread=1)  # the workers already use every core
+        ahead = lookahead(world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND)
+    return SimulatedCandidate(True, r.reason, r.end, r.signature, r.sim_time, end_qpos, end_rope, ahead)
 
 
 class CandidatePool:
@@ -89,8 +92,9 @@ class CandidatePool:
         ]
 
     def simulate(
-        self, start: Snapshot, candidates: Sequence[Any], seeds: Sequence[int], config: ExecutionConfig
+        self, start: Snapshot, candidates: Sequence[Any], seeds: Sequence[int], config: Any
     ) -> list[SimulatedCandidate]:
+        """Simulate ``candidates`` from ``start`` with their ``seeds`` under ``config`` (a PlanGraspConfig)."""
         futures: list[Future[SimulatedCandidate]] = [
             self._executors[i % self.workers].submit(_simulate, start, c, int(s), config)
             for i, (c, s) in enumerate(zip(candidates, seeds, strict=True))

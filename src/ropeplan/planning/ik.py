@@ -121,15 +121,18 @@ class ArmIK:
             best_err = min(best_err, err)
             if stalled > 20:
                 break
-            v = mink.solve_ik(
-                self.configuration,
-                [self.task],
-                1.0,
-                solver="daqp",
-                damping=c.damping,
-                limits=self.limits,
-                constraints=[self.freeze],
-            )
+            try:
+                v = mink.solve_ik(
+                    self.configuration,
+                    [self.task],
+                    1.0,
+                    solver="daqp",
+                    damping=c.damping,
+                    limits=self.limits,
+                    constraints=[self.freeze],
+                )
+            except mink.exceptions.NoSolutionFound:
+                break  # an infeasible QP (e.g. a start that already violates a limit): this restart failed
             self.configuration.integrate_inplace(v, 1.0)
         err = float(np.linalg.norm(self.configuration.data.site_xpos[self.site] - target))
         return self.configuration.q[self.qadr].copy(), err

@@ -24,6 +24,8 @@ from enum import Enum
 
 import numpy as np
 
+from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend
+from ropeplan.control.costs import point_reaching_cost
 from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
 from ropeplan.sim.world import Snapshot, World
@@ -235,11 +237,37 @@ def signature_distance(a: GLSignature, b: GLSignature) -> float:
 @dataclass(frozen=True)
 class PlanGraspConfig:
     """Attributes: per_strategy (locs sampled per strategy; about 50 candidates in all, as the paper's n_x),
-    weights, execution."""
+    weights, execution; tamp_horizon (0, or the TAMP baseline's H: that many MPPI steps are run after each
+    feasible candidate, and 20 x the final keypoint distance joins its cost), tamp_weight, tamp_mppi (the
+    look-ahead's MPPI settings, seed 0 as in the authors' code)."""
 
     per_strategy: int = 17
     weights: GraspCostWeights = field(default_factory=GraspCostWeights)
     execution: ExecutionConfig = field(default_factory=ExecutionConfig)
+    tamp_horizon: int = 0
+    tamp_weight: float = 20.0
+    tamp_mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(seed=0))
+
+
+def lookahead(world: World, *, horizon: int, mppi: MPPIConfig, backend: RolloutBackend) -> float:
+    """Run ``horizon`` MPPI steps towards the goal with the current grasps (executed in ``world``) and return the
+    keypoint's final distance to the goal: the TAMP baseline's evaluation of a candidate (facts 8.5)."""
+    scene = world.scene
+    goal = np.asarray(scene.goal_point, dtype=float)
+    cost = point_reaching_cost(
+        goal_point=goal,
+        keypoint_loc=scene.keypoint_loc,
+        grippers=world.robot.grippers,
+        grasp_goal=GraspGoal(dict(world.grasp_locs())),
+    )
+    controller = MPPI.for_world(world, mppi)
+    for _ in range(horizon):
+        command = controller.command(world, cost, backend)
+        if not world.control_step(command.ctrl, command.duration):
+            return float("inf")
+        world.update_grasps()
+        controller.roll()
+    return float(np.linalg.norm(world.keypoint() - goal))
 
 
 @dataclass(frozen=True)
@@ -294,19 +322,29 @@ def plan_grasp(
     # a MOVE to the loc a gripper already holds is priced out before anything is simulated
     todo = [i for i, c in enumerate(candidates) if not _unchanged(c, start_locs, cfg.weights.loc_tolerance)]
     simulated: dict[int, tuple[CandidateResult, np.ndarray | None, np.ndarray | None]] = {}
+    ahead: dict[int, float] = {}
     if pool is not None:
-        outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg.execution)
+        outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg)
         for i, o in zip(todo, outs, strict=True):
             r = CandidateResult(candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time)
             simulated[i] = (r, o.end_qpos, o.end_rope)
+            if o.lookahead is not None:
+                ahead[i] = o.lookahead
     else:
-        for i in todo:
-            r = simulate_candidate(
-                world, start, candidates[i], rng=np.random.default_rng(int(seeds[i])), config=cfg.execution
-            )
-            end_qpos = world.data.qpos[world._robot_qpos].copy() if r.feasible else None
-            end_rope = world.rope_points() if r.feasible else None
-            simulated[i] = (r, end_qpos, end_rope)
+        backend = MujocoRollout() if cfg.tamp_horizon else None
+        try:
+            for i in todo:
+                r = simulate_candidate(
+                    world, start, candidates[i], rng=np.random.default_rng(int(seeds[i])), config=cfg.execution
+                )
+                end_qpos = world.data.qpos[world._robot_qpos].copy() if r.feasible else None
+                end_rope = world.rope_points() if r.feasible else None
+                simulated[i] = (r, end_qpos, end_rope)
+                if r.feasible and backend is not None:
+                    ahead[i] = lookahead(world, horizon=cfg.tamp_horizon, mppi=cfg.tamp_mppi, backend=backend)
+        finally:
+            if backend is not None:
+                backend.close()
         world.restore(start)
     results = []
     for i, cand in enumerate(candidates):
@@ -328,6 +366,8 @@ def plan_grasp(
             goal_signature=goal_signature,
             weights=cfg.weights,
         )
+        if i in ahead and "infeasible" not in terms:
+            terms["lookahead"] = cfg.tamp_weight * ahead[i]
         results.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
     return GraspPlan(_best(results), tuple(results))
 

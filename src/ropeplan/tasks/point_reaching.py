@@ -33,17 +33,22 @@ class PointReachingMethod:
         name: ``"signature"`` (the paper's), ``"always-blocklist"`` or ``"no-signature"``.
         use_signature: whether blocklisted signatures are penalised in the grasp cost.
         always_blocklist: blocklist the current signature at every regrasp, not only when no closer grasp exists.
+        tamp_horizon: 0, or the TAMP baseline's look-ahead (TAMP5, TAMP50): each candidate is also run H MPPI steps
+            and scored by its final keypoint distance; no signature terms.
     """
 
     name: str = "signature"
     use_signature: bool = True
     always_blocklist: bool = False
+    tamp_horizon: int = 0
 
 
 METHODS = {
     "signature": PointReachingMethod(),
     "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True),
     "no-signature": PointReachingMethod("no-signature", use_signature=False),
+    "tamp5": PointReachingMethod("tamp5", use_signature=False, tamp_horizon=5),
+    "tamp50": PointReachingMethod("tamp50", use_signature=False, tamp_horizon=50),
 }
 
 
@@ -204,7 +209,12 @@ def _regrasp(
     if method.always_blocklist and method.use_signature:
         blocklist.add(current)
     locs = world.grasp_locs()
-    plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=cfg.plan_grasp, pool=pool)
+    plan_cfg = cfg.plan_grasp
+    if method.tamp_horizon:
+        from dataclasses import replace
+
+        plan_cfg = replace(plan_cfg, tamp_horizon=method.tamp_horizon)
+    plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=plan_cfg, pool=pool)
     if method.use_signature and not method.always_blocklist:
         plan = apply_blocklist_rule(
             plan,
