@@ -8,6 +8,7 @@ paper. Distinct solutions come from restarts at perturbed seeds drawn from the c
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import mink
@@ -95,8 +96,13 @@ class ArmIK:
         self.configuration = mink.Configuration(m)
         self.freeze = mink.DofFreezingTask(m, dof_indices=[i for i in range(m.nv) if i not in arm_dofs])
         self.task = mink.FrameTask(g.tool_site, "site", position_cost=1.0, orientation_cost=0.0)
+        # joint limits on the planning joints only: a frozen joint a hair outside its range (MuJoCo's limits are
+        # soft) would otherwise make every QP infeasible
+        limited = copy.copy(m)
+        limited.jnt_limited[:] = 0
+        limited.jnt_limited[jids] = m.jnt_limited[jids]
         self.limits = [
-            mink.ConfigurationLimit(m),
+            mink.ConfigurationLimit(limited),
             mink.CollisionAvoidanceLimit(
                 m,
                 geom_pairs=[(arm_geoms(m, self.joints[0]), env_geoms(m))],

@@ -159,15 +159,14 @@ def point_reaching(
                         "best_cost": None if plan.best is None else plan.best.cost,
                     }
                 )
-                if plan.best is None or plan.best.end is None:
-                    record.reason = "no feasible grasp change"
-                    break
-                world.restore(plan.best.end)
-                held = GraspGoal(dict(world.grasp_locs()))
-                cost = cost_for(held)
-                record.grasps.append(dict(held.locs))
-                record.signatures.append([list(e) for e in world.signature().elements])
-                mppi.reset()
+                if plan.best is not None and plan.best.end is not None:
+                    world.restore(plan.best.end)
+                    held = GraspGoal(dict(world.grasp_locs()))
+                    cost = cost_for(held)
+                    record.grasps.append(dict(held.locs))
+                    record.signatures.append([list(e) for e in world.signature().elements])
+                    mppi.reset()
+                # with no feasible change, as in the authors' code, MPPI goes on and the detector may fire again
                 trap.reset()
                 trapped = False
             t0 = time.perf_counter()
