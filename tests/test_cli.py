@@ -61,8 +61,8 @@ def test_help_exits_zero(capsys):
 def test_run_rejects_what_is_not_there_yet(capsys):
     assert main(["run", "threading"]) == 2
     assert "not implemented yet" in capsys.readouterr().err
-    assert main(["run", "untangle", "--method", "tamp5"]) == 2
-    assert "available: ['always-blocklist', 'no-signature', 'signature']" in capsys.readouterr().err
+    assert main(["run", "untangle", "--method", "wang"]) == 2
+    assert "available: ['always-blocklist', 'no-signature', 'signature', 'tamp5', 'tamp50']" in capsys.readouterr().err
 
 
 def test_reach_rejects_a_bad_grasp_argument(capsys):
