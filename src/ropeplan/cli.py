@@ -337,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--method",
         default="signature",
-        help="signature (the paper's), always-blocklist, no-signature (tamp and wang come next)",
+        help="signature (the paper's), always-blocklist, no-signature, tamp5, tamp50 (wang comes next)",
     )
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
