@@ -8,6 +8,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ropeplan import __version__
 
@@ -58,27 +59,65 @@ def _signature(args: argparse.Namespace) -> int:
     return 0
 
 
-def _show(args: argparse.Namespace) -> int:
+class _Fail(Exception):
+    """Ends a command with an exit status and a message on stderr."""
+
+    def __init__(self, code: int, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def _trial(scene: str, seed: int, robot: Any = None) -> Any:
+    """Generate a trial, turning a missing simulator or a failed generation into an exit status."""
     try:
         from ropeplan.sim import TrialGenerationError, make_trial
-        from ropeplan.sim.render import RenderingUnavailable, WorldRenderer, save_png
     except ImportError as exc:
-        print(f"error: the simulator is not installed ({exc}): pip install 'ropeplan[sim]'", file=sys.stderr)
-        return 2
+        raise _Fail(2, f"the simulator is not installed ({exc}): pip install 'ropeplan[sim]'") from exc
+    try:
+        return make_trial(scene, seed, robot=robot)
+    except TrialGenerationError as exc:
+        raise _Fail(1, str(exc)) from exc
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from exc
 
+
+class _Video:
+    """A video of a world (or nothing, when ``path`` is None): ``frame()`` after each step, ``close()`` at the end."""
+
+    def __init__(self, world: Any, path: str | None, *, fps: float = 5.0) -> None:
+        self.path = path
+        self._renderer = self._recorder = None
+        if path is None:
+            return
+        from ropeplan.sim.render import RenderingUnavailable, VideoRecorder, WorldRenderer
+
+        try:
+            self._renderer = WorldRenderer(world, width=640, height=480)
+        except RenderingUnavailable as exc:
+            raise _Fail(1, str(exc)) from exc
+        self._recorder = VideoRecorder(path, fps=fps)
+        self.frame()
+
+    def frame(self) -> None:
+        if self._renderer is not None and self._recorder is not None:
+            self._recorder.add(self._renderer.render())
+
+    def close(self) -> None:
+        if self._renderer is not None and self._recorder is not None:
+            self._recorder.close()
+            self._renderer.close()
+            print(f"wrote {self.path}")
+
+
+def _show(args: argparse.Namespace) -> int:
     robot = None
     if args.robot == "openarm":
         from ropeplan.sim.openarm import OpenArmRobot
 
         robot = OpenArmRobot()
-    try:
-        trial = make_trial(args.scene, args.seed, robot=robot)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except TrialGenerationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    trial = _trial(args.scene, args.seed, robot)
+    from ropeplan.sim.render import RenderingUnavailable, WorldRenderer, save_png
+
     world = trial.world
     print(f"{trial.scene.name} trial, seed {trial.seed} ({trial.attempts} attempt(s))")
     print(f"  signature: {trial.signature}  ({trial.signature.describe()})")
@@ -91,38 +130,23 @@ def _show(args: argparse.Namespace) -> int:
         with WorldRenderer(world, width=args.width, height=args.height) as renderer:
             image = renderer.render()
     except RenderingUnavailable as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+        raise _Fail(1, str(exc)) from exc
     save_png(image, args.out)
     print(f"  wrote {args.out}")
     return 0
 
 
 def _reach(args: argparse.Namespace) -> int:
-    try:
-        from ropeplan.control import MPPIConfig
-        from ropeplan.sim import TrialGenerationError, make_trial
-        from ropeplan.tasks.reach import ReachConfig, StepReport, reach
-    except ImportError as exc:
-        print(f"error: the simulator is not installed ({exc}): pip install 'ropeplan[sim]'", file=sys.stderr)
-        return 2
-    try:
-        trial = make_trial(args.scene, args.seed)
-    except TrialGenerationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    trial = _trial(args.scene, args.seed)
+    from ropeplan.control import MPPIConfig
+    from ropeplan.tasks.reach import ReachConfig, StepReport, reach
+
     world = trial.world
-    print(
-        f"{trial.scene.name} trial {trial.seed}: {trial.signature}; grasps "
-        f"{ {g: loc for g, loc in world.grasp_locs().items() if loc is not None} or 'none' }"
-    )
+    held = {g: loc for g, loc in world.grasp_locs().items() if loc is not None}
+    print(f"{trial.scene.name} trial {trial.seed}: {trial.signature}; grasps {held or 'none'}")
     for gripper, _ in args.grasp:
         if gripper not in world.robot.gripper_names:
-            print(
-                f"error: --grasp: unknown gripper {gripper!r}; the robot has {world.robot.gripper_names}",
-                file=sys.stderr,
-            )
-            return 2
+            raise _Fail(2, f"--grasp: unknown gripper {gripper!r}; the robot has {world.robot.gripper_names}")
     if args.grasp:
         import numpy as np
 
@@ -132,25 +156,13 @@ def _reach(args: argparse.Namespace) -> int:
         rng = np.random.default_rng(args.seed)
         for gripper, loc in args.grasp:
             outcome = execute_grasp(world, gripper, loc, rng=rng)
-            print(
-                f"grasp {gripper} at {loc}: {'done' if outcome.success else 'failed'} ({outcome.reason}; "
-                f"{outcome.sim_time:.1f} s simulated)"
-            )
+            state = "done" if outcome.success else "failed"
+            print(f"grasp {gripper} at {loc}: {state} ({outcome.reason}; {outcome.sim_time:.1f} s simulated)")
             if not outcome.success:
                 return 1
         print(f"  signature now {world.signature()}")
     config = ReachConfig(max_steps=args.steps, mppi=MPPIConfig(samples=args.samples, seed=args.seed))
-    recorder = renderer = None
-    if args.video:
-        from ropeplan.sim.render import RenderingUnavailable, VideoRecorder, WorldRenderer
-
-        try:
-            renderer = WorldRenderer(world, width=640, height=480)
-        except RenderingUnavailable as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 1
-        recorder = VideoRecorder(args.video, fps=5)
-        recorder.add(renderer.render())
+    video = _Video(world, args.video)
     limit = args.steps or trial.scene.max_iterations
     tty = sys.stdout.isatty()
 
@@ -161,63 +173,39 @@ def _reach(args: argparse.Namespace) -> int:
             f"MPC {s.mpc_time * 1e3:4.0f} ms"
         )
         print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
-        if recorder is not None and renderer is not None:
-            recorder.add(renderer.render())
+        video.frame()
 
     try:
         result = reach(world, config=config, on_step=progress)
     finally:
-        if recorder is not None and renderer is not None:
-            recorder.close()
-            renderer.close()
-    if tty:
-        print()
+        if tty:
+            print()
+        video.close()
     print(
         f"{'reached' if result.success else 'not reached'} ({result.reason}) after {result.steps} steps: keypoint "
         f"{result.distance:.3f} m from the goal (radius {trial.scene.goal_radius} m); {result.sim_time:.1f} s "
         f"simulated in {result.wall_time:.1f} s (real-time factor {result.real_time_factor:.2f})"
     )
-    if args.video:
-        print(f"wrote {args.video}")
     return 0 if result.success else 1
 
 
 def _run(args: argparse.Namespace) -> int:
-    try:
-        from ropeplan.sim import TrialGenerationError, make_trial
-        from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, TrialRecord, point_reaching
-    except ImportError as exc:
-        print(f"error: the simulator is not installed ({exc}): pip install 'ropeplan[sim]'", file=sys.stderr)
-        return 2
     if args.task == "threading":
-        print("error: the threading task (Alg. 2) is not implemented yet; use pulling or untangle", file=sys.stderr)
-        return 2
+        raise _Fail(2, "the threading task (Alg. 2) is not implemented yet; use pulling or untangle")
+    from ropeplan.tasks.point_reaching import METHODS
+
     if args.method not in METHODS:
-        print(f"error: --method {args.method!r} is not implemented yet; available: {sorted(METHODS)}", file=sys.stderr)
-        return 2
+        raise _Fail(2, f"--method {args.method!r} is not implemented yet; available: {sorted(METHODS)}")
     import dataclasses
 
-    from ropeplan import __version__
     from ropeplan.planning import seed_ompl
+    from ropeplan.tasks.point_reaching import PointReachingConfig, TrialRecord, point_reaching
 
     seed_ompl(args.seed)
-    try:
-        trial = make_trial(args.task, args.seed)
-    except TrialGenerationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    trial = _trial(args.task, args.seed)
     world = trial.world
     config = PointReachingConfig(max_iterations=args.iterations)
-    renderer = recorder = None
-    if args.video:
-        from ropeplan.sim.render import RenderingUnavailable, VideoRecorder, WorldRenderer
-
-        try:
-            renderer = WorldRenderer(world, width=640, height=480)
-        except RenderingUnavailable as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 1
-        recorder = VideoRecorder(args.video, fps=5)
+    video = _Video(world, args.video)
     print(f"{args.task} trial {args.seed}, method {args.method}: start signature {trial.signature}")
     shown = {"grasps": 1}
 
@@ -234,17 +222,14 @@ def _run(args: argparse.Namespace) -> int:
                 f"signature {rec.signatures[-1]}, grasps {len(rec.grasps) - 1}",
                 flush=True,
             )
-        if recorder is not None and renderer is not None:
-            recorder.add(renderer.render())
+        video.frame()
 
     try:
         record = point_reaching(
             world, method=METHODS[args.method], seed=args.seed, config=config, on_iteration=progress
         )
     finally:
-        if recorder is not None and renderer is not None:
-            recorder.close()
-            renderer.close()
+        video.close()
     record.config = {
         "version": __version__,
         "scene": dataclasses.asdict(trial.scene),
@@ -259,8 +244,6 @@ def _run(args: argparse.Namespace) -> int:
     if args.out:
         Path(args.out).write_text(json.dumps(record.to_dict(), indent=2, default=str))
         print(f"wrote {args.out}")
-    if args.video:
-        print(f"wrote {args.video}")
     return 0 if record.success else 1
 
 
@@ -381,7 +364,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except _Fail as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.code
 
 
 if __name__ == "__main__":
