@@ -247,6 +247,39 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if record.success else 1
 
 
+def _bench(args: argparse.Namespace) -> int:
+    from ropeplan.bench import TrialSpec, run_trials, summarize, table
+
+    try:
+        lo, _, hi = args.seeds.partition("-")
+        seeds = range(int(lo), int(hi or lo) + 1)
+    except ValueError:
+        raise _Fail(2, f"--seeds: expected N or N-M, got {args.seeds!r}") from None
+    specs = [TrialSpec(args.task, m, s) for m in args.methods for s in seeds]
+
+    def report(spec, record, reused):
+        tag = "kept" if reused else "ran "
+        print(
+            f"{tag} {spec.task} {spec.method:<16} seed {spec.seed:3d}: "
+            f"{'success' if record['success'] else 'failure'} ({record['reason']}), "
+            f"{record['wall_time_s']:.0f} s wall",
+            flush=True,
+        )
+
+    run_trials(specs, args.out, iterations=args.iterations, timeout=args.timeout, on_result=report)
+    print(table(summarize(args.out)))
+    return 0
+
+
+def _table(args: argparse.Namespace) -> int:
+    from ropeplan.bench import summarize, table
+
+    if not Path(args.results).is_dir():
+        raise _Fail(2, f"{args.results}: not a directory of results")
+    print(table(summarize(args.results)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ropeplan",
@@ -327,6 +360,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", metavar="TRIAL.json", help="write the trial record here")
     run.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
     run.set_defaults(func=_run)
+
+    bench = sub.add_parser(
+        "bench",
+        help="run trials of a task with several methods (resumable) and print the table",
+        description="Run TASK for each method and seed in its own process, writing <out>/<task>/<method>/"
+        "seed_<S>.json as each trial ends; existing records are kept, so an interrupted run resumes.",
+    )
+    bench.add_argument("task", choices=["pulling", "untangle"])
+    bench.add_argument("--methods", nargs="+", default=["signature"])
+    bench.add_argument("--seeds", default="0-4", help="N or N-M (default 0-4)")
+    bench.add_argument("--out", default="results", help="result directory (default results/)")
+    bench.add_argument("--iterations", type=_positive, default=None)
+    bench.add_argument("--timeout", type=float, default=3600.0, help="seconds per trial before it is killed")
+    bench.set_defaults(func=_bench)
+
+    tab = sub.add_parser("table", help="print the table of a result directory")
+    tab.add_argument("results")
+    tab.set_defaults(func=_table)
     return parser
 
 
