@@ -10,7 +10,6 @@ inside the goal radius and fails at the iteration limit or on instability, with 
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
@@ -56,10 +55,12 @@ METHODS = {
 class PointReachingConfig:
     """Attributes: max_iterations (None: the scene's limit), improvement (how much closer, in loc, a new grasp must
     get to avoid blocklisting), planning_workers (processes simulating grasp candidates; 1 simulates them in the
-    trial's own world), mppi, trap, plan_grasp."""
+    trial's own world; the count is part of the trial's random stream, since OMPL is seeded per worker, so it is a
+    fixed 2 rather than the core count: the same seed gives the same trial on any machine), mppi, trap,
+    plan_grasp."""
 
     max_iterations: int | None = None
-    planning_workers: int | None = None
+    planning_workers: int = 2
     improvement: float = 0.025
     mppi: MPPIConfig = field(default_factory=MPPIConfig)
     trap: TrapConfig = field(default_factory=TrapConfig)
@@ -123,7 +124,7 @@ def point_reaching(
     own_backend = backend is None
     rollouts = backend or MujocoRollout()
     limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
-    workers = cfg.planning_workers or os.cpu_count() or 1
+    workers = cfg.planning_workers
     pool = CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed) if workers > 1 else None
     t_start, sim_start = time.perf_counter(), world.data.time
     trapped = False
