@@ -34,7 +34,7 @@ from ropeplan.sim import make_trial
 
 
 def random_commands(world, rng: np.random.Generator, n: int) -> np.ndarray:
-    lo, hi = world.model.actuator_ctrlrange[world._act_ids].T
+    lo, hi = world.model.actuator_ctrlrange[world.actuator_ids].T
     return rng.uniform(0.2 * lo, 0.2 * hi, size=(n, len(lo)))
 
 
@@ -63,7 +63,7 @@ def rollouts(world, rng, *, samples: int, horizon: int, repeat: int, nthread: in
     control[..., m.nu :] = d.eq_active  # keep the current grasps in every sample
     for k in range(samples):
         per_ctrl = np.zeros((horizon, m.nu))
-        per_ctrl[:, world._act_ids] = random_commands(world, rng, horizon)
+        per_ctrl[:, world.actuator_ids] = random_commands(world, rng, horizon)
         control[k, :, : m.nu] = np.repeat(per_ctrl, spc, axis=0)
     datas = [mujoco.MjData(m) for _ in range(nthread)]
     state = np.empty((samples, nstep, mujoco.mj_stateSize(m, full)))

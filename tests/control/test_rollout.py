@@ -28,7 +28,7 @@ def test_rollouts_match_stepping_by_hand(backend, untangle_trial):
         w.restore(untangle_trial.initial)
         steps = round(durations[k] / w.sim.timestep)
         for t in range(4):
-            w.data.ctrl[w._act_ids] = controls[k, t]
+            w.data.ctrl[w.actuator_ids] = controls[k, t]
             w.step(steps)
             by_hand = w.data.sensordata[layout["rope"]].reshape(-1, 3)
             np.testing.assert_allclose(res.rope[k, t + 1], by_hand, atol=1e-12)

@@ -108,7 +108,7 @@ class MPPI:
 
     @classmethod
     def for_world(cls, world: World, config: MPPIConfig | None = None) -> MPPI:
-        return cls(world.model.actuator_ctrlrange[world._act_ids], config)
+        return cls(world.model.actuator_ctrlrange[world.actuator_ids], config)
 
     def reset(self) -> None:
         """Forget the plan: zero mean, initial variance and duration."""

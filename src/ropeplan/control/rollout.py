@@ -136,7 +136,7 @@ class MujocoRollout:
             nstep = int(steps) * horizon
             control = np.zeros((len(group), nstep, width))
             control[..., m.nu :] = d.eq_active
-            control[..., world._act_ids] = np.repeat(controls[group], steps, axis=1)
+            control[..., world.actuator_ids] = np.repeat(controls[group], steps, axis=1)
             state = np.empty((len(group), nstep, x0.size))
             sensordata = np.empty((len(group), nstep, m.nsensordata))
             self._pool.rollout(
@@ -168,8 +168,8 @@ class MujocoRollout:
             rope=sens[..., layout["rope"]].reshape(k_samples, horizon + 1, n_rope, 3),
             tools=sens[..., layout["tools"]].reshape(k_samples, horizon + 1, n_g, 3),
             contacts=sens[..., layout["contacts"]].sum(axis=-1),
-            fingers=qpos[..., world._finger_qpos],
-            torso=qpos[..., world._torso_qpos],
+            fingers=qpos[..., world.finger_qpos_index],
+            torso=qpos[..., world.torso_qpos_index],
             grasping=np.array([locs[g] is not None for g in names]),
             grasp_locs=np.array([np.nan if locs[g] is None else locs[g] for g in names]),
             unstable=unstable,

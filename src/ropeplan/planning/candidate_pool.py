@@ -62,7 +62,7 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
     r = simulate_candidate(world, start, candidate, rng=np.random.default_rng(seed), config=config.execution)
     if not r.feasible:
         return SimulatedCandidate(False, r.reason, None, None, r.sim_time, None, None)
-    end_qpos = world.data.qpos[world._robot_qpos].copy()
+    end_qpos = world.data.qpos[world.robot_qpos_index].copy()
     end_rope = world.rope_points()
     ahead = None
     if config.tamp_horizon:

@@ -95,7 +95,7 @@ def follow(
     """Track a joint path with a proportional velocity controller, as the paper does."""
     cfg = cfg or ExecutionConfig()
     acts = actuators_of(world, joints)
-    low, high = world.model.actuator_ctrlrange[world._act_ids][acts].T
+    low, high = world.model.actuator_ctrlrange[world.actuator_ids][acts].T
     ctrl = np.zeros(len(world.robot.actuators))
     for k, target in enumerate(path):
         last = k == len(path) - 1

@@ -315,7 +315,7 @@ def plan_grasp(
     cfg = config or PlanGraspConfig()
     start = world.snapshot()
     start_locs = world.grasp_locs()
-    start_qpos = world.data.qpos[world._robot_qpos].copy()
+    start_qpos = world.data.qpos[world.robot_qpos_index].copy()
     start_rope = world.rope_points()
     candidates = sample_candidates(start_locs, keypoint_loc, per_strategy=cfg.per_strategy, rng=rng)
     seeds = rng.integers(0, 2**62, size=len(candidates))
@@ -337,7 +337,7 @@ def plan_grasp(
                 r = simulate_candidate(
                     world, start, candidates[i], rng=np.random.default_rng(int(seeds[i])), config=cfg.execution
                 )
-                end_qpos = world.data.qpos[world._robot_qpos].copy() if r.feasible else None
+                end_qpos = world.data.qpos[world.robot_qpos_index].copy() if r.feasible else None
                 end_rope = world.rope_points() if r.feasible else None
                 simulated[i] = (r, end_qpos, end_rope)
                 if r.feasible and backend is not None:

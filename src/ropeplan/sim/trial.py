@@ -135,7 +135,7 @@ def check_state(world: World, expected: GLSignature) -> list[str]:
         if err is not None and err > GRASP_TOL:
             problems.append(f"{g} grasp off by {err * 100:.1f} cm")
         grasped.append(round(loc * world.scene.rope.n_segments))
-    rope_body = {int(b): i for i, b in enumerate(world._rope_ids)}
+    rope_body = {int(b): i for i, b in enumerate(world.rope_body_ids)}
     for i in range(d.ncon):
         c = d.contact[i]
         kinds = [int(m.geom_contype[c.geom[k]]) for k in range(2)]
@@ -313,7 +313,7 @@ def _setup_pulling(world: World, rng: np.random.Generator) -> GLSignature:
     for _ in range(6):
         loc = float(rng.uniform(0.5, 1.0))
         i = min(int(loc * scene.rope.n_segments), scene.rope.n_segments - 1)
-        body = world._rope_ids[i]
+        body = world.rope_body_ids[i]
         target = d.xpos[body][:2] + rng.normal(0.0, 0.3, size=2)
         target = np.clip(target, 0.5, 1.5)
         for _ in range(round(1.5 / world.sim.timestep)):

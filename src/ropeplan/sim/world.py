@@ -255,6 +255,33 @@ class World:
         """Contacts between the robot and the obstacles or the floor, now."""
         return int(self.data.sensordata[self.sensor_layout()["contacts"]].sum())
 
+    # ---- indices into the model's arrays (read-only views for the control and planning layers) --------------
+
+    @property
+    def actuator_ids(self) -> NDArray[np.intp]:
+        """Model actuator ids in the robot description's control order."""
+        return self._act_ids
+
+    @property
+    def robot_qpos_index(self) -> NDArray[np.intp]:
+        """qpos addresses of every robot hinge (arms, torso, fingers)."""
+        return self._robot_qpos
+
+    @property
+    def finger_qpos_index(self) -> NDArray[np.intp]:
+        """qpos address of each gripper's finger joint, in gripper order."""
+        return self._finger_qpos
+
+    @property
+    def torso_qpos_index(self) -> NDArray[np.intp]:
+        """qpos addresses of the torso joints (may be empty)."""
+        return self._torso_qpos
+
+    @property
+    def rope_body_ids(self) -> NDArray[np.intp]:
+        """Model body ids of the rope's segments, root first."""
+        return self._rope_ids
+
     # ---- stepping -------------------------------------------------------------------------------------------
 
     def step(self, n: int = 1) -> bool:
