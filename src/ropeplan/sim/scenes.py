@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 
 from ropeplan.sim.robot import CONTACT
 from ropeplan.sim.rope import PULLING_HOSE, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
-from ropeplan.topology import GLSignature, Skeleton, frame, rectangle
+from ropeplan.topology import GLSignature, Skeleton, frame
+from ropeplan.topology.examples import RACK_LEVELS_Z, RACK_Y, untangle_skeleton
 
 FLOOR_Z = -0.445
 OBSTACLE_RGBA = (0.55, 0.57, 0.62, 0.55)  # see-through, so the rope inside the rack shows
@@ -131,8 +132,8 @@ class PullingScene(Scene):
         )
 
 
-RACK_Y = (0.51, 1.01)
-RACK_LEVELS = ((-0.415, 0.085), (0.085, 0.585))
+# the rack's geometry and skeleton are those of the topology examples (one definition for both)
+RACK_LEVELS = RACK_LEVELS_Z
 
 
 @dataclass(frozen=True)
@@ -183,15 +184,7 @@ class UntangleScene(Scene):
         _box(rack, "attach", self.rope_root, (0.02, 0.02, 0.02), rgba=(0.8, 0.1, 0.1, 1), collide=False)
 
     def skeleton(self) -> Skeleton:
-        h = self.half_width
-        y0, y1 = RACK_Y
-        loops = {}
-        for level, (z0, z1) in enumerate(RACK_LEVELS, start=1):
-            for side, x in (("left", -h), ("right", h)):
-                loops[f"rack{level}_{side}"] = rectangle([(x, y0, z0), (x, y1, z0), (x, y1, z1)])
-            for face, y in (("front", y0), ("back", y1)):
-                loops[f"rack{level}_{face}"] = rectangle([(-h, y, z0), (h, y, z0), (h, y, z1)])
-        return Skeleton(loops)
+        return untangle_skeleton(self.half_width)
 
     def randomized(self, rng: np.random.Generator) -> UntangleScene:
         h = float(rng.uniform(0.20, 0.40))
