@@ -58,11 +58,13 @@ def test_help_exits_zero(capsys):
     assert "signature" in capsys.readouterr().out
 
 
-def test_run_rejects_what_is_not_there_yet(capsys):
-    assert main(["run", "threading"]) == 2
-    assert "not implemented yet" in capsys.readouterr().err
+def test_run_rejects_a_method_of_another_task(capsys):
     assert main(["run", "untangle", "--method", "wang"]) == 2
     assert "available: ['always-blocklist', 'no-signature', 'signature', 'tamp5', 'tamp50']" in capsys.readouterr().err
+    assert main(["run", "threading", "--method", "no-signature"]) == 2
+    assert "available: ['signature', 'tamp5', 'tamp50', 'wang']" in capsys.readouterr().err
+    assert main(["bench", "threading", "--methods", "signature", "always-blocklist", "--out", "unused"]) == 2
+    assert "'always-blocklist' is not a method of threading" in capsys.readouterr().err
 
 
 def test_reach_rejects_a_bad_grasp_argument(capsys):

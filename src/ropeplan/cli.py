@@ -190,24 +190,24 @@ def _reach(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    if args.task == "threading":
-        raise _Fail(2, "the threading task (Alg. 2) is not implemented yet; use pulling or untangle")
-    from ropeplan.tasks.point_reaching import METHODS
-
-    if args.method not in METHODS:
-        raise _Fail(2, f"--method {args.method!r} is not implemented yet; available: {sorted(METHODS)}")
     import dataclasses
 
     from ropeplan.planning import seed_ompl
-    from ropeplan.tasks.point_reaching import PointReachingConfig, TrialRecord, point_reaching
+    from ropeplan.tasks.point_reaching import TrialRecord
+    from ropeplan.tasks.registry import check_method, run_task
 
+    try:
+        check_method(args.task, args.method)
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
     seed_ompl(args.seed)
     trial = _trial(args.task, args.seed)
     world = trial.world
-    config = PointReachingConfig(max_iterations=args.iterations)
     video = _Video(world, args.video)
     print(f"{args.task} trial {args.seed}, method {args.method}: start signature {trial.signature}")
-    shown = {"grasps": 1}
+    shown = {"grasps": 1, "milestones": 0}
+    target = "the current fixture or the goal" if args.task == "threading" else "the goal"
+    print(f"  (keypoint: the tip's distance to {target})")
 
     def progress(rec: TrialRecord) -> None:
         if len(rec.grasps) > shown["grasps"]:
@@ -216,6 +216,9 @@ def _run(args: argparse.Namespace) -> int:
                 f"  regrasp {len(rec.grasps) - 1}: {rec.grasps[-1]} -> signature {rec.signatures[-1]}, "
                 f"blocklist {rec.blocklist}"
             )
+        for m in rec.milestones[shown["milestones"] :]:
+            print(f"  iteration {m['iteration']:4d}: {m['fixture']} threaded ({m['how']}), signature {m['signature']}")
+        shown["milestones"] = len(rec.milestones)
         if rec.iterations % 10 == 0:
             print(
                 f"  iteration {rec.iterations:4d}: keypoint {rec.distances[-1]:.3f} m, "
@@ -225,17 +228,12 @@ def _run(args: argparse.Namespace) -> int:
         video.frame()
 
     try:
-        record = point_reaching(
-            world, method=METHODS[args.method], seed=args.seed, config=config, on_iteration=progress
+        record = run_task(
+            world, args.task, args.method, seed=args.seed, max_iterations=args.iterations, on_iteration=progress
         )
     finally:
         video.close()
-    record.config = {
-        "version": __version__,
-        "scene": dataclasses.asdict(trial.scene),
-        "method": dataclasses.asdict(METHODS[args.method]),
-        "point_reaching": dataclasses.asdict(config),
-    }
+    record.config = {"version": __version__, "scene": dataclasses.asdict(trial.scene), **record.config}
     print(
         f"{'success' if record.success else 'failure'} ({record.reason}) after {record.iterations} iterations and "
         f"{len(record.grasps) - 1} grasp changes: {record.sim_time_s:.1f} s simulated, {record.wall_time_s:.1f} s "
@@ -255,6 +253,13 @@ def _bench(args: argparse.Namespace) -> int:
         seeds = range(int(lo), int(hi or lo) + 1)
     except ValueError:
         raise _Fail(2, f"--seeds: expected N or N-M, got {args.seeds!r}") from None
+    from ropeplan.tasks.registry import check_method
+
+    for m in args.methods:
+        try:
+            check_method(args.task, m)
+        except ValueError as exc:
+            raise _Fail(2, str(exc)) from None
     specs = [TrialSpec(args.task, m, s) for m in args.methods for s in seeds]
 
     def report(spec, record, reused):
@@ -345,7 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser(
         "run",
-        help="run a task with a method (the paper's Algorithm 1)",
+        help="run a task with a method (the paper's Algorithm 1 or, for threading, 2)",
         description="Run a generated trial of a task with a planning method and write its record. Exit status 0 on "
         "success, 1 on task failure, 2 for bad arguments.",
     )
@@ -353,7 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--method",
         default="signature",
-        help="signature (the paper's), always-blocklist, no-signature, tamp5, tamp50 (wang comes next)",
+        help="signature (the paper's, default); pulling/untangle: always-blocklist, no-signature, tamp5, tamp50; "
+        "threading: wang, tamp5, tamp50",
     )
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
@@ -367,7 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run TASK for each method and seed in its own process, writing <out>/<task>/<method>/"
         "seed_<S>.json as each trial ends; existing records are kept, so an interrupted run resumes.",
     )
-    bench.add_argument("task", choices=["pulling", "untangle"])
+    bench.add_argument("task", choices=["pulling", "untangle", "threading"])
     bench.add_argument("--methods", nargs="+", default=["signature"])
     bench.add_argument("--seeds", default="0-4", help="N or N-M (default 0-4)")
     bench.add_argument("--out", default="results", help="result directory (default results/)")

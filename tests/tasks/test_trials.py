@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ropeplan.planning import seed_ompl
-from ropeplan.sim import PULLING_HOSE_LEAN, PullingScene, make_trial
+from ropeplan.sim import make_trial
 from ropeplan.tasks.point_reaching import METHODS, point_reaching
 
 
@@ -22,7 +22,7 @@ def test_untangle_trial_3_succeeds_with_the_signature_method():
 def test_pulling_trial_0_succeeds_with_the_signature_method():
     # the head starts out of reach: grasp as far down as possible, pull, regrasp nearer the head (the paper's story)
     seed_ompl(0)
-    trial = make_trial(PullingScene(rope=PULLING_HOSE_LEAN), 0)
+    trial = make_trial("pulling", 0)
     record = point_reaching(trial.world, method=METHODS["signature"], seed=0)
     assert record.success, record.reason
     assert len(record.grasps) >= 3

@@ -226,8 +226,13 @@ def threading_cost(
     grasp_goal: GraspGoal | None = None,
     weights: PointReachingWeights | None = None,
     field_weight: float = 0.25,
+    torso_weight: float = 0.75,
+    torso_joint: int = 1,
+    torso_target: float = 0.2,
 ) -> Cost:
-    """The threading cost (facts 6.4): point reaching towards the fixture's centre plus the magnetic-field term."""
+    """The threading cost (facts 6.4): point reaching towards the fixture's centre plus the magnetic-field term and
+    a torso posture term, ``torso_weight * sum_t |q_torso[torso_joint] - torso_target|`` (Val's pitch joint57 at
+    0.2 rad; no term for a robot with fewer torso joints)."""
     if fixture not in skeleton:
         raise ValueError(f"fixture: unknown obstacle loop {fixture!r}; known are {list(skeleton)}")
     loop = skeleton[fixture]
@@ -238,7 +243,15 @@ def threading_cost(
         grasp_goal=grasp_goal,
         weights=weights,
     )
-    return Cost((*base.terms, CostTerm("field", field_weight, lambda r: field_angle(r.rope, loop, keypoint_loc))))
+    terms = [*base.terms, CostTerm("field", field_weight, lambda r: field_angle(r.rope, loop, keypoint_loc))]
+
+    def torso(r: RolloutResult) -> NDArray[np.float64]:
+        if r.torso.shape[-1] <= torso_joint:
+            return np.zeros(r.torso.shape[0])
+        return np.abs(r.torso[:, 1:, torso_joint] - torso_target).sum(axis=1)
+
+    terms.append(CostTerm("torso", torso_weight, torso))
+    return Cost(tuple(terms))
 
 
 def disc_penetrated(tip: ArrayLike, skeleton_loop: ArrayLike) -> bool:

@@ -68,7 +68,9 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
     if config.tamp_horizon:
         if _BACKEND is None:
             _BACKEND = MujocoRollout(nthread=1)  # the workers already use every core
-        ahead = lookahead(world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND)
+        ahead = lookahead(
+            world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND, fixture=config.tamp_fixture
+        )
     return SimulatedCandidate(True, r.reason, r.end, r.signature, r.sim_time, end_qpos, end_rope, ahead)
 
 

@@ -20,8 +20,10 @@ class ExecutionConfig:
     """How grasp changes are executed.
 
     Attributes:
-        finger_speed: |velocity| (rad/s) commanded to open or close the fingers.
-        finger_time: s spent opening or closing.
+        finger_speed: largest |velocity| (rad/s) commanded to open or close the fingers.
+        finger_time: at most this many s spent opening or closing.
+        finger_margin: rad past the open angle that opening aims for.
+        finger_tolerance: rad, when the fingers count as there.
         kp: gain of the joint-space tracking controller, ctrl = kp (q_target - q), clipped to the limits (6.0).
         waypoint_tolerance: rad, when an intermediate waypoint counts as reached (3 degrees).
         final_tolerance: rad, for the last waypoint (1 degree).
@@ -33,7 +35,9 @@ class ExecutionConfig:
     """
 
     finger_speed: float = 0.4
-    finger_time: float = 0.5
+    finger_time: float = 2.0
+    finger_margin: float = 0.05
+    finger_tolerance: float = 0.01
     kp: float = 6.0
     waypoint_tolerance: float = float(np.deg2rad(3.0))
     final_tolerance: float = float(np.deg2rad(1.0))
@@ -59,11 +63,24 @@ class GraspOutcome:
 
 
 def _finger_command(world: World, gripper: str, opening: bool, cfg: ExecutionConfig) -> bool:
+    """Drive the gripper's fingers open (``finger_margin`` past the open angle) or closed, at ``finger_speed``, for
+    at most ``finger_time`` (the authors command a fixed 0.5 s, which leaves a gripper that MPPI had opened wide
+    still open after "closing": the grasp is then dropped at the next grasp update)."""
     g = world.robot.gripper(gripper)
-    direction = np.sign(g.finger_open - g.finger_closed) * (1.0 if opening else -1.0)
+    direction = np.sign(g.finger_open - g.finger_closed)
+    target = g.finger_open + direction * cfg.finger_margin if opening else g.finger_closed
+    index = world.robot.grippers.index(g)
     ctrl = np.zeros(len(world.robot.actuators))
-    ctrl[world.robot.actuators.index(g.gripper_actuator)] = direction * cfg.finger_speed
-    return world.control_step(ctrl, cfg.finger_time)
+    act = world.robot.actuators.index(g.gripper_actuator)
+    dt = cfg.control_duration
+    for _ in range(max(1, round(cfg.finger_time / dt))):
+        error = target - float(world.finger_angles()[index])
+        if abs(error) < cfg.finger_tolerance:
+            break
+        ctrl[act] = np.clip(error / dt, -cfg.finger_speed, cfg.finger_speed)
+        if not world.control_step(ctrl, dt):
+            return False
+    return True
 
 
 def release(world: World, gripper: str, cfg: ExecutionConfig | None = None) -> tuple[bool, str]:

@@ -25,7 +25,7 @@ from enum import Enum
 import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend
-from ropeplan.control.costs import point_reaching_cost
+from ropeplan.control.costs import point_reaching_cost, threading_cost
 from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
 from ropeplan.sim.world import Snapshot, World
@@ -67,10 +67,15 @@ def strategies(grasping: Mapping[str, bool]) -> list[dict[str, Strategy]]:
 
 @dataclass(frozen=True)
 class GraspCandidate:
-    """A strategy per gripper and the locs the grippers hold afterwards (None: free)."""
+    """A strategy per gripper and the locs the grippers hold afterwards (None: free).
+
+    ``handover`` candidates (threading) grasp with the new gripper first and release the old one afterwards, so the
+    rope is held throughout; the others release first (point reaching).
+    """
 
     strategy: Mapping[str, Strategy]
     locs: Mapping[str, float | None]
+    handover: bool = False
 
     @property
     def moving(self) -> tuple[str, ...]:
@@ -99,6 +104,44 @@ def sample_candidates(
         for loc in locs:
             out.append(GraspCandidate(strat, {**fixed, movers[0]: float(loc)}))
     return out
+
+
+def threading_candidates(
+    current: Mapping[str, float | None], keypoint_loc: float, *, n: int, std: float, rng: np.random.Generator
+) -> list[GraspCandidate]:
+    """The threading planner's alternating single-gripper grasps (facts 8.6): the free gripper grasps and the
+    grasping one lets go (a hand-over); with no gripper grasping, every gripper grasps the same loc. ``n`` locs: the
+    tip (1.0) first, then N(keypoint_loc, std) reflected into [0, 1].
+
+    Raises:
+        ValueError: if every gripper holds the rope (there is no free gripper to hand over to).
+    """
+    if n < 1:
+        raise ValueError(f"n: expected at least one candidate, got {n}")
+    free = [g for g, loc in current.items() if loc is None]
+    holding = [g for g, loc in current.items() if loc is not None]
+    if not free:
+        raise ValueError(f"current: every gripper holds the rope ({dict(current)}); a hand-over needs a free one")
+    locs = [1.0] + [_reflect(float(x)) for x in rng.normal(keypoint_loc, std, size=n - 1)]
+    out = []
+    for loc in locs:
+        if holding:
+            strategy = {g: (Strategy.RELEASE if g in holding else Strategy.STAY) for g in current}
+            strategy[free[0]] = Strategy.GRASP
+            after = {g: None for g in current} | {free[0]: loc}
+            out.append(GraspCandidate(strategy, after, handover=True))
+        else:
+            out.append(GraspCandidate(dict.fromkeys(current, Strategy.GRASP), dict.fromkeys(current, loc)))
+    return out
+
+
+def _reflect(x: float) -> float:
+    """Reflect into [0, 1] (x > 1 -> 2 - x, x < 0 -> -x), clipping what is still outside."""
+    if x > 1.0:
+        x = 2.0 - x
+    if x < 0.0:
+        x = -x
+    return min(max(x, 0.0), 1.0)
 
 
 class Blocklist:
@@ -167,17 +210,27 @@ def simulate_candidate(
     """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state)."""
     world.restore(start)
     t0 = world.data.time
-    for g in candidate.releasing:
-        if candidate.strategy[g] is Strategy.RELEASE:
+
+    def failed(reason: str) -> CandidateResult:
+        return CandidateResult(candidate, False, reason, None, None, world.data.time - t0)
+
+    letting_go = [g for g in candidate.releasing if candidate.strategy[g] is Strategy.RELEASE]
+    if not candidate.handover:
+        for g in letting_go:
             ok, reason = release(world, g, config)
             if not ok:
-                return CandidateResult(candidate, False, reason, None, None, world.data.time - t0)
+                return failed(reason)
     for g in candidate.moving:
         loc = candidate.locs[g]
         assert loc is not None
         outcome = execute_grasp(world, g, loc, rng=rng, config=config)
         if not outcome.success:
-            return CandidateResult(candidate, False, outcome.reason, None, None, world.data.time - t0)
+            return failed(outcome.reason)
+    if candidate.handover:
+        for g in letting_go:
+            ok, reason = release(world, g, config)
+            if not ok:
+                return failed(reason)
     return CandidateResult(candidate, True, "ok", world.snapshot(), world.signature(), world.data.time - t0)
 
 
@@ -239,7 +292,8 @@ class PlanGraspConfig:
     """Attributes: per_strategy (locs sampled per strategy; about 50 candidates in all, as the paper's n_x),
     weights, execution; tamp_horizon (0, or the TAMP baseline's H: that many MPPI steps are run after each
     feasible candidate, and 20 x the final keypoint distance joins its cost), tamp_weight, tamp_mppi (the
-    look-ahead's MPPI settings, seed 0 as in the authors' code)."""
+    look-ahead's MPPI settings, seed 0 as in the authors' code), tamp_fixture (None: the look-ahead heads for the
+    scene's goal; an obstacle loop's name: for its centre, with the threading cost)."""
 
     per_strategy: int = 17
     weights: GraspCostWeights = field(default_factory=GraspCostWeights)
@@ -247,19 +301,31 @@ class PlanGraspConfig:
     tamp_horizon: int = 0
     tamp_weight: float = 20.0
     tamp_mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(seed=0))
+    tamp_fixture: str | None = None
 
 
-def lookahead(world: World, *, horizon: int, mppi: MPPIConfig, backend: RolloutBackend) -> float:
-    """Run ``horizon`` MPPI steps towards the goal with the current grasps (executed in ``world``) and return the
-    keypoint's final distance to the goal: the TAMP baseline's evaluation of a candidate (facts 8.5)."""
+def lookahead(
+    world: World, *, horizon: int, mppi: MPPIConfig, backend: RolloutBackend, fixture: str | None = None
+) -> float:
+    """Run ``horizon`` MPPI steps with the current grasps (executed in ``world``) and return the keypoint's final
+    distance to the target: the TAMP baseline's evaluation of a candidate (facts 8.5). The target is the scene's goal,
+    or with ``fixture`` the centre of that obstacle loop, approached with the threading cost (facts 8.6)."""
     scene = world.scene
-    goal = np.asarray(scene.goal_point, dtype=float)
-    cost = point_reaching_cost(
-        goal_point=goal,
-        keypoint_loc=scene.keypoint_loc,
-        grippers=world.robot.grippers,
-        grasp_goal=GraspGoal(dict(world.grasp_locs())),
-    )
+    held = GraspGoal(dict(world.grasp_locs()))
+    if fixture is None:
+        goal = np.asarray(scene.goal_point, dtype=float)
+        cost = point_reaching_cost(
+            goal_point=goal, keypoint_loc=scene.keypoint_loc, grippers=world.robot.grippers, grasp_goal=held
+        )
+    else:
+        goal = world.skeleton[fixture].mean(axis=0)
+        cost = threading_cost(
+            skeleton=world.skeleton,
+            fixture=fixture,
+            keypoint_loc=scene.keypoint_loc,
+            grippers=world.robot.grippers,
+            grasp_goal=held,
+        )
     controller = MPPI.for_world(world, mppi)
     for _ in range(horizon):
         command = controller.command(world, cost, backend)
@@ -305,19 +371,27 @@ def plan_grasp(
     goal_signature: GLSignature | None = None,
     config: PlanGraspConfig | None = None,
     pool: CandidatePool | None = None,
+    candidates: Sequence[GraspCandidate] | None = None,
 ) -> GraspPlan:
     """Sample, simulate and score grasp changes from the world's current state; the world is returned to it.
 
     With a :class:`~ropeplan.planning.candidate_pool.CandidatePool` the candidates are simulated in parallel in its
     worker processes; without one, one after another in ``world``. Each candidate gets its own generator seed from
-    ``rng`` either way.
+    ``rng`` either way. ``candidates`` replaces the sampled point-reaching candidates (e.g. with
+    :func:`threading_candidates`).
     """
     cfg = config or PlanGraspConfig()
     start = world.snapshot()
     start_locs = world.grasp_locs()
     start_qpos = world.data.qpos[world.robot_qpos_index].copy()
     start_rope = world.rope_points()
-    candidates = sample_candidates(start_locs, keypoint_loc, per_strategy=cfg.per_strategy, rng=rng)
+    if candidates is None:
+        candidates = sample_candidates(start_locs, keypoint_loc, per_strategy=cfg.per_strategy, rng=rng)
+    else:
+        candidates = list(candidates)
+        for c in candidates:
+            if set(c.locs) != set(start_locs):
+                raise ValueError(f"candidates: {dict(c.locs)} does not name the grippers {sorted(start_locs)}")
     seeds = rng.integers(0, 2**62, size=len(candidates))
     # a MOVE to the loc a gripper already holds is priced out before anything is simulated
     todo = [i for i, c in enumerate(candidates) if not _unchanged(c, start_locs, cfg.weights.loc_tolerance)]
@@ -341,7 +415,9 @@ def plan_grasp(
                 end_rope = world.rope_points() if r.feasible else None
                 simulated[i] = (r, end_qpos, end_rope)
                 if r.feasible and backend is not None:
-                    ahead[i] = lookahead(world, horizon=cfg.tamp_horizon, mppi=cfg.tamp_mppi, backend=backend)
+                    ahead[i] = lookahead(
+                        world, horizon=cfg.tamp_horizon, mppi=cfg.tamp_mppi, backend=backend, fixture=cfg.tamp_fixture
+                    )
         finally:
             if backend is not None:
                 backend.close()

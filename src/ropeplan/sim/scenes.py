@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ropeplan.sim.robot import CONTACT
-from ropeplan.sim.rope import PULLING_HOSE, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
+from ropeplan.sim.rope import PULLING_HOSE_LEAN, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
 from ropeplan.topology import GLSignature, Skeleton, frame
 from ropeplan.topology.examples import RACK_LEVELS_Z, RACK_Y, untangle_skeleton
 
@@ -100,11 +100,15 @@ class Scene:
 class PullingScene(Scene):
     """A 3 m hose attached to a wall; pull its head to the goal on the floor near the robot (facts 5.3).
 
-    No skeletons, and the robot starts without a grasp.
+    No skeletons, and the robot starts without a grasp. The hose is :data:`~ropeplan.sim.rope.PULLING_HOSE_LEAN`
+    (17 segments of 17.6 cm): the paper's 34-segment hose (:data:`~ropeplan.sim.rope.PULLING_HOSE`, pass
+    ``rope=PULLING_HOSE``) has twice the floor contacts and makes the MPPI loop run at a real-time factor of 0.12 on
+    2 cores, against ~0.5 with the lean one; Pulling has no skeleton, so no signature depends on the chain's
+    resolution.
     """
 
     name: str = "pulling"
-    rope: RopeConfig = PULLING_HOSE
+    rope: RopeConfig = PULLING_HOSE_LEAN
     rope_root: tuple[float, float, float] = (-0.92, 0.5, -0.25)
     goal_point: tuple[float, float, float] = (0.0, 0.5, -0.415)
     goal_radius: float = 0.07

@@ -86,6 +86,7 @@ class TrialRecord:
     blocklist: list[list[list[int]]] = field(default_factory=list)
     distances: list[float] = field(default_factory=list)
     regrasps: list[dict[str, Any]] = field(default_factory=list)
+    milestones: list[dict[str, Any]] = field(default_factory=list)
     config: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -148,18 +149,7 @@ def point_reaching(
                 plan = _regrasp(world, method, blocklist, rng, cfg, pool)
                 record.planning_times_s.append(time.perf_counter() - t0)
                 record.blocklist = [[list(e) for e in s.elements] for s in blocklist]
-                reasons: dict[str, int] = {}
-                for r in plan.results:
-                    key = r.reason.split(" (")[0].split(":")[0]
-                    reasons[key] = reasons.get(key, 0) + 1
-                record.regrasps.append(
-                    {
-                        "iteration": itr,
-                        "candidates": len(plan.results),
-                        "outcomes": reasons,
-                        "best_cost": None if plan.best is None else plan.best.cost,
-                    }
-                )
+                record.regrasps.append(regrasp_summary(itr, plan))
                 if plan.best is not None and plan.best.end is not None:
                     world.restore(plan.best.end)
                     held = GraspGoal(dict(world.grasp_locs()))
@@ -192,6 +182,23 @@ def point_reaching(
         record.sim_time_s = world.data.time - sim_start
         record.wall_time_s = time.perf_counter() - t_start
     return record
+
+
+def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
+    """What a PlanGrasp call did, for the trial record: candidates, their outcomes by kind, the best cost."""
+    reasons: dict[str, int] = {}
+    for r in plan.results:
+        key = r.reason.split(" (")[0].split(":")[0]
+        reasons[key] = reasons.get(key, 0) + 1
+    return {
+        "iteration": iteration,
+        "candidates": len(plan.results),
+        "outcomes": reasons,
+        "best_cost": None if plan.best is None else plan.best.cost,
+        "best_signature": None
+        if plan.best is None or plan.best.signature is None
+        else [list(e) for e in plan.best.signature.elements],
+    }
 
 
 def _regrasp(

@@ -1,0 +1,339 @@
+"""Threading with the G_L-signature (the paper's Algorithm 2) and its baselines, as method objects.
+
+The cable must pass through the scene's fixtures in order, then its tip must reach the goal. Each subgoal j has a
+goal signature (through fixture 1; 1 and 2; 1, 2 and 3: :meth:`~ropeplan.sim.scenes.ThreadingScene.subgoals`).
+While a fixture is the target, MPPI runs the threading cost (point reaching towards the fixture's centre plus the
+magnetic-field term); each iteration checks whether the tip has penetrated the fixture's disc and whether the
+controller is trapped:
+
+- **penetrated** (``signature``): plan alternating single-gripper grasps (the free gripper grasps near the tip, the
+  other lets go: a hand-over) with the keypoint at the tip; the best candidate is executed only if its signature
+  is the subgoal's. If no candidate is feasible, the MPPI keypoint "scootches" 5 mm back along the cable (never
+  behind the held loc).
+- **trapped** (``signature``): plan hand-overs around ``l - 0.05`` (l: the held loc) scored towards the subgoal's
+  signature, and execute the best; if none is feasible, scootch.
+- a subgoal is done when the live state's signature is its goal signature (``signature``).
+
+After the last fixture, MPPI brings the tip to the goal; success needs the tip inside the goal radius **and** the
+final signature {(1, 1, 1)}. Failure at the iteration limit (325) or on instability, with the reason recorded.
+
+Baselines (facts 8.6): ``wang`` (Wang et al.: on penetration, hand over to the tip directly, no sampling or costs,
+and count the fixture as threaded when that works; when trapped, regrasp behind the held loc only if a tool is
+within 8 cm of the fixture's centre) and ``tamp5``/``tamp50`` (the same hand-over candidates, each followed by H
+MPPI steps towards the next target and scored by the keypoint's final distance; no signature terms).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
+from ropeplan.control.costs import Cost, disc_penetrated, point_reaching_cost, threading_cost
+from ropeplan.planning.candidate_pool import CandidatePool
+from ropeplan.planning.plan_grasp import (
+    Blocklist,
+    GraspCostWeights,
+    GraspPlan,
+    PlanGraspConfig,
+    plan_grasp,
+    threading_candidates,
+)
+from ropeplan.sim.world import World
+from ropeplan.tasks.point_reaching import TrialRecord, regrasp_summary
+from ropeplan.topology import GLSignature
+
+
+@dataclass(frozen=True)
+class ThreadingMethod:
+    """A method of the paper's Threading table.
+
+    Attributes:
+        name: ``"signature"`` (the paper's), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
+        planner: ``"signature"``, ``"wang"`` or ``"tamp"``.
+        tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
+    """
+
+    name: str = "signature"
+    planner: str = "signature"
+    tamp_horizon: int = 0
+
+    def __post_init__(self) -> None:
+        if self.planner not in ("signature", "wang", "tamp"):
+            raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
+        if (self.planner == "tamp") != (self.tamp_horizon > 0):
+            raise ValueError(f"tamp_horizon: {self.tamp_horizon} does not fit planner {self.planner!r}")
+
+
+THREADING_METHODS = {
+    "signature": ThreadingMethod(),
+    "wang": ThreadingMethod("wang", "wang"),
+    "tamp5": ThreadingMethod("tamp5", "tamp", 5),
+    "tamp50": ThreadingMethod("tamp50", "tamp", 50),
+}
+
+
+@dataclass(frozen=True)
+class ThreadingConfig:
+    """Attributes: max_iterations (None: the scene's 325), candidates (hand-over locs per plan: the tip, then
+    N(keypoint, loc_std)), loc_std, scootch (how far the MPPI keypoint moves back along the cable when no plan is
+    found), back_off (the trapped planner's keypoint, this far behind the held loc: the paper's l - 0.05),
+    wang_tool_distance (Wang et al.'s "close to the fixture" test, m), planning_workers (see
+    :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`), mppi (the paper's threading noise, deg2rad(1)),
+    trap, plan_grasp (the goal-signature penalty counted twice, as in the authors' threading planner: 200 per
+    unit)."""
+
+    max_iterations: int | None = None
+    candidates: int = 10
+    loc_std: float = 0.04
+    scootch: float = 0.005
+    back_off: float = 0.05
+    wang_tool_distance: float = 0.08
+    planning_workers: int = 2
+    mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(noise_variance=float(np.deg2rad(1.0))))
+    trap: TrapConfig = field(default_factory=TrapConfig)
+    plan_grasp: PlanGraspConfig = field(
+        default_factory=lambda: PlanGraspConfig(weights=GraspCostWeights(goal_signature=200.0))
+    )
+
+
+class _Threading:
+    """One trial's state: the stage (subgoal index), the MPPI keypoint loc, the grasps MPPI holds."""
+
+    def __init__(
+        self,
+        world: World,
+        method: ThreadingMethod,
+        seed: int,
+        cfg: ThreadingConfig,
+        pool: CandidatePool | None,
+        record: TrialRecord,
+    ) -> None:
+        scene = world.scene
+        self.world, self.method, self.cfg, self.pool, self.record = world, method, cfg, pool, record
+        self.rng = np.random.default_rng(seed)
+        self.subgoals: tuple[GLSignature, ...] = scene.subgoals()  # type: ignore[attr-defined]
+        self.order: tuple[str, ...] = scene.threading_order  # type: ignore[attr-defined]
+        self.goal = np.asarray(scene.goal_point, dtype=float)
+        self.stage = 0
+        self.key_loc = float(scene.keypoint_loc)
+        self.held = GraspGoal(dict(world.grasp_locs()))
+
+    # -- what MPPI aims at -------------------------------------------------------------------------------------------
+    @property
+    def threading(self) -> bool:
+        return self.stage < len(self.subgoals)
+
+    @property
+    def fixture(self) -> str:
+        return self.order[self.stage]
+
+    def target(self) -> np.ndarray:
+        return self.world.skeleton[self.fixture].mean(axis=0) if self.threading else self.goal
+
+    def cost(self) -> Cost:
+        w = self.world
+        if self.threading:
+            return threading_cost(
+                skeleton=w.skeleton,
+                fixture=self.fixture,
+                keypoint_loc=self.key_loc,
+                grippers=w.robot.grippers,
+                grasp_goal=self.held,
+            )
+        return point_reaching_cost(
+            goal_point=self.goal, keypoint_loc=w.scene.keypoint_loc, grippers=w.robot.grippers, grasp_goal=self.held
+        )
+
+    # -- planning ----------------------------------------------------------------------------------------------------
+    def held_loc(self) -> float:
+        locs = [loc for loc in self.world.grasp_locs().values() if loc is not None]
+        return max(locs) if locs else 1.0
+
+    def do_scootch(self) -> None:
+        """No plan: move the MPPI keypoint back along the cable (never behind the held loc)."""
+        self.key_loc = max(self.key_loc - self.cfg.scootch, self.held_loc())
+
+    def plan(self, key_loc: float, *, n: int | None = None, lookahead_to: str | None = None) -> GraspPlan:
+        """Hand-over candidates around ``key_loc``, simulated and scored towards the current subgoal."""
+        w, m = self.world, self.method
+        candidates = threading_candidates(
+            w.grasp_locs(), key_loc, n=n or self.cfg.candidates, std=self.cfg.loc_std, rng=self.rng
+        )
+        cfg = self.cfg.plan_grasp
+        goal_signature = self.subgoals[self.stage] if m.planner == "signature" and self.threading else None
+        if m.planner == "tamp":
+            cfg = replace(cfg, tamp_horizon=m.tamp_horizon, tamp_fixture=lookahead_to)
+        t0 = time.perf_counter()
+        plan = plan_grasp(
+            w,
+            keypoint_loc=key_loc,
+            blocklist=Blocklist(),
+            rng=self.rng,
+            goal_signature=goal_signature,
+            config=cfg,
+            pool=self.pool,
+            candidates=candidates,
+        )
+        self.record.planning_times_s.append(time.perf_counter() - t0)
+        self.record.regrasps.append(regrasp_summary(self.record.iterations, plan))
+        return plan
+
+    def execute(self, plan: GraspPlan) -> bool:
+        """Make the best candidate's end state the world's; False when there is none."""
+        best = plan.best
+        if best is None or best.end is None:
+            return False
+        self.world.restore(best.end)
+        self.held = GraspGoal(dict(self.world.grasp_locs()))
+        self.record.grasps.append(dict(self.held.locs))
+        self.record.signatures.append([list(e) for e in self.world.signature().elements])
+        return True
+
+    def next_target(self) -> str | None:
+        """The look-ahead's target after the current fixture: the next fixture, or None for the final goal."""
+        return self.order[self.stage + 1] if self.stage + 1 < len(self.order) else None
+
+    def on_disc(self) -> bool:
+        """The tip is through the current fixture's disc. Returns whether a grasp change was executed."""
+        m = self.method
+        if m.planner == "wang":
+            plan = self.plan(1.0, n=1)
+            if self.execute(plan):
+                self.advance("hand-over to the tip")
+                return True
+            self.do_scootch()
+            return self.execute(self.plan(max(self.held_loc() - self.cfg.back_off, 0.0), n=1))
+        if m.planner == "tamp":
+            plan = self.plan(1.0, lookahead_to=self.next_target())
+            if self.execute(plan):
+                self.advance("hand-over after penetration")
+                return True
+            self.do_scootch()
+            return False
+        plan = self.plan(1.0)
+        if plan.best is None:
+            self.do_scootch()
+            return False
+        if plan.best.signature != self.subgoals[self.stage]:
+            return False  # a grasp that does not thread the fixture: rejected, MPPI goes on
+        return self.execute(plan)
+
+    def on_stuck(self) -> bool:
+        """The controller is trapped. Returns whether a grasp change was executed."""
+        m = self.method
+        key = max(self.held_loc() - self.cfg.back_off, 0.0)
+        if m.planner == "wang":
+            tools = np.array([self.world.tool_position(g.name) for g in self.world.robot.grippers])
+            if np.linalg.norm(tools - self.target(), axis=1).min() > self.cfg.wang_tool_distance:
+                self.do_scootch()
+                return False
+            done = self.execute(self.plan(key, n=1))
+        elif m.planner == "tamp":
+            done = self.execute(self.plan(self.key_loc, lookahead_to=self.fixture))
+        else:
+            done = self.execute(self.plan(key))
+        if not done:
+            self.do_scootch()
+        return done
+
+    def advance(self, how: str) -> None:
+        self.record.milestones.append(
+            {
+                "iteration": self.record.iterations,
+                "subgoal": self.stage,
+                "fixture": self.fixture,
+                "how": how,
+                "signature": [list(e) for e in self.world.signature().elements],
+            }
+        )
+        self.stage += 1
+        self.key_loc = float(self.world.scene.keypoint_loc)
+
+
+def threading(
+    world: World,
+    *,
+    method: ThreadingMethod,
+    seed: int,
+    config: ThreadingConfig | None = None,
+    backend: RolloutBackend | None = None,
+    on_iteration: Callable[[TrialRecord], None] | None = None,
+) -> TrialRecord:
+    """Algorithm 2 (or a baseline) on ``world`` (a Threading trial, advanced in place)."""
+    cfg = config or ThreadingConfig()
+    scene = world.scene
+    if not hasattr(scene, "subgoals"):
+        raise ValueError(f"world: the threading task needs a threading scene, got {scene.name!r}")
+    record = TrialRecord(task=scene.name, method=method.name, seed=seed)
+    record.grasps.append(dict(world.grasp_locs()))
+    record.signatures.append([list(e) for e in world.signature().elements])
+    pool = (
+        CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed)
+        if cfg.planning_workers > 1
+        else None
+    )
+    state = _Threading(world, method, seed, cfg, pool, record)
+    mppi = MPPI.for_world(world, replace(cfg.mppi, seed=seed))
+    trap = TrapDetector(cfg.trap)
+    own_backend = backend is None
+    rollouts = backend or MujocoRollout()
+    limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
+    final = state.subgoals[-1]
+    t_start, sim_start = time.perf_counter(), world.data.time
+    trapped = False
+    try:
+        for itr in range(limit):
+            record.iterations = itr
+            tip = world.keypoint()
+            record.distances.append(float(np.linalg.norm(tip - state.target())))
+            if not state.threading:
+                if record.distances[-1] < scene.goal_radius:
+                    signature = world.signature()
+                    record.success = signature == final
+                    record.reason = "reached" if record.success else f"reached the goal with signature {signature}"
+                    break
+            else:
+                changed = False
+                if disc_penetrated(tip, world.skeleton[state.fixture]):
+                    changed = state.on_disc()
+                if trapped and not changed and state.threading:
+                    changed = state.on_stuck()
+                reached = state.threading and world.signature() == state.subgoals[state.stage]
+                if method.planner == "signature" and reached:
+                    state.advance("signature reached")
+                    changed = True
+                if changed:
+                    mppi.reset()
+                if changed or trapped:
+                    trap.reset()
+                    trapped = False
+            t0 = time.perf_counter()
+            command = mppi.command(world, state.cost(), rollouts)
+            record.mpc_times_s.append(time.perf_counter() - t0)
+            if not world.control_step(command.ctrl, command.duration):
+                record.reason = f"unstable: {world.instability}"
+                break
+            # no grasp dynamics in the threading loop (as in the authors' code): grasps change only by hand-overs,
+            # so a finger that MPPI's noise drifts open never drops the cable
+            mppi.roll()
+            trapped = trap.update(world.trap_state())
+            if on_iteration is not None:
+                on_iteration(record)
+        else:
+            record.iterations = limit
+            record.reason = f"iteration limit ({state.stage} of {len(state.subgoals)} fixtures threaded)"
+    finally:
+        if own_backend:
+            rollouts.close()
+        if pool is not None:
+            pool.close()
+        record.sim_time_s = world.data.time - sim_start
+        record.wall_time_s = time.perf_counter() - t_start
+    return record
+
+
+__all__ = ["THREADING_METHODS", "ThreadingConfig", "ThreadingMethod", "threading"]

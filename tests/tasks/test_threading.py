@@ -1,0 +1,120 @@
+"""Algorithm 2's pieces: hand-over candidates, methods, the threading cost's extra terms, input checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ropeplan.control.costs import threading_cost
+from ropeplan.control.rollout import RolloutResult
+from ropeplan.planning.plan_grasp import Strategy, threading_candidates
+from ropeplan.sim import ThreadingScene, UntangleScene, make_world
+from ropeplan.sim.robot import GripperDescription
+from ropeplan.tasks.registry import check_method, methods_for
+from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, threading
+from ropeplan.topology import GLSignature
+
+
+def test_hand_over_candidates_alternate_grippers_and_start_at_the_tip():
+    cands = threading_candidates({"left": None, "right": 0.95}, 0.9, n=10, std=0.04, rng=np.random.default_rng(0))
+    assert len(cands) == 10
+    assert cands[0].locs == {"left": 1.0, "right": None}
+    for c in cands:
+        assert c.handover
+        assert c.strategy == {"left": Strategy.GRASP, "right": Strategy.RELEASE}
+        assert c.moving == ("left",) and c.releasing == ("right",)
+        assert 0.0 <= c.locs["left"] <= 1.0 and c.locs["right"] is None
+    locs = np.array([c.locs["left"] for c in cands[1:]])
+    assert abs(np.median(locs) - 0.9) < 0.05 and locs.std() > 0.0  # N(0.9, 0.04)
+    again = threading_candidates({"left": None, "right": 0.95}, 0.9, n=10, std=0.04, rng=np.random.default_rng(0))
+    assert again == cands
+
+
+def test_hand_over_locs_are_reflected_into_the_rope():
+    cands = threading_candidates({"left": 0.97, "right": None}, 1.0, n=200, std=0.04, rng=np.random.default_rng(1))
+    locs = np.array([c.locs["right"] for c in cands])
+    assert locs.max() <= 1.0 and locs.min() > 0.8
+    assert np.mean(locs[1:] < 1.0) == 1.0  # a sample past the tip comes back inside, never clipped onto it
+    assert all(c.strategy == {"left": Strategy.RELEASE, "right": Strategy.GRASP} for c in cands)
+
+
+def test_with_nothing_held_every_gripper_grasps_the_same_loc():
+    cands = threading_candidates({"left": None, "right": None}, 1.0, n=3, std=0.04, rng=np.random.default_rng(0))
+    for c in cands:
+        assert not c.handover
+        assert c.strategy == {"left": Strategy.GRASP, "right": Strategy.GRASP}
+        assert c.locs["left"] == c.locs["right"]
+
+
+def test_hand_over_needs_a_free_gripper_and_a_candidate():
+    with pytest.raises(ValueError, match="every gripper holds the rope"):
+        threading_candidates({"left": 0.5, "right": 0.9}, 1.0, n=3, std=0.04, rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="at least one candidate"):
+        threading_candidates({"left": None, "right": 0.9}, 1.0, n=0, std=0.04, rng=np.random.default_rng(0))
+
+
+def test_methods_are_configurations_with_checked_fields():
+    assert set(THREADING_METHODS) == {"signature", "wang", "tamp5", "tamp50"}
+    assert THREADING_METHODS["tamp50"].tamp_horizon == 50
+    with pytest.raises(ValueError, match="planner"):
+        ThreadingMethod("x", "greedy")
+    with pytest.raises(ValueError, match="tamp_horizon"):
+        ThreadingMethod("x", "signature", 5)
+    assert methods_for("threading") is THREADING_METHODS
+    with pytest.raises(ValueError, match="not a method of threading"):
+        check_method("threading", "no-signature")
+    with pytest.raises(ValueError, match="unknown task"):
+        methods_for("knitting")
+
+
+def test_threading_config_uses_the_papers_threading_constants():
+    cfg = ThreadingConfig()
+    assert cfg.candidates == 10 and cfg.loc_std == 0.04 and cfg.scootch == 0.005 and cfg.back_off == 0.05
+    assert cfg.plan_grasp.weights.goal_signature == 200.0  # the goal-signature penalty counted twice
+    assert cfg.mppi.noise_variance == pytest.approx(np.deg2rad(1.0))
+
+
+def test_subgoal_signatures_thread_the_fixtures_in_order():
+    assert ThreadingScene().subgoals() == (
+        GLSignature.from_elements([(1, 0, 0)]),
+        GLSignature.from_elements([(1, 1, 0)]),
+        GLSignature.from_elements([(1, 1, 1)]),
+    )
+
+
+def _rollout(torso: np.ndarray) -> RolloutResult:
+    k, t1 = torso.shape[:2]
+    rope = np.zeros((k, t1, 5, 3))
+    rope[..., 0] = np.linspace(0, 1, 5)
+    return RolloutResult(
+        rope=rope,
+        tools=np.zeros((k, t1, 2, 3)),
+        contacts=np.zeros((k, t1)),
+        fingers=np.zeros((k, t1, 2)),
+        torso=torso,
+        grasping=np.array([False, True]),
+        grasp_locs=np.array([np.nan, 1.0]),
+        unstable=np.zeros(k, dtype=bool),
+        controls=np.zeros((k, t1 - 1, 18)),
+        durations=np.full(k, 0.2),
+    )
+
+
+def test_threading_cost_has_the_field_and_torso_terms():
+    scene = ThreadingScene()
+    grippers = tuple(GripperDescription(n, (), (), "", "", "", "", (0.0, 0.0, 0.0), ()) for n in ("left", "right"))
+    cost = threading_cost(skeleton=scene.skeleton(), fixture="loop1", keypoint_loc=1.0, grippers=grippers)
+    assert {"keypoint", "field", "torso"} <= set(cost.names())
+    torso = np.zeros((2, 4, 2))
+    torso[0, :, 1] = 0.2  # upright at the target pitch
+    torso[1, :, 1] = 0.7  # leaning 0.5 rad off it at every step
+    _, terms = cost.evaluate(_rollout(torso))
+    assert terms["torso"] == pytest.approx([0.0, 0.75 * 3 * 0.5])
+    with pytest.raises(ValueError, match="unknown obstacle loop 'loop9'"):
+        threading_cost(skeleton=scene.skeleton(), fixture="loop9", keypoint_loc=1.0, grippers=grippers)
+
+
+def test_threading_needs_a_threading_scene():
+    world = make_world(UntangleScene())
+    with pytest.raises(ValueError, match="needs a threading scene"):
+        threading(world, method=THREADING_METHODS["signature"], seed=0)
