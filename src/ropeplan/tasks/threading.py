@@ -11,7 +11,8 @@ controller is trapped:
   is the subgoal's. If no candidate is feasible, the MPPI keypoint "scootches" 5 mm back along the cable (never
   behind the held loc).
 - **trapped** (``signature``): plan hand-overs around ``l - 0.05`` (l: the held loc) scored towards the subgoal's
-  signature, and execute the best; if none is feasible, scootch.
+  signature, and execute the best unless it would move the signature away from the subgoal (unthread a fixture:
+  the authors execute it anyway); if none is executed, scootch.
 - a subgoal is done when the live state's signature is its goal signature (``signature``).
 
 After the last fixture, MPPI brings the tip to the goal; success needs the tip inside the goal radius **and** the
@@ -40,6 +41,7 @@ from ropeplan.planning.plan_grasp import (
     GraspPlan,
     PlanGraspConfig,
     plan_grasp,
+    signature_distance,
     threading_candidates,
 )
 from ropeplan.sim.world import World
@@ -235,7 +237,14 @@ class _Threading:
         elif m.planner == "tamp":
             done = self.execute(self.plan(self.key_loc, lookahead_to=self.fixture))
         else:
-            done = self.execute(self.plan(key))
+            plan = self.plan(key)
+            # never undo threading already done: a change that moves the signature away from the subgoal is not
+            # executed (the authors execute the best whatever its signature, which can unthread a fixture)
+            goal = self.subgoals[self.stage]
+            now = signature_distance(self.world.signature(), goal)
+            best = plan.best
+            keeps = best is not None and best.signature is not None and signature_distance(best.signature, goal) <= now
+            done = keeps and self.execute(plan)
         if not done:
             self.do_scootch()
         return done
