@@ -246,32 +246,39 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from ropeplan.bench import TrialSpec, run_trials, summarize, table
-
-    try:
-        lo, _, hi = args.seeds.partition("-")
-        seeds = range(int(lo), int(hi or lo) + 1)
-    except ValueError:
-        raise _Fail(2, f"--seeds: expected N or N-M, got {args.seeds!r}") from None
+    from ropeplan.bench import Progress, TrialSpec, run_trials, summarize, table
     from ropeplan.tasks.registry import check_method
 
-    for m in args.methods:
+    if args.trials is not None:
+        seeds = range(args.trials)
+    else:
+        try:
+            lo, _, hi = args.seeds.partition("-")
+            seeds = range(int(lo), int(hi or lo) + 1)
+        except ValueError:
+            raise _Fail(2, f"--seeds: expected N or N-M, got {args.seeds!r}") from None
+    methods = [m for arg in args.methods for m in arg.split(",") if m]
+    for m in methods:
         try:
             check_method(args.task, m)
         except ValueError as exc:
             raise _Fail(2, str(exc)) from None
-    specs = [TrialSpec(args.task, m, s) for m in args.methods for s in seeds]
-
-    def report(spec, record, reused):
-        tag = "kept" if reused else "ran "
-        print(
-            f"{tag} {spec.task} {spec.method:<16} seed {spec.seed:3d}: "
-            f"{'success' if record['success'] else 'failure'} ({record['reason']}), "
-            f"{record['wall_time_s']:.0f} s wall",
-            flush=True,
+    if args.workers < 1:
+        raise _Fail(2, f"--workers: expected at least 1, got {args.workers}")
+    specs = [TrialSpec(args.task, m, s) for m in methods for s in seeds]
+    progress = Progress(len(specs))
+    try:
+        run_trials(
+            specs,
+            args.out,
+            iterations=args.iterations,
+            timeout=args.timeout,
+            workers=args.workers,
+            ray_address=args.ray,
+            on_result=progress.update,
         )
-
-    run_trials(specs, args.out, iterations=args.iterations, timeout=args.timeout, on_result=report)
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
     print(table(summarize(args.out)))
     return 0
 
@@ -279,9 +286,23 @@ def _bench(args: argparse.Namespace) -> int:
 def _table(args: argparse.Namespace) -> int:
     from ropeplan.bench import summarize, table
 
-    if not Path(args.results).is_dir():
-        raise _Fail(2, f"{args.results}: not a directory of results")
-    print(table(summarize(args.results)))
+    try:
+        print(table(summarize(args.results)))
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from ropeplan.bench import report, summarize, table
+
+    try:
+        written = report(args.results, args.out, with_plots=not args.no_plots)
+        print(table(summarize(args.results)))
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
+    for path in written:
+        print(f"wrote {path}")
     return 0
 
 
@@ -374,9 +395,20 @@ def build_parser() -> argparse.ArgumentParser:
         "seed_<S>.json as each trial ends; existing records are kept, so an interrupted run resumes.",
     )
     bench.add_argument("task", choices=["pulling", "untangle", "threading"])
-    bench.add_argument("--methods", nargs="+", default=["signature"])
+    bench.add_argument(
+        "--methods", nargs="+", default=["signature"], help="methods, space- or comma-separated (default signature)"
+    )
+    bench.add_argument("--trials", type=_positive, default=None, help="seeds 0..N-1 (overrides --seeds)")
     bench.add_argument("--seeds", default="0-4", help="N or N-M (default 0-4)")
     bench.add_argument("--out", default="results", help="result directory (default results/)")
+    bench.add_argument("--workers", type=int, default=1, help="trials at once on this machine (default 1)")
+    bench.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="run the trials as Ray tasks: 'auto' (a running cluster), 'local' (start one here) or an address; "
+        "needs ropeplan[ray]",
+    )
     bench.add_argument("--iterations", type=_positive, default=None)
     bench.add_argument("--timeout", type=float, default=3600.0, help="seconds per trial before it is killed")
     bench.set_defaults(func=_bench)
@@ -384,6 +416,18 @@ def build_parser() -> argparse.ArgumentParser:
     tab = sub.add_parser("table", help="print the table of a result directory")
     tab.add_argument("results")
     tab.set_defaults(func=_table)
+
+    rep = sub.add_parser(
+        "report",
+        help="write the paper-style table (Markdown, CSV) and plots of a result directory",
+        description="One row per task and method: success k/N with a 95%% Wilson interval, wall and sim time "
+        "mean (std) in minutes, grasp changes mean (std); report.md, report.csv and PNG plots (success rate with "
+        "its interval, wall-time distribution) per task.",
+    )
+    rep.add_argument("results")
+    rep.add_argument("--out", default=None, help="where to write (default: the result directory)")
+    rep.add_argument("--no-plots", action="store_true", help="skip the PNG plots (no matplotlib needed)")
+    rep.set_defaults(func=_report)
     return parser
 
 

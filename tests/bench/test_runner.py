@@ -1,8 +1,24 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 
-from ropeplan.bench import TrialSpec, run_trials, summarize, table
+import pytest
+
+from ropeplan.bench import (
+    Progress,
+    TrialSpec,
+    csv_table,
+    report,
+    run_trials,
+    summarize,
+    table,
+    wilson_interval,
+)
 
 
 def test_trials_run_in_processes_write_records_and_resume(tmp_path):
@@ -16,6 +32,7 @@ def test_trials_run_in_processes_write_records_and_resume(tmp_path):
         assert spec.path(tmp_path).exists()
         assert rec["reason"] == "iteration limit"  # one iteration is not enough
         assert rec["seed"] == 0 and rec["method"] == spec.method and rec["task"] == "untangle"
+    assert not list(tmp_path.rglob("*.tmp"))
     # a second call keeps the records instead of running again
     seen.clear()
     again = run_trials(specs, tmp_path, iterations=1, on_result=lambda s, r, reused: seen.append(reused))
@@ -31,3 +48,122 @@ def test_a_crashed_trial_is_recorded_not_raised(tmp_path):
     assert records[0]["success"] is False
     assert records[0]["reason"].startswith("crashed (exit 2)")
     assert json.loads(TrialSpec("untangle", "wang", 0).path(tmp_path).read_text())["reason"] == records[0]["reason"]
+
+
+def _trial_pids(parent: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(parent)], capture_output=True, text=True, check=False).stdout
+    return [int(p) for p in out.split()]
+
+
+def _bench(tmp_path, seeds: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "ropeplan", "bench", "untangle", "--seeds", seeds, "--iterations", "1"]
+    return subprocess.Popen(
+        [*cmd, "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+
+
+def _wait_for(predicate, timeout: float = 120.0) -> None:
+    t0 = time.monotonic()
+    while not predicate():
+        if time.monotonic() - t0 > timeout:
+            raise AssertionError("timed out waiting")
+        time.sleep(0.2)
+
+
+def test_a_killed_worker_is_recorded_and_an_interrupted_benchmark_resumes(tmp_path):
+    spec = [TrialSpec("untangle", "signature", s) for s in range(3)]
+    bench = _bench(tmp_path, "0-2")
+    try:
+        # trial 0 runs; its worker process is killed mid-trial: recorded as a crash, the benchmark goes on
+        _wait_for(lambda: bool(_trial_pids(bench.pid)))
+        os.kill(_trial_pids(bench.pid)[0], signal.SIGKILL)
+        _wait_for(lambda: spec[0].path(tmp_path).exists())
+        # trial 1 completes; then the whole benchmark is interrupted while trial 2 runs
+        _wait_for(lambda: spec[1].path(tmp_path).exists())
+        _wait_for(lambda: bool(_trial_pids(bench.pid)))
+    finally:
+        os.killpg(bench.pid, signal.SIGKILL)
+        bench.wait()
+    killed = json.loads(spec[0].path(tmp_path).read_text())
+    assert killed["success"] is False and killed["reason"].startswith("crashed (killed by signal 9)")
+    finished = spec[1].path(tmp_path).read_text()
+    assert json.loads(finished)["reason"] == "iteration limit"
+    assert not spec[2].path(tmp_path).exists()
+    # the same command again runs only the missing trial
+    again = _bench(tmp_path, "0-2")
+    output, _ = again.communicate(timeout=300)
+    assert again.returncode == 0, output
+    assert spec[1].path(tmp_path).read_text() == finished
+    assert json.loads(spec[2].path(tmp_path).read_text())["reason"] == "iteration limit"
+    assert "3/3 trials" in output and output.count("kept") == 2
+
+
+def _record(tmp_path, method: str, seed: int, success: bool, wall_s: float, sim_s: float, changes: int) -> None:
+    path = TrialSpec("untangle", method, seed).path(tmp_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    grasps = [{"left": None, "right": 0.5}] * (changes + 1)
+    rec = {"task": "untangle", "method": method, "seed": seed, "success": success, "reason": "x"}
+    path.write_text(json.dumps({**rec, "wall_time_s": wall_s, "sim_time_s": sim_s, "grasps": grasps}))
+
+
+def test_report_numbers_on_hand_made_records(tmp_path):
+    # signature: 2 of 3 succeed, wall 60/120/180 s, sim 30/30/90 s, 1/2/3 grasp changes
+    for seed, (ok, wall, sim, n) in enumerate([(True, 60, 30, 1), (True, 120, 30, 2), (False, 180, 90, 3)]):
+        _record(tmp_path, "signature", seed, ok, wall, sim, n)
+    _record(tmp_path, "tamp5", 0, False, 600, 120, 0)
+    rows = summarize(tmp_path)
+    sig, tamp = rows
+    assert (sig["method"], sig["success"], sig["trials"]) == ("signature", 2, 3)
+    assert sig["wall_mean"] == pytest.approx(2.0) and sig["wall_std"] == pytest.approx(1.0)
+    assert sig["wall_median"] == pytest.approx(2.0)
+    assert sig["sim_mean"] == pytest.approx(0.5 * 5 / 3) and sig["sim_std"] == pytest.approx(0.5 * 3**0.5 / 3 * 2)
+    assert sig["grasps_mean"] == pytest.approx(2.0) and sig["grasps_std"] == pytest.approx(1.0)
+    assert (sig["rate_low"], sig["rate_high"]) == pytest.approx(wilson_interval(2, 3))
+    assert (tamp["success"], tamp["trials"], tamp["wall_std"]) == (0, 1, 0.0)
+    assert "| untangle | signature | 2/3 | 21-94 % | 2.0 (1.0) | 2.0 | 0.8 (0.6) | 2.0 (1.0) |" in table(rows)
+    csv = csv_table(rows).splitlines()
+    assert csv[0].startswith("task,method,success,trials,rate_low,rate_high,wall_mean")
+    assert csv[1].startswith("untangle,signature,2,3,0.2077,0.9385,2.0000,1.0000,2.0000")
+    written = report(tmp_path, tmp_path / "out")
+    names = sorted(p.name for p in written)
+    assert names == ["report.csv", "report.md", "untangle_success.png", "untangle_wall_time.png"]
+    for p in written:
+        if p.suffix == ".png":
+            assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_wilson_interval_matches_known_values_and_checks_input():
+    assert wilson_interval(7, 10) == pytest.approx((0.3968, 0.8922), abs=1e-4)
+    assert wilson_interval(0, 5) == pytest.approx((0.0, 0.4345), abs=1e-4)
+    with pytest.raises(ValueError, match="trials"):
+        wilson_interval(0, 0)
+    with pytest.raises(ValueError, match="successes"):
+        wilson_interval(4, 3)
+
+
+def test_progress_line_counts_successes_and_estimates_time(capsys):
+    p = Progress(4, width=8)
+    p.update(TrialSpec("untangle", "signature", 0), {"success": True, "wall_time_s": 5.0}, True)
+    line = p.update(TrialSpec("untangle", "signature", 1), {"success": False, "reason": "iteration limit"}, False)
+    assert line.startswith("[####....] 2/4 trials, 1 successes, ETA ")
+    assert "failure (iteration limit)" in line
+    assert capsys.readouterr().out.count("\n") == 2
+
+
+@pytest.mark.slow
+def test_two_tiny_trials_on_ray(tmp_path):
+    pytest.importorskip("ray")
+    import ray
+
+    specs = [TrialSpec("untangle", "signature", 0), TrialSpec("untangle", "signature", 1)]
+    try:
+        records = run_trials(specs, tmp_path, iterations=1, timeout=300, ray_address="local")
+    finally:
+        ray.shutdown()
+    assert [r["seed"] for r in records] == [0, 1]
+    assert all(r["reason"] == "iteration limit" for r in records)
+    assert all(s.path(tmp_path).exists() for s in specs)

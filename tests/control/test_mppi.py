@@ -85,3 +85,6 @@ def test_disc_penetration():
     assert disc_penetrated(centre + 0.05 * b, loop)
     assert not disc_penetrated(centre - 0.05 * b, loop)
     assert not disc_penetrated(centre + 0.05 * b + np.array([0, 0, 1.0]), loop)
+    radius = np.linalg.norm(loop - centre, axis=1).max()
+    assert not disc_penetrated(centre + 1.5 * radius * b, loop)  # far behind the disc: not just through it
+    assert disc_penetrated(centre + 1.5 * radius * b, loop, depth=2 * radius)

@@ -1,5 +1,32 @@
-"""Benchmarks of the task methods: trials in isolated processes, a resumable result store, tables."""
+"""Benchmarks of the task methods: trials in isolated processes (local pool or Ray), a resumable result store,
+the paper's tables and plots."""
 
-from ropeplan.bench.runner import TrialSpec, run_trials, summarize, table
+from ropeplan.bench.runner import (
+    Progress,
+    TrialSpec,
+    csv_table,
+    failed_record,
+    load_records,
+    plots,
+    report,
+    run_trial,
+    run_trials,
+    summarize,
+    table,
+    wilson_interval,
+)
 
-__all__ = ["TrialSpec", "run_trials", "summarize", "table"]
+__all__ = [
+    "Progress",
+    "TrialSpec",
+    "csv_table",
+    "failed_record",
+    "load_records",
+    "plots",
+    "report",
+    "run_trial",
+    "run_trials",
+    "summarize",
+    "table",
+    "wilson_interval",
+]

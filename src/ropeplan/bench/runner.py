@@ -2,21 +2,37 @@
 
 Each trial runs as ``python -m ropeplan run TASK --method M --seed S --out FILE`` in a fresh process: OMPL's random
 generator can only be seeded once per process, so this is what makes every trial reproducible from its seed, and a
-crash or a hung trial (it is killed after ``timeout`` seconds) ends that trial alone, with the reason recorded. A
-record that already exists is not run again, so an interrupted benchmark resumes where it stopped, and several
-sessions' runs add up in the same directory (``<out>/<task>/<method>/seed_<S>.json``).
+crash, a killed worker or a hung trial (it is killed after ``timeout`` seconds) ends that trial alone, with the
+reason recorded. Each record is written atomically (a temporary file renamed into place) to
+``<out>/<task>/<method>/seed_<S>.json`` when its trial ends; a record that already exists is not run again, so an
+interrupted benchmark resumes where it stopped, and several sessions' (or machines') runs add up in the same
+directory. (One small file per trial rather than one appended file: a rename is atomic on every file system, and
+results from separate runs merge as plain files, also in git.)
+
+Trials run on a local pool of ``workers`` concurrent trial processes (default 1: a trial already uses both cores of
+a small machine, for its rollouts and its candidate pool), or on Ray (``pip install 'ropeplan[ray]'``) with
+``ray_address`` (``"auto"``, ``"local"`` for a new local instance, or a cluster address): each trial is a Ray task
+that runs the same command on a cluster node and returns its record; a task whose worker dies is retried by Ray
+once and then recorded as a failure.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
+import time
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
 
 @dataclass(frozen=True)
@@ -28,7 +44,49 @@ class TrialSpec:
     seed: int
 
     def path(self, out: Path) -> Path:
-        return out / self.task / self.method / f"seed_{self.seed}.json"
+        return Path(out) / self.task / self.method / f"seed_{self.seed}.json"
+
+
+def trial_command(spec: TrialSpec, out_file: str | Path, iterations: int | None = None) -> list[str]:
+    """The command line that runs one trial and writes its record to ``out_file``."""
+    cmd = [sys.executable, "-m", "ropeplan", "run", spec.task, "--method", spec.method, "--seed", str(spec.seed)]
+    cmd += ["--out", str(out_file)]
+    if iterations is not None:
+        cmd += ["--iterations", str(iterations)]
+    return cmd
+
+
+def run_trial(spec: TrialSpec, *, iterations: int | None = None, timeout: float = 3600.0) -> dict[str, Any]:
+    """Run one trial in its own process and return its record (a failure record if it crashed or timed out)."""
+    with tempfile.TemporaryDirectory(prefix="ropeplan-trial-") as tmpdir:
+        out_file = Path(tmpdir) / "trial.json"
+        t0 = time.perf_counter()
+        try:
+            proc = subprocess.run(
+                trial_command(spec, out_file, iterations), capture_output=True, text=True, timeout=timeout, check=False
+            )
+        except subprocess.TimeoutExpired:
+            return failed_record(spec, f"timed out after {timeout:.0f} s", time.perf_counter() - t0)
+        if out_file.exists():
+            return json.loads(out_file.read_text())
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
+        how = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
+        return failed_record(spec, f"crashed ({how}): {tail[0]}", time.perf_counter() - t0)
+
+
+def write_record(path: Path, record: dict[str, Any]) -> None:
+    """Write a record atomically: a reader (or a resumed run) sees the whole record or none."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(record, f, indent=2)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def run_trials(
@@ -37,57 +95,80 @@ def run_trials(
     *,
     iterations: int | None = None,
     timeout: float = 3600.0,
-    on_result: Callable[[TrialSpec, dict[str, Any], bool], None] | None = None,
+    workers: int = 1,
+    ray_address: str | None = None,
+    on_result: ResultCallback | None = None,
 ) -> list[dict[str, Any]]:
     """Run each trial that has no record yet; return all records (old and new) in ``specs`` order.
 
-    ``on_result(spec, record, reused)`` is called after each trial (``reused`` when the record was already there).
+    ``on_result(spec, record, reused)`` is called for each kept record first, then as each new trial ends
+    (``reused`` is True for a record that was already there).
     """
     out = Path(out)
-    records = []
+    specs = list(specs)
+    if workers < 1:
+        raise ValueError(f"workers: expected at least 1, got {workers}")
+    records: dict[TrialSpec, dict[str, Any]] = {}
+    todo = []
     for spec in specs:
         path = spec.path(out)
         if path.exists():
-            record = json.loads(path.read_text())
-            records.append(record)
+            records[spec] = json.loads(path.read_text())
             if on_result is not None:
-                on_result(spec, record, True)
-            continue
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".json.tmp")
-        cmd = [
-            sys.executable,
-            "-m",
-            "ropeplan",
-            "run",
-            spec.task,
-            "--method",
-            spec.method,
-            "--seed",
-            str(spec.seed),
-            "--out",
-            str(tmp),
-        ]
-        if iterations is not None:
-            cmd += ["--iterations", str(iterations)]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
-            if tmp.exists():
-                record = json.loads(tmp.read_text())
-            else:
-                tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
-                record = _failed(spec, f"crashed (exit {proc.returncode}): {tail[0]}")
-        except subprocess.TimeoutExpired:
-            record = _failed(spec, f"timed out after {timeout:.0f} s")
-        tmp.unlink(missing_ok=True)
-        path.write_text(json.dumps(record, indent=2))
-        records.append(record)
+                on_result(spec, records[spec], True)
+        else:
+            todo.append(spec)
+
+    def done(spec: TrialSpec, record: dict[str, Any]) -> None:
+        write_record(spec.path(out), record)
+        records[spec] = record
         if on_result is not None:
             on_result(spec, record, False)
-    return records
+
+    if ray_address is not None:
+        _run_on_ray(todo, ray_address, iterations, timeout, done)
+    else:
+        with ThreadPoolExecutor(workers) as pool:  # threads that each wait on one trial process
+            futures: dict[Future[dict[str, Any]], TrialSpec] = {}
+            queue = list(todo)
+            while queue or futures:
+                while queue and len(futures) < workers:
+                    spec = queue.pop(0)
+                    futures[pool.submit(run_trial, spec, iterations=iterations, timeout=timeout)] = spec
+                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    done(futures.pop(f), f.result())
+    return [records[s] for s in specs]
 
 
-def _failed(spec: TrialSpec, reason: str) -> dict[str, Any]:
+def _run_on_ray(
+    todo: Sequence[TrialSpec],
+    address: str,
+    iterations: int | None,
+    timeout: float,
+    done: Callable[[TrialSpec, dict[str, Any]], None],
+) -> None:
+    try:
+        import ray
+    except ImportError as exc:
+        raise ValueError(f"ray_address: Ray is not installed ({exc}); pip install 'ropeplan[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=None if address == "local" else address, log_to_driver=False)
+    remote = ray.remote(num_cpus=1, max_retries=1)(run_trial)
+    pending = {remote.remote(spec, iterations=iterations, timeout=timeout): spec for spec in todo}
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            spec = pending.pop(ref)
+            try:
+                record = ray.get(ref)
+            except ray.exceptions.RayError as exc:  # the worker died (twice) or the task could not run
+                record = failed_record(spec, f"crashed (Ray worker lost): {type(exc).__name__}")
+            done(spec, record)
+
+
+def failed_record(spec: TrialSpec, reason: str, wall_time: float = 0.0) -> dict[str, Any]:
+    """The record of a trial that produced none of its own."""
     return {
         "task": spec.task,
         "method": spec.method,
@@ -96,50 +177,203 @@ def _failed(spec: TrialSpec, reason: str) -> dict[str, Any]:
         "reason": reason,
         "iterations": 0,
         "sim_time_s": 0.0,
-        "wall_time_s": 0.0,
+        "wall_time_s": wall_time,
         "grasps": [],
     }
 
 
-def _mean_std(values: Sequence[float]) -> str:
+class Progress:
+    """A one-line progress bar over trials: done/total, successes so far, and the ETA from the mean trial time of
+    this run (kept records count as done but not in the ETA)."""
+
+    def __init__(self, total: int, *, width: int = 24, stream: Any = None) -> None:
+        self.total, self.width = total, width
+        self.stream = stream or sys.stdout
+        self.done = self.successes = self.ran = 0
+        self.t0 = time.perf_counter()
+
+    def update(self, spec: TrialSpec, record: dict[str, Any], reused: bool) -> str:
+        self.done += 1
+        self.successes += bool(record.get("success"))
+        self.ran += not reused
+        elapsed = time.perf_counter() - self.t0
+        left = self.total - self.done
+        eta = "-" if not self.ran else _minutes(elapsed / self.ran * left)
+        filled = round(self.width * self.done / max(self.total, 1))
+        outcome = "success" if record.get("success") else f"failure ({record.get('reason', '')})"
+        line = (
+            f"[{'#' * filled}{'.' * (self.width - filled)}] {self.done}/{self.total} trials, {self.successes} "
+            f"successes, ETA {eta} | {'kept' if reused else 'ran '} {spec.task} {spec.method} seed {spec.seed}: "
+            f"{outcome}, {record.get('wall_time_s', 0.0):.0f} s"
+        )
+        print(line, file=self.stream, flush=True)
+        return line
+
+
+def _minutes(seconds: float) -> str:
+    return f"{seconds / 60:.1f} min"
+
+
+def load_records(out: str | Path) -> dict[tuple[str, str], list[dict[str, Any]]]:
+    """(task, method) -> the records under ``out`` (``<task>/<method>/seed_*.json``), in seed order."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    root = Path(out)
+    if not root.is_dir():
+        raise ValueError(f"{out}: not a directory of results")
+    for task_dir in sorted(p for p in root.iterdir() if p.is_dir()):
+        for method_dir in sorted(p for p in task_dir.iterdir() if p.is_dir()):
+            files = sorted(method_dir.glob("seed_*.json"), key=lambda f: int(f.stem.split("_")[1]))
+            recs = [json.loads(f.read_text()) for f in files]
+            if recs:
+                groups[(task_dir.name, method_dir.name)] = recs
+    return groups
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % by default)."""
+    if trials <= 0:
+        raise ValueError(f"trials: expected at least one, got {trials}")
+    if not 0 <= successes <= trials:
+        raise ValueError(f"successes: expected 0..{trials}, got {successes}")
+    p = successes / trials
+    denom = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _mean_std(values: Sequence[float]) -> tuple[float, float]:
     if not values:
-        return "-"
-    sd = statistics.stdev(values) if len(values) > 1 else 0.0
-    return f"{statistics.mean(values):.1f} ({sd:.1f})"
+        return float("nan"), float("nan")
+    mean = sum(values) / len(values)
+    var = sum((v - mean) ** 2 for v in values) / (len(values) - 1) if len(values) > 1 else 0.0
+    return mean, math.sqrt(var)
 
 
 def summarize(out: str | Path) -> list[dict[str, Any]]:
-    """One row per (task, method) over the records under ``out``: successes, and mean (std) of wall and simulated
-    time in minutes and of the number of grasp changes, as in the paper's tables."""
+    """One row per (task, method) over the records under ``out``, as in the paper's tables: successes out of
+    trials with the 95 % Wilson interval of the rate, and mean and std of wall time and simulated time (minutes)
+    and of grasp changes; also the median wall time."""
     rows = []
-    for task_dir in sorted(p for p in Path(out).iterdir() if p.is_dir()):
-        for method_dir in sorted(p for p in task_dir.iterdir() if p.is_dir()):
-            recs = [json.loads(f.read_text()) for f in sorted(method_dir.glob("seed_*.json"))]
-            if not recs:
-                continue
-            rows.append(
-                {
-                    "task": task_dir.name,
-                    "method": method_dir.name,
-                    "success": sum(bool(r["success"]) for r in recs),
-                    "trials": len(recs),
-                    "wall_min": _mean_std([r["wall_time_s"] / 60 for r in recs]),
-                    "sim_min": _mean_std([r["sim_time_s"] / 60 for r in recs]),
-                    "grasps": _mean_std([max(len(r["grasps"]) - 1, 0) for r in recs]),
-                }
-            )
+    for (task, method), recs in load_records(out).items():
+        ok = sum(bool(r["success"]) for r in recs)
+        lo, hi = wilson_interval(ok, len(recs))
+        wall = [r["wall_time_s"] / 60 for r in recs]
+        row: dict[str, Any] = {"task": task, "method": method, "success": ok, "trials": len(recs)}
+        row["rate_low"], row["rate_high"] = lo, hi
+        row["wall_mean"], row["wall_std"] = _mean_std(wall)
+        row["wall_median"] = statistics.median(wall)
+        row["sim_mean"], row["sim_std"] = _mean_std([r["sim_time_s"] / 60 for r in recs])
+        row["grasps_mean"], row["grasps_std"] = _mean_std([max(len(r["grasps"]) - 1, 0) for r in recs])
+        rows.append(row)
     return rows
 
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
-    """A Markdown table of :func:`summarize` rows."""
+    """A Markdown table of :func:`summarize` rows, in the paper's format."""
     lines = [
-        "| task | method | success | wall time (min) | sim time (min) | grasp changes |",
-        "|---|---|---|---|---|---|",
+        "| task | method | success | 95 % interval | wall time (min) | median wall (min) | sim time (min) "
+        "| grasp changes |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['task']} | {r['method']} | {r['success']}/{r['trials']} | {r['wall_min']} | {r['sim_min']} | "
-            f"{r['grasps']} |"
+            f"| {r['task']} | {r['method']} | {r['success']}/{r['trials']} | "
+            f"{100 * r['rate_low']:.0f}-{100 * r['rate_high']:.0f} % | {r['wall_mean']:.1f} ({r['wall_std']:.1f}) | "
+            f"{r['wall_median']:.1f} | {r['sim_mean']:.1f} ({r['sim_std']:.1f}) | "
+            f"{r['grasps_mean']:.1f} ({r['grasps_std']:.1f}) |"
         )
     return "\n".join(lines)
+
+
+CSV_COLUMNS = (
+    "task",
+    "method",
+    "success",
+    "trials",
+    "rate_low",
+    "rate_high",
+    "wall_mean",
+    "wall_std",
+    "wall_median",
+    "sim_mean",
+    "sim_std",
+    "grasps_mean",
+    "grasps_std",
+)
+
+
+def csv_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The :func:`summarize` rows as CSV (times in minutes)."""
+    lines = [",".join(CSV_COLUMNS)]
+    for r in rows:
+        lines.append(",".join(str(r[c]) if isinstance(r[c], str | int) else f"{r[c]:.4f}" for c in CSV_COLUMNS))
+    return "\n".join(lines) + "\n"
+
+
+def plots(out: str | Path, dest: str | Path) -> list[Path]:
+    """Per task, two PNGs in ``dest``: the success rate per method with its 95 % interval, and the wall-time
+    distribution per method. Needs matplotlib (``pip install 'ropeplan[report]'``)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise ValueError(f"plots need matplotlib ({exc}): pip install 'ropeplan[report]'") from None
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    groups = load_records(out)
+    rows = summarize(out)
+    written = []
+    for task in sorted({t for t, _ in groups}):
+        task_rows = [r for r in rows if r["task"] == task]
+        names = [r["method"] for r in task_rows]
+        rate = [r["success"] / r["trials"] for r in task_rows]
+        err = [
+            [p - r["rate_low"] for p, r in zip(rate, task_rows, strict=True)],
+            [r["rate_high"] - p for p, r in zip(rate, task_rows, strict=True)],
+        ]
+        fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(names), 3.2))
+        ax.bar(names, rate, yerr=err, capsize=4, color="#4a7ab0")
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel("success rate (95 % interval)")
+        ax.set_title(f"{task}: success per method")
+        for i, r in enumerate(task_rows):
+            ax.text(i, 0.02, f"{r['success']}/{r['trials']}", ha="center", color="white")
+        fig.tight_layout()
+        path = dest / f"{task}_success.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+        fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(names), 3.2))
+        walls = [[r["wall_time_s"] / 60 for r in groups[(task, m)]] for m in names]
+        ax.boxplot(walls, showmeans=True)
+        ax.set_xticks(range(1, len(names) + 1), names)
+        ax.set_ylabel("wall time per trial (min)")
+        ax.set_title(f"{task}: wall time per method")
+        fig.tight_layout()
+        path = dest / f"{task}_wall_time.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool = True) -> list[Path]:
+    """Write ``report.md``, ``report.csv`` and (with matplotlib) the plots for the results under ``out`` into
+    ``dest`` (default: ``out``); returns the written paths."""
+    dest = Path(dest or out)
+    dest.mkdir(parents=True, exist_ok=True)
+    rows = summarize(out)
+    md = dest / "report.md"
+    md.write_text(
+        "Success k/N with the 95 % Wilson interval of the rate; times in minutes, mean (std); grasp changes per "
+        "trial, mean (std).\n\n" + table(rows) + "\n"
+    )
+    csv = dest / "report.csv"
+    csv.write_text(csv_table(rows))
+    written = [md, csv]
+    if with_plots:
+        written += plots(out, dest)
+    return written

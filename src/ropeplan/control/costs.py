@@ -254,12 +254,17 @@ def threading_cost(
     return Cost(tuple(terms))
 
 
-def disc_penetrated(tip: ArrayLike, skeleton_loop: ArrayLike) -> bool:
+def disc_penetrated(tip: ArrayLike, skeleton_loop: ArrayLike, *, depth: float | None = None) -> bool:
     """Whether the tip has passed through the disc spanned by an obstacle loop (facts 6.4).
 
     The disc: centre = mean of the loop's vertices, normal = the loop's field at the centre, radius = the largest
     distance from the centre to a vertex. Penetrated iff the tip's projection onto the disc's plane lies within the
-    radius and the tip is past the plane in the field's direction.
+    radius and the tip is past the plane in the field's direction, by at most ``depth`` (default: the radius).
+
+    The authors' test has no depth limit: a half-cylinder behind the disc. In the Threading scene the fixtures sit
+    side by side along the field direction, so a tip that has just threaded fixture 1 is "past" fixture 2's disc as
+    well (0.3 m behind it) whenever the two are at similar heights, and the planner would be triggered at every
+    iteration of the next stage.
     """
     p = as_point(tip, "tip")
     loop = np.asarray(skeleton_loop, dtype=np.float64)
@@ -270,7 +275,8 @@ def disc_penetrated(tip: ArrayLike, skeleton_loop: ArrayLike) -> bool:
     offset = p - centre
     along = float(offset @ normal)
     in_plane = offset - along * normal
-    return bool(np.linalg.norm(in_plane) < radius and along > 0.0)
+    limit = radius if depth is None else float(depth)
+    return bool(np.linalg.norm(in_plane) < radius and 0.0 < along <= limit)
 
 
 __all__ = [

@@ -69,7 +69,13 @@ class PointReachingConfig:
 
 @dataclass
 class TrialRecord:
-    """What happened in a trial (JSON-ready with :meth:`to_dict`)."""
+    """What happened in a trial (JSON-ready with :meth:`to_dict`).
+
+    ``grasps`` and ``signatures`` hold the start and each executed grasp change; ``distances`` the keypoint's
+    distance to the target at each iteration; ``regrasps`` a summary of each PlanGrasp call; ``milestones`` the
+    threading subgoals reached (iteration, fixture, how); ``events`` what else changed the course of a trial (a
+    signature change without a grasp change, a subgoal lost).
+    """
 
     task: str
     method: str
@@ -87,6 +93,7 @@ class TrialRecord:
     distances: list[float] = field(default_factory=list)
     regrasps: list[dict[str, Any]] = field(default_factory=list)
     milestones: list[dict[str, Any]] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
     config: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:

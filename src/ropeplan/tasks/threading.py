@@ -13,7 +13,9 @@ controller is trapped:
 - **trapped** (``signature``): plan hand-overs around ``l - 0.05`` (l: the held loc) scored towards the subgoal's
   signature, and execute the best unless it would move the signature away from the subgoal (unthread a fixture:
   the authors execute it anyway); if none is executed, scootch.
-- a subgoal is done when the live state's signature is its goal signature (``signature``).
+- a subgoal is done when the live state's signature is its goal signature (``signature``); if the live signature
+  falls back to an earlier subgoal's (the arm or the cable moved back across a fixture's loop), the planner returns
+  to that subgoal. Every signature change without a grasp change is recorded in the trial's ``events``.
 
 After the last fixture, MPPI brings the tip to the goal; success needs the tip inside the goal radius **and** the
 final signature {(1, 1, 1)}. Failure at the iteration limit (325) or on instability, with the reason recorded.
@@ -123,6 +125,8 @@ class _Threading:
         self.stage = 0
         self.key_loc = float(scene.keypoint_loc)
         self.held = GraspGoal(dict(world.grasp_locs()))
+        self.unthreaded = GLSignature.through(list(world.skeleton), [])
+        self.signature = world.signature()
 
     # -- what MPPI aims at -------------------------------------------------------------------------------------------
     @property
@@ -191,8 +195,49 @@ class _Threading:
             return False
         self.world.restore(best.end)
         self.held = GraspGoal(dict(self.world.grasp_locs()))
+        self.signature = self.world.signature()
         self.record.grasps.append(dict(self.held.locs))
-        self.record.signatures.append([list(e) for e in self.world.signature().elements])
+        self.record.signatures.append([list(e) for e in self.signature.elements])
+        return True
+
+    def observe(self) -> GLSignature:
+        """The live signature; a change without a grasp change (the arm or the cable moved across a fixture's
+        loop) is recorded as an event."""
+        live = self.world.signature()
+        if live != self.signature:
+            self.record.events.append(
+                {
+                    "iteration": self.record.iterations,
+                    "what": "signature changed by motion",
+                    "from": [list(e) for e in self.signature.elements],
+                    "to": [list(e) for e in live.elements],
+                }
+            )
+            self.signature = live
+        return live
+
+    def sync(self, live: GLSignature) -> bool:
+        """The ``signature`` method's subgoal bookkeeping: the stage is the one the live signature says. A
+        subgoal's signature completes it (and any before it); falling back to an earlier subgoal's signature (or
+        to the unthreaded one) returns to that stage. Returns whether the stage changed."""
+        implied = next((j + 1 for j, goal in enumerate(self.subgoals) if live == goal), None)
+        if implied is None and live == self.unthreaded:
+            implied = 0
+        if implied is None or implied == self.stage:
+            return False
+        if implied < self.stage:
+            self.record.events.append(
+                {
+                    "iteration": self.record.iterations,
+                    "what": f"unthreaded: back to subgoal {implied + 1} of {len(self.subgoals)}",
+                    "to": [list(e) for e in live.elements],
+                }
+            )
+            self.stage = implied
+            self.key_loc = float(self.world.scene.keypoint_loc)
+            return True
+        while self.stage < implied:
+            self.advance("signature reached")
         return True
 
     def next_target(self) -> str | None:
@@ -298,28 +343,26 @@ def threading(
         for itr in range(limit):
             record.iterations = itr
             tip = world.keypoint()
+            live = state.observe()
+            changed = method.planner == "signature" and state.sync(live)
             record.distances.append(float(np.linalg.norm(tip - state.target())))
             if not state.threading:
                 if record.distances[-1] < scene.goal_radius:
-                    signature = world.signature()
-                    record.success = signature == final
-                    record.reason = "reached" if record.success else f"reached the goal with signature {signature}"
+                    record.success = live == final
+                    record.reason = "reached" if record.success else f"reached the goal with signature {live}"
                     break
             else:
-                changed = False
                 if disc_penetrated(tip, world.skeleton[state.fixture]):
-                    changed = state.on_disc()
+                    changed = state.on_disc() or changed
                 if trapped and not changed and state.threading:
                     changed = state.on_stuck()
-                reached = state.threading and world.signature() == state.subgoals[state.stage]
-                if method.planner == "signature" and reached:
-                    state.advance("signature reached")
-                    changed = True
-                if changed:
-                    mppi.reset()
-                if changed or trapped:
-                    trap.reset()
-                    trapped = False
+                if method.planner == "signature":
+                    state.sync(state.signature)
+            if changed:
+                mppi.reset()
+            if changed or trapped:
+                trap.reset()
+                trapped = False
             t0 = time.perf_counter()
             command = mppi.command(world, state.cost(), rollouts)
             record.mpc_times_s.append(time.perf_counter() - t0)
