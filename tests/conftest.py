@@ -20,3 +20,50 @@ def kernel(request: pytest.FixtureRequest):
     """Run the test once with each available linking kernel."""
     with use_kernel(request.param):
         yield request.param
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    group = parser.getgroup("ropeplan")
+    group.addoption(
+        "--slow-sample",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run only N of the tests marked slow (all by default), chosen by --slow-seed",
+    )
+    group.addoption(
+        "--slow-seed",
+        default=None,
+        help="which slow tests --slow-sample picks (default: today's date, so the sample rotates from day to day)",
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    n = config.getoption("--slow-sample")
+    if n is None:
+        return
+    import hashlib
+
+    seed = _slow_seed(config)
+    slow = [item for item in items if item.get_closest_marker("slow") is not None]
+
+    def rank(item: pytest.Item) -> str:
+        return hashlib.sha256(f"{seed}:{item.nodeid}".encode()).hexdigest()
+
+    keep = {item.nodeid for item in sorted(slow, key=rank)[: max(n, 0)]}
+    skipped = [item for item in slow if item.nodeid not in keep]
+    for item in skipped:
+        item.add_marker(pytest.mark.skip(reason=f"not in today's sample of slow tests (--slow-seed {seed})"))
+
+
+def pytest_report_header(config: pytest.Config) -> str | None:
+    n = config.getoption("--slow-sample")
+    if n is None:
+        return None
+    return f"ropeplan: a sample of {n} slow tests, --slow-seed {_slow_seed(config)}"
+
+
+def _slow_seed(config: pytest.Config) -> str:
+    import datetime
+
+    return config.getoption("--slow-seed") or datetime.date.today().strftime("%Y%m%d")

@@ -10,8 +10,9 @@ from ropeplan.control.rollout import RolloutResult
 from ropeplan.planning.plan_grasp import Strategy, threading_candidates
 from ropeplan.sim import ThreadingScene, UntangleScene, make_world
 from ropeplan.sim.robot import GripperDescription
+from ropeplan.tasks.point_reaching import TrialRecord
 from ropeplan.tasks.registry import check_method, methods_for
-from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, threading
+from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, _Threading, threading
 from ropeplan.topology import GLSignature
 
 
@@ -118,3 +119,38 @@ def test_threading_needs_a_threading_scene():
     world = make_world(UntangleScene())
     with pytest.raises(ValueError, match="needs a threading scene"):
         threading(world, method=THREADING_METHODS["signature"], seed=0)
+
+
+class _StubWorld:
+    """What the threading bookkeeping reads from a world."""
+
+    def __init__(self) -> None:
+        self.scene = ThreadingScene()
+        self.skeleton = self.scene.skeleton()
+        self.live = GLSignature.from_elements([(0, 0, 0)])
+
+    def grasp_locs(self):
+        return {"left": None, "right": 0.95}
+
+    def signature(self):
+        return self.live
+
+
+def test_the_live_signature_sets_the_threading_stage_both_ways():
+    world = _StubWorld()
+    record = TrialRecord(task="threading", method="signature", seed=0)
+    state = _Threading(world, THREADING_METHODS["signature"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    assert (state.stage, state.fixture) == (0, "loop1")
+    assert not state.sync(GLSignature.from_elements([(0, 0, 0)]))
+    assert state.sync(GLSignature.from_elements([(1, 1, 0)]))  # two subgoals at once
+    assert state.stage == 2 and [m["fixture"] for m in record.milestones] == ["loop1", "loop2"]
+    state.key_loc = 0.97
+    assert state.sync(GLSignature.from_elements([(1, 0, 0)]))  # fixture 2 lost: back to it
+    assert state.stage == 1 and state.key_loc == 1.0
+    assert record.events[-1]["what"] == "unthreaded: back to subgoal 2 of 3"
+    assert not state.sync(GLSignature.from_elements([(0, 1, 0)]))  # not on the way: the stage stays
+    assert state.sync(GLSignature.from_elements([(1, 1, 1)]))
+    assert not state.threading and state.target().tolist() == list(world.scene.goal_point)
+    world.live = GLSignature.from_elements([(1, 1, 1), (0, 0, 0)])
+    assert state.observe() == world.live
+    assert record.events[-1]["what"] == "signature changed by motion"

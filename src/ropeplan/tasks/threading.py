@@ -9,7 +9,8 @@ controller is trapped:
 - **penetrated** (``signature``): plan alternating single-gripper grasps (the free gripper grasps near the tip, the
   other lets go: a hand-over) with the keypoint at the tip; the best candidate is executed only if its signature
   is the subgoal's. If no candidate is feasible, the MPPI keypoint "scootches" 5 mm back along the cable (never
-  behind the held loc).
+  behind the held loc) and the trapped planner's hand-over behind the held loc is tried (Wang et al.'s rule: the
+  tip is then usually too close to the holding hand for the other one to take it).
 - **trapped** (``signature``): plan hand-overs around ``l - 0.05`` (l: the held loc) scored towards the subgoal's
   signature, and execute the best unless it would move the signature away from the subgoal (unthread a fixture:
   the authors execute it anyway); if none is executed, scootch.
@@ -263,8 +264,10 @@ class _Threading:
             return False
         plan = self.plan(1.0)
         if plan.best is None:
+            # no hand-over at the tip is feasible (typically: the tip is a few cm from the holding hand, too close
+            # for the other hand): scootch, and hand over behind the held loc for slack, as Wang et al. do
             self.do_scootch()
-            return False
+            return self.back_off()
         if plan.best.signature != self.subgoals[self.stage]:
             return False  # a grasp that does not thread the fixture: rejected, MPPI goes on
         return self.execute(plan)
@@ -282,17 +285,23 @@ class _Threading:
         elif m.planner == "tamp":
             done = self.execute(self.plan(self.key_loc, lookahead_to=self.fixture))
         else:
-            plan = self.plan(key)
-            # never undo threading already done: a change that moves the signature away from the subgoal is not
-            # executed (the authors execute the best whatever its signature, which can unthread a fixture)
-            goal = self.subgoals[self.stage]
-            now = signature_distance(self.world.signature(), goal)
-            best = plan.best
-            keeps = best is not None and best.signature is not None and signature_distance(best.signature, goal) <= now
-            done = keeps and self.execute(plan)
+            done = self.back_off()
         if not done:
             self.do_scootch()
         return done
+
+    def back_off(self) -> bool:
+        """The ``signature`` method's hand-over behind the held loc (l - 0.05), scored towards the subgoal. It is
+        executed unless it moves the signature away from the subgoal: the authors execute the best whatever its
+        signature, which can unthread a fixture. Returns whether it was executed."""
+        plan = self.plan(max(self.held_loc() - self.cfg.back_off, 0.0))
+        goal = self.subgoals[self.stage]
+        best = plan.best
+        if best is None or best.signature is None:
+            return False
+        if signature_distance(best.signature, goal) > signature_distance(self.world.signature(), goal):
+            return False
+        return self.execute(plan)
 
     def advance(self, how: str) -> None:
         self.record.milestones.append(
