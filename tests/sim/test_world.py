@@ -5,6 +5,7 @@ import pytest
 
 from ropeplan.sim import PullingScene, SimulationUnstable, ThreadingScene, UntangleScene, World, make_world
 from ropeplan.sim.rope import RopeConfig, chain_quaternions, loc_to_body, resample_chain
+from ropeplan.topology import biot_savart_field
 
 
 @pytest.mark.parametrize("scene", [PullingScene(), UntangleScene(), ThreadingScene()])
@@ -40,12 +41,16 @@ def test_scene_skeletons():
     assert len(untangle) == 8
     threading = ThreadingScene().skeleton()
     assert list(threading) == ["loop1", "loop2", "loop3"]
-    # the facts' loop1 corners (HEAD default), to 1 mm
+    # the facts' loop1 corners (HEAD default), to 1 mm, listed in reverse (see ThreadingScene.skeleton)
     np.testing.assert_allclose(
-        threading["loop1"],
+        threading["loop1"][::-1],
         [[0.2029, 0.5071, 0.42], [0.2029, 0.5071, 0.26], [0.2940, 0.6739, 0.26], [0.2940, 0.6739, 0.42]],
         atol=1e-3,
     )
+    # so that the physical field at the fixture's centre points the way the authors' (sign-flipped) field does:
+    # from the cable's attachment (+x) towards the goal (-x)
+    b = biot_savart_field(threading["loop1"], threading["loop1"].mean(axis=0)[None])[0]
+    np.testing.assert_allclose(b / np.linalg.norm(b), [-0.8776, 0.4794, 0.0], atol=1e-4)
 
 
 def test_loc_to_body():

@@ -136,19 +136,18 @@ class _StubWorld:
         return self.live
 
 
-def test_the_live_signature_sets_the_threading_stage_both_ways():
+def test_the_live_signature_completes_subgoals_and_never_sends_the_planner_back():
     world = _StubWorld()
     record = TrialRecord(task="threading", method="signature", seed=0)
     state = _Threading(world, THREADING_METHODS["signature"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
-    assert (state.stage, state.fixture) == (0, "loop1")
+    assert (state.stage, state.fixture, state.achieved()) == (0, "loop1", GLSignature.from_elements([(0, 0, 0)]))
     assert not state.sync(GLSignature.from_elements([(0, 0, 0)]))
     assert state.sync(GLSignature.from_elements([(1, 1, 0)]))  # two subgoals at once
     assert state.stage == 2 and [m["fixture"] for m in record.milestones] == ["loop1", "loop2"]
-    state.key_loc = 0.97
-    assert state.sync(GLSignature.from_elements([(1, 0, 0)]))  # fixture 2 lost: back to it
-    assert state.stage == 1 and state.key_loc == 1.0
-    assert record.events[-1]["what"] == "unthreaded: back to subgoal 2 of 3"
-    assert not state.sync(GLSignature.from_elements([(0, 1, 0)]))  # not on the way: the stage stays
+    assert state.achieved() == GLSignature.from_elements([(1, 1, 0)])
+    assert not state.sync(GLSignature.from_elements([(1, 0, 0)]))  # a fall-back (an arm in a fixture) is ignored
+    assert not state.sync(GLSignature.from_elements([(0, 1, 0)]))
+    assert state.stage == 2
     assert state.sync(GLSignature.from_elements([(1, 1, 1)]))
     assert not state.threading and state.target().tolist() == list(world.scene.goal_point)
     world.live = GLSignature.from_elements([(1, 1, 1), (0, 0, 0)])

@@ -280,7 +280,18 @@ class ThreadingScene(Scene):
             )
 
     def skeleton(self) -> Skeleton:
-        return Skeleton({f"loop{k}": frame(fx.corners(self.wall_y)) for k, fx in enumerate(self.fixtures, start=1)})
+        """One obstacle loop per fixture: back top, back bottom, front bottom, front top (closed).
+
+        The authors list the corners the other way round (front top first), but their Biot-Savart field has the
+        opposite sign of the physical one (it points from the attach side towards the goal, -x, where the physical
+        field of their loops points +x), and their h-signature drops the sign. Listing the corners in reverse gives
+        a physical field that points the way the authors' does, so the field cost and the disc test thread the
+        cable from the attachment towards the goal as theirs do, and that threading counts +1 in our signed
+        signatures: the subgoals {(1,0,0)}, {(1,1,0)}, {(1,1,1)} stay exact.
+        """
+        return Skeleton(
+            {f"loop{k}": frame(fx.corners(self.wall_y)[::-1]) for k, fx in enumerate(self.fixtures, start=1)}
+        )
 
     def randomized(self, rng: np.random.Generator) -> ThreadingScene:
         moved = tuple(

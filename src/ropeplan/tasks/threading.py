@@ -14,9 +14,8 @@ controller is trapped:
 - **trapped** (``signature``): plan hand-overs around ``l - 0.05`` (l: the held loc) scored towards the subgoal's
   signature, and execute the best unless it would move the signature away from the subgoal (unthread a fixture:
   the authors execute it anyway); if none is executed, scootch.
-- a subgoal is done when the live state's signature is its goal signature (``signature``); if the live signature
-  falls back to an earlier subgoal's (the arm or the cable moved back across a fixture's loop), the planner returns
-  to that subgoal. Every signature change without a grasp change is recorded in the trial's ``events``.
+- a subgoal is done when the live state's signature is its goal signature (``signature``). Every signature change
+  without a grasp change (the arm reaching into a fixture crosses its loop) is recorded in the trial's ``events``.
 
 After the last fixture, MPPI brings the tip to the goal; success needs the tip inside the goal radius **and** the
 final signature {(1, 1, 1)}. Failure at the iteration limit (325) or on instability, with the reason recorded.
@@ -218,28 +217,23 @@ class _Threading:
         return live
 
     def sync(self, live: GLSignature) -> bool:
-        """The ``signature`` method's subgoal bookkeeping: the stage is the one the live signature says. A
-        subgoal's signature completes it (and any before it); falling back to an earlier subgoal's signature (or
-        to the unthreaded one) returns to that stage. Returns whether the stage changed."""
+        """The ``signature`` method's subgoal bookkeeping: a live signature equal to a later subgoal's completes it
+        (and any before it). Returns whether the stage changed.
+
+        A signature that falls back (the arm reaching into a fixture's opening crosses its loop, so the grasp loop
+        links it once more, in the other direction) does not send the planner back: on trial 0 that happened
+        while the hand pushed the tip on, and it undid itself when the arm withdrew.
+        """
         implied = next((j + 1 for j, goal in enumerate(self.subgoals) if live == goal), None)
-        if implied is None and live == self.unthreaded:
-            implied = 0
-        if implied is None or implied == self.stage:
+        if implied is None or implied <= self.stage:
             return False
-        if implied < self.stage:
-            self.record.events.append(
-                {
-                    "iteration": self.record.iterations,
-                    "what": f"unthreaded: back to subgoal {implied + 1} of {len(self.subgoals)}",
-                    "to": [list(e) for e in live.elements],
-                }
-            )
-            self.stage = implied
-            self.key_loc = float(self.world.scene.keypoint_loc)
-            return True
         while self.stage < implied:
             self.advance("signature reached")
         return True
+
+    def achieved(self) -> GLSignature:
+        """The signature of the threading done so far: the last completed subgoal's, or the unthreaded one."""
+        return self.subgoals[self.stage - 1] if self.stage > 0 else self.unthreaded
 
     def next_target(self) -> str | None:
         """The look-ahead's target after the current fixture: the next fixture, or None for the final goal."""
@@ -292,14 +286,14 @@ class _Threading:
 
     def back_off(self) -> bool:
         """The ``signature`` method's hand-over behind the held loc (l - 0.05), scored towards the subgoal. It is
-        executed unless it moves the signature away from the subgoal: the authors execute the best whatever its
-        signature, which can unthread a fixture. Returns whether it was executed."""
+        executed unless its signature is farther from the subgoal's than the threading achieved so far: the authors
+        execute the best whatever its signature, which can unthread a fixture. Returns whether it was executed."""
         plan = self.plan(max(self.held_loc() - self.cfg.back_off, 0.0))
         goal = self.subgoals[self.stage]
         best = plan.best
         if best is None or best.signature is None:
             return False
-        if signature_distance(best.signature, goal) > signature_distance(self.world.signature(), goal):
+        if signature_distance(best.signature, goal) > signature_distance(self.achieved(), goal):
             return False
         return self.execute(plan)
 
