@@ -7,6 +7,7 @@ import pytest
 from ropeplan.planning import seed_ompl
 from ropeplan.sim import make_trial
 from ropeplan.tasks.point_reaching import METHODS, point_reaching
+from ropeplan.tasks.threading import THREADING_METHODS, threading
 
 
 @pytest.mark.slow
@@ -27,3 +28,15 @@ def test_pulling_trial_0_succeeds_with_the_signature_method():
     assert record.success, record.reason
     assert len(record.grasps) >= 3
     assert record.grasps[-1]["right"] is not None or record.grasps[-1]["left"] is not None
+
+
+@pytest.mark.slow
+def test_threading_trial_0_succeeds_with_the_signature_method():
+    # about two minutes: three fixtures threaded by hand-overs, each accepted only with its subgoal's signature
+    trial = make_trial("threading", 0)
+    record = threading(trial.world, method=THREADING_METHODS["signature"], seed=0)
+    assert record.success, record.reason
+    assert [m["fixture"] for m in record.milestones] == ["loop1", "loop2", "loop3"]
+    assert record.signatures[-1] == [[1, 1, 1]]
+    assert trial.world.signature() == trial.scene.subgoals()[-1]
+    assert record.distances[-1] < trial.scene.goal_radius
