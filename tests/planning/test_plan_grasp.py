@@ -223,3 +223,22 @@ def test_tamp_lookahead_scores_feasible_candidates_by_final_distance():
         if not r.feasible:
             assert "lookahead" not in r.terms
     np.testing.assert_array_equal(w.snapshot().state, trial.initial.state)
+
+
+def test_lookahead_towards_a_fixture_measures_the_distance_to_its_centre():
+    from ropeplan.control import MPPIConfig, MujocoRollout
+    from ropeplan.planning.plan_grasp import lookahead
+    from ropeplan.sim import make_trial
+
+    trial = make_trial("threading", 0)
+    w = trial.world
+    mppi = MPPIConfig(samples=6, horizon=5, seed=0)
+    with MujocoRollout() as backend:
+        d_fixture = lookahead(w, horizon=2, mppi=mppi, backend=backend, fixture="loop1")
+        assert d_fixture == pytest.approx(float(np.linalg.norm(w.keypoint() - w.skeleton["loop1"].mean(axis=0))))
+        w.restore(trial.initial)
+        d_goal = lookahead(w, horizon=2, mppi=mppi, backend=backend)
+        assert d_goal == pytest.approx(float(np.linalg.norm(w.keypoint() - np.asarray(trial.scene.goal_point))))
+        with pytest.raises(ValueError, match="unknown obstacle loop 'loop7'"):
+            lookahead(w, horizon=1, mppi=mppi, backend=backend, fixture="loop7")
+    assert d_goal > d_fixture  # the goal lies beyond all three fixtures

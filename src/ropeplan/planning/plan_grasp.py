@@ -318,6 +318,8 @@ def lookahead(
             goal_point=goal, keypoint_loc=scene.keypoint_loc, grippers=world.robot.grippers, grasp_goal=held
         )
     else:
+        if fixture not in world.skeleton:
+            raise ValueError(f"fixture: unknown obstacle loop {fixture!r}; known are {list(world.skeleton)}")
         goal = world.skeleton[fixture].mean(axis=0)
         cost = threading_cost(
             skeleton=world.skeleton,
