@@ -115,8 +115,10 @@ def test_report_numbers_on_hand_made_records(tmp_path):
     for seed, (ok, wall, sim, n) in enumerate([(True, 60, 30, 1), (True, 120, 30, 2), (False, 180, 90, 3)]):
         _record(tmp_path, "signature", seed, ok, wall, sim, n)
     _record(tmp_path, "tamp5", 0, False, 600, 120, 0)
+    _record(tmp_path, "always-blocklist", 0, True, 60, 60, 1)  # 1/1: the interval's top is the rate itself
     rows = summarize(tmp_path)
-    sig, tamp = rows
+    always, sig, tamp = rows
+    assert always["rate_high"] == pytest.approx(1.0)
     assert (sig["method"], sig["success"], sig["trials"]) == ("signature", 2, 3)
     assert sig["wall_mean"] == pytest.approx(2.0) and sig["wall_std"] == pytest.approx(1.0)
     assert sig["wall_median"] == pytest.approx(2.0)
@@ -127,7 +129,7 @@ def test_report_numbers_on_hand_made_records(tmp_path):
     assert "| untangle | signature | 2/3 | 21-94 % | 2.0 (1.0) | 2.0 | 0.8 (0.6) | 2.0 (1.0) |" in table(rows)
     csv = csv_table(rows).splitlines()
     assert csv[0].startswith("task,method,success,trials,rate_low,rate_high,wall_mean")
-    assert csv[1].startswith("untangle,signature,2,3,0.2077,0.9385,2.0000,1.0000,2.0000")
+    assert csv[2].startswith("untangle,signature,2,3,0.2077,0.9385,2.0000,1.0000,2.0000")
     written = report(tmp_path, tmp_path / "out")
     names = sorted(p.name for p in written)
     assert names == ["report.csv", "report.md", "untangle_success.png", "untangle_wall_time.png"]

@@ -331,8 +331,8 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
         names = [r["method"] for r in task_rows]
         rate = [r["success"] / r["trials"] for r in task_rows]
         err = [
-            [p - r["rate_low"] for p, r in zip(rate, task_rows, strict=True)],
-            [r["rate_high"] - p for p, r in zip(rate, task_rows, strict=True)],
+            [max(0.0, p - r["rate_low"]) for p, r in zip(rate, task_rows, strict=True)],
+            [max(0.0, r["rate_high"] - p) for p, r in zip(rate, task_rows, strict=True)],
         ]
         fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(names), 3.2))
         ax.bar(names, rate, yerr=err, capsize=4, color="#4a7ab0")
