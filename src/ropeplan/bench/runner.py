@@ -334,7 +334,7 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
             [max(0.0, p - r["rate_low"]) for p, r in zip(rate, task_rows, strict=True)],
             [max(0.0, r["rate_high"] - p) for p, r in zip(rate, task_rows, strict=True)],
         ]
-        fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(names), 3.2))
+        fig, ax = plt.subplots(figsize=(max(3.6, 1.2 + 1.1 * len(names)), 3.2))
         ax.bar(names, rate, yerr=err, capsize=4, color="#4a7ab0")
         ax.set_ylim(0, 1.05)
         ax.set_ylabel("success rate (95 % interval)")
@@ -346,7 +346,7 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
         fig.savefig(path, dpi=120)
         plt.close(fig)
         written.append(path)
-        fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(names), 3.2))
+        fig, ax = plt.subplots(figsize=(max(3.6, 1.2 + 1.1 * len(names)), 3.2))
         walls = [[r["wall_time_s"] / 60 for r in groups[(task, m)]] for m in names]
         ax.boxplot(walls, showmeans=True)
         ax.set_xticks(range(1, len(names) + 1), names)
