@@ -136,7 +136,7 @@ class _StubWorld:
         return self.live
 
 
-def test_the_live_signature_completes_subgoals_and_never_sends_the_planner_back():
+def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the_planner_back():
     world = _StubWorld()
     record = TrialRecord(task="threading", method="signature", seed=0)
     state = _Threading(world, THREADING_METHODS["signature"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
@@ -145,9 +145,18 @@ def test_the_live_signature_completes_subgoals_and_never_sends_the_planner_back(
     assert state.sync(GLSignature.from_elements([(1, 1, 0)]))  # two subgoals at once
     assert state.stage == 2 and [m["fixture"] for m in record.milestones] == ["loop1", "loop2"]
     assert state.achieved() == GLSignature.from_elements([(1, 1, 0)])
-    assert not state.sync(GLSignature.from_elements([(1, 0, 0)]))  # a fall-back (an arm in a fixture) is ignored
-    assert not state.sync(GLSignature.from_elements([(0, 1, 0)]))
+    assert not state.sync(GLSignature.from_elements([(0, 1, 0)]))  # not on the way: ignored
+    fallen = GLSignature.from_elements([(1, 0, 0)])
+    for _ in range(state.cfg.fallback_patience - 1):  # a short fall-back (an arm past a fixture) is ignored
+        assert not state.sync(fallen)
+    assert not state.sync(GLSignature.from_elements([(1, 1, 0)]))  # ... and forgotten when it ends
+    for _ in range(state.cfg.fallback_patience - 1):
+        assert not state.sync(fallen)
     assert state.stage == 2
+    assert state.sync(fallen)  # a lasting one sends the planner back to fixture 2
+    assert state.stage == 1 and state.achieved() == fallen
+    assert record.events[-1]["what"] == "unthreaded: back to subgoal 2 of 3"
+    assert state.sync(GLSignature.from_elements([(1, 1, 0)]))
     assert state.sync(GLSignature.from_elements([(1, 1, 1)]))
     assert not state.threading and state.target().tolist() == list(world.scene.goal_point)
     world.live = GLSignature.from_elements([(1, 1, 1), (0, 0, 0)])

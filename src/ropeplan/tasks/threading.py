@@ -14,8 +14,9 @@ controller is trapped:
 - **trapped** (``signature``): plan hand-overs around ``l - 0.05`` (l: the held loc) scored towards the subgoal's
   signature, and execute the best unless it would move the signature away from the subgoal (unthread a fixture:
   the authors execute it anyway); if none is executed, scootch.
-- a subgoal is done when the live state's signature is its goal signature (``signature``). Every signature change
-  without a grasp change (the arm reaching into a fixture crosses its loop) is recorded in the trial's ``events``.
+- a subgoal is done when the live state's signature is its goal signature (``signature``); a live signature that
+  stays at an earlier subgoal's for ``fallback_patience`` iterations sends the planner back to it. Every signature
+  change without a grasp change is recorded in the trial's ``events``.
 
 After the last fixture, MPPI brings the tip to the goal; success needs the tip inside the goal radius **and** the
 final signature {(1, 1, 1)}. Failure at the iteration limit (325) or on instability, with the reason recorded.
@@ -85,7 +86,10 @@ class ThreadingConfig:
     """Attributes: max_iterations (None: the scene's 325), candidates (hand-over locs per plan: the tip, then
     N(keypoint, loc_std)), loc_std, scootch (how far the MPPI keypoint moves back along the cable when no plan is
     found), back_off (the trapped planner's keypoint, this far behind the held loc: the paper's l - 0.05),
-    wang_tool_distance (Wang et al.'s "close to the fixture" test, m), planning_workers (see
+    wang_tool_distance (Wang et al.'s "close to the fixture" test, m), disc_cooldown (iterations without a new
+    plan at the disc after one found nothing to execute; the authors replan at every iteration, which on trial 1
+    cost 193 plans and 80 % of the wall time), fallback_patience (``signature``: iterations the live signature may
+    sit at an earlier subgoal's before the planner goes back to that subgoal), planning_workers (see
     :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`), mppi (the paper's threading noise, deg2rad(1)),
     trap, plan_grasp (the goal-signature penalty counted twice, as in the authors' threading planner: 200 per
     unit)."""
@@ -96,6 +100,8 @@ class ThreadingConfig:
     scootch: float = 0.005
     back_off: float = 0.05
     wang_tool_distance: float = 0.08
+    disc_cooldown: int = 3
+    fallback_patience: int = 10
     planning_workers: int = 2
     mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(noise_variance=float(np.deg2rad(1.0))))
     trap: TrapConfig = field(default_factory=TrapConfig)
@@ -127,6 +133,8 @@ class _Threading:
         self.held = GraspGoal(dict(world.grasp_locs()))
         self.unthreaded = GLSignature.through(list(world.skeleton), [])
         self.signature = world.signature()
+        self.disc_wait = 0
+        self.fallen_for = 0
 
     # -- what MPPI aims at -------------------------------------------------------------------------------------------
     @property
@@ -220,13 +228,34 @@ class _Threading:
         """The ``signature`` method's subgoal bookkeeping: a live signature equal to a later subgoal's completes it
         (and any before it). Returns whether the stage changed.
 
-        A signature that falls back (the arm reaching into a fixture's opening crosses its loop, so the grasp loop
-        links it once more, in the other direction) does not send the planner back: on trial 0 that happened
-        while the hand pushed the tip on, and it undid itself when the arm withdrew.
+        A signature that falls back to an earlier subgoal's (or to the unthreaded one) sends the planner back to
+        that subgoal only after it has stayed there ``fallback_patience`` iterations: the grasp loop runs along
+        the arm, so an arm reaching past a fixture can change the signature for a moment; a fall-back that lasts
+        means the cable is out of the fixture (on trial 1 it never came back, and the planner rejected every
+        hand-over for 250 iterations).
         """
         implied = next((j + 1 for j, goal in enumerate(self.subgoals) if live == goal), None)
-        if implied is None or implied <= self.stage:
+        if implied is None and live == self.unthreaded:
+            implied = 0
+        if implied is None or implied == self.stage:
+            self.fallen_for = 0
             return False
+        if implied < self.stage:
+            self.fallen_for += 1
+            if self.fallen_for < self.cfg.fallback_patience:
+                return False
+            self.fallen_for = 0
+            self.record.events.append(
+                {
+                    "iteration": self.record.iterations,
+                    "what": f"unthreaded: back to subgoal {implied + 1} of {len(self.subgoals)}",
+                    "to": [list(e) for e in live.elements],
+                }
+            )
+            self.stage = implied
+            self.key_loc = float(self.world.scene.keypoint_loc)
+            return True
+        self.fallen_for = 0
         while self.stage < implied:
             self.advance("signature reached")
         return True
@@ -256,15 +285,22 @@ class _Threading:
                 return True
             self.do_scootch()
             return False
+        if self.disc_wait > 0:
+            self.disc_wait -= 1
+            return False
         plan = self.plan(1.0)
         if plan.best is None:
             # no hand-over at the tip is feasible (typically: the tip is a few cm from the holding hand, too close
             # for the other hand): scootch, and hand over behind the held loc for slack, as Wang et al. do
             self.do_scootch()
-            return self.back_off()
-        if plan.best.signature != self.subgoals[self.stage]:
-            return False  # a grasp that does not thread the fixture: rejected, MPPI goes on
-        return self.execute(plan)
+            done = self.back_off()
+        elif plan.best.signature != self.subgoals[self.stage]:
+            done = False  # a grasp that does not thread the fixture: rejected, MPPI goes on
+        else:
+            done = self.execute(plan)
+        if not done:
+            self.disc_wait = self.cfg.disc_cooldown
+        return done
 
     def on_stuck(self) -> bool:
         """The controller is trapped. Returns whether a grasp change was executed."""
