@@ -391,12 +391,14 @@ def threading(
                     record.reason = "reached" if record.success else f"reached the goal with signature {live}"
                     break
             else:
+                planned = False
                 if disc_penetrated(tip, world.skeleton[state.fixture]):
-                    changed = state.on_disc() or changed
-                if trapped and not changed and state.threading:
-                    changed = state.on_stuck()
-                if method.planner == "signature":
-                    state.sync(state.signature)
+                    planned = state.on_disc()
+                if trapped and not planned and not changed and state.threading:
+                    planned = state.on_stuck()
+                if planned and method.planner == "signature":
+                    state.sync(state.signature)  # the executed change's signature may complete the subgoal
+                changed = changed or planned
             if changed:
                 mppi.reset()
             if changed or trapped:
