@@ -73,6 +73,12 @@ def test_threading_config_uses_the_papers_threading_constants():
     assert cfg.candidates == 10 and cfg.loc_std == 0.04 and cfg.scootch == 0.005 and cfg.back_off == 0.05
     assert cfg.plan_grasp.weights.goal_signature == 200.0  # the goal-signature penalty counted twice
     assert cfg.mppi.noise_variance == pytest.approx(np.deg2rad(1.0))
+    with pytest.raises(ValueError, match="candidates: expected at least 1"):
+        ThreadingConfig(candidates=0)
+    with pytest.raises(ValueError, match="loc_std"):
+        ThreadingConfig(loc_std=float("nan"))
+    with pytest.raises(ValueError, match="max_iterations"):
+        ThreadingConfig(max_iterations=0)
 
 
 def test_subgoal_signatures_thread_the_fixtures_in_order():

@@ -109,6 +109,16 @@ class ThreadingConfig:
         default_factory=lambda: PlanGraspConfig(weights=GraspCostWeights(goal_signature=200.0))
     )
 
+    def __post_init__(self) -> None:
+        if self.max_iterations is not None and self.max_iterations < 1:
+            raise ValueError(f"max_iterations: expected a positive number or None, got {self.max_iterations}")
+        for name in ("candidates", "planning_workers", "fallback_patience"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: expected at least 1, got {getattr(self, name)}")
+        for name in ("loc_std", "scootch", "back_off", "wang_tool_distance", "disc_cooldown"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name}: expected a non-negative number, got {getattr(self, name)}")
+
 
 class _Threading:
     """One trial's state: the stage (subgoal index), the MPPI keypoint loc, the grasps MPPI holds."""
