@@ -396,9 +396,9 @@ def threading(
             changed = method.planner == "signature" and state.sync(live)
             record.distances.append(float(np.linalg.norm(tip - state.target())))
             if not state.threading:
-                if record.distances[-1] < scene.goal_radius:
-                    record.success = live == final
-                    record.reason = "reached" if record.success else f"reached the goal with signature {live}"
+                # at the goal with another signature (an arm reaching through a fixture), the trial goes on
+                if record.distances[-1] < scene.goal_radius and live == final:
+                    record.success, record.reason = True, "reached"
                     break
             else:
                 planned = False
@@ -428,7 +428,8 @@ def threading(
                 on_iteration(record)
         else:
             record.iterations = limit
-            record.reason = f"iteration limit ({state.stage} of {len(state.subgoals)} fixtures threaded)"
+            where = f"{state.stage} of {len(state.subgoals)} fixtures threaded, signature {state.signature}"
+            record.reason = f"iteration limit ({where})"
     finally:
         if own_backend:
             rollouts.close()
