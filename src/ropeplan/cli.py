@@ -205,7 +205,7 @@ def _run(args: argparse.Namespace) -> int:
     world = trial.world
     video = _Video(world, args.video)
     print(f"{args.task} trial {args.seed}, method {args.method}: start signature {trial.signature}")
-    shown = {"grasps": 1, "milestones": 0}
+    shown = {"grasps": 1, "milestones": 0, "events": 0}
     target = "the current fixture or the goal" if args.task == "threading" else "the goal"
     print(f"  (keypoint: the tip's distance to {target})")
 
@@ -219,6 +219,9 @@ def _run(args: argparse.Namespace) -> int:
         for m in rec.milestones[shown["milestones"] :]:
             print(f"  iteration {m['iteration']:4d}: {m['fixture']} threaded ({m['how']}), signature {m['signature']}")
         shown["milestones"] = len(rec.milestones)
+        for e in rec.events[shown["events"] :]:
+            print(f"  iteration {e['iteration']:4d}: {e['what']} -> {e['to']}")
+        shown["events"] = len(rec.events)
         if rec.iterations % 10 == 0:
             print(
                 f"  iteration {rec.iterations:4d}: keypoint {rec.distances[-1]:.3f} m, "
