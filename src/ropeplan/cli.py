@@ -297,13 +297,17 @@ def _table(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from ropeplan.bench import report, summarize, table
+    from ropeplan.bench import report, summarize, table, update_table
 
     try:
         written = report(args.results, args.out, with_plots=not args.no_plots)
-        print(table(summarize(args.results)))
-    except ValueError as exc:
+        rows = summarize(args.results)
+        for doc in args.into:
+            update_table(doc, rows)
+            written.append(Path(doc))
+    except (ValueError, OSError) as exc:
         raise _Fail(2, str(exc)) from None
+    print(table(rows))
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -430,6 +434,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("results")
     rep.add_argument("--out", default=None, help="where to write (default: the result directory)")
     rep.add_argument("--no-plots", action="store_true", help="skip the PNG plots (no matplotlib needed)")
+    rep.add_argument(
+        "--into",
+        action="append",
+        default=[],
+        metavar="DOC.md",
+        help="also put the table between the '<!-- ropeplan report -->' markers of this Markdown file; may repeat",
+    )
     rep.set_defaults(func=_report)
     return parser
 

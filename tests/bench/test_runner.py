@@ -17,6 +17,7 @@ from ropeplan.bench import (
     run_trials,
     summarize,
     table,
+    update_table,
     wilson_interval,
 )
 
@@ -169,3 +170,16 @@ def test_two_tiny_trials_on_ray(tmp_path):
     assert [r["seed"] for r in records] == [0, 1]
     assert all(r["reason"] == "iteration limit" for r in records)
     assert all(s.path(tmp_path).exists() for s in specs)
+
+
+def test_report_table_goes_between_the_markers_of_a_document(tmp_path):
+    _record(tmp_path, "signature", 0, True, 60, 30, 1)
+    doc = tmp_path / "README.md"
+    doc.write_text("# x\n\n<!-- ropeplan report -->\n| old |\n<!-- /ropeplan report -->\n\nafter\n")
+    update_table(doc, summarize(tmp_path))
+    text = doc.read_text()
+    assert "| old |" not in text and text.endswith("<!-- /ropeplan report -->\n\nafter\n")
+    assert "| untangle | signature | 1/1 |" in text
+    (tmp_path / "plain.md").write_text("no markers\n")
+    with pytest.raises(ValueError, match="no '<!-- ropeplan report -->'"):
+        update_table(tmp_path / "plain.md", [])

@@ -13,6 +13,7 @@ from ropeplan.bench.runner import (
     run_trials,
     summarize,
     table,
+    update_table,
     wilson_interval,
 )
 
@@ -28,5 +29,6 @@ __all__ = [
     "run_trials",
     "summarize",
     "table",
+    "update_table",
     "wilson_interval",
 ]

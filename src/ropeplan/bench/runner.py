@@ -360,6 +360,24 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
     return written
 
 
+REPORT_START, REPORT_END = "<!-- ropeplan report -->", "<!-- /ropeplan report -->"
+
+
+def update_table(path: str | Path, rows: Sequence[dict[str, Any]]) -> None:
+    """Replace the table between the ``<!-- ropeplan report -->`` and ``<!-- /ropeplan report -->`` lines of a
+    Markdown file with :func:`table` of ``rows``.
+
+    Raises:
+        ValueError: if the file lacks the markers.
+    """
+    path = Path(path)
+    text = path.read_text()
+    start, end = text.find(REPORT_START), text.find(REPORT_END)
+    if start < 0 or end < start:
+        raise ValueError(f"{path}: no '{REPORT_START}' ... '{REPORT_END}' block to put the table in")
+    path.write_text(text[: start + len(REPORT_START)] + "\n" + table(rows) + "\n" + text[end:])
+
+
 def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool = True) -> list[Path]:
     """Write ``report.md``, ``report.csv`` and (with matplotlib) the plots for the results under ``out`` into
     ``dest`` (default: ``out``); returns the written paths."""
