@@ -25,10 +25,15 @@ from ropeplan.bench import (
 def test_trials_run_in_processes_write_records_and_resume(tmp_path):
     specs = [TrialSpec("untangle", "signature", 0), TrialSpec("untangle", "no-signature", 0)]
     seen = []
-    records = run_trials(
-        specs, tmp_path, iterations=1, timeout=300, on_result=lambda s, r, reused: seen.append((s.method, reused))
+    records = run_trials(  # two trial processes at once
+        specs,
+        tmp_path,
+        iterations=1,
+        timeout=300,
+        workers=2,
+        on_result=lambda s, r, reused: seen.append((s.method, reused)),
     )
-    assert seen == [("signature", False), ("no-signature", False)]
+    assert sorted(seen) == [("no-signature", False), ("signature", False)]
     for spec, rec in zip(specs, records, strict=True):
         assert spec.path(tmp_path).exists()
         assert rec["reason"] == "iteration limit"  # one iteration is not enough
@@ -38,7 +43,9 @@ def test_trials_run_in_processes_write_records_and_resume(tmp_path):
     seen.clear()
     again = run_trials(specs, tmp_path, iterations=1, on_result=lambda s, r, reused: seen.append(reused))
     assert seen == [True, True]
-    assert again == records
+    assert again == records  # in specs order, however the trials finished
+    with pytest.raises(ValueError, match="workers"):
+        run_trials(specs, tmp_path, workers=0)
     rows = summarize(tmp_path)
     assert [(r["method"], r["success"], r["trials"]) for r in rows] == [("no-signature", 0, 1), ("signature", 0, 1)]
     assert "| untangle | signature | 0/1 |" in table(rows)
