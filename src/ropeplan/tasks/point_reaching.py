@@ -22,6 +22,7 @@ from ropeplan.control.costs import point_reaching_cost
 from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.plan_grasp import Blocklist, GraspPlan, PlanGraspConfig, apply_blocklist_rule, plan_grasp
 from ropeplan.sim.world import World
+from ropeplan.topology import GLSignature
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,11 @@ class PointReachingConfig:
     plan_grasp: PlanGraspConfig = field(default_factory=PlanGraspConfig)
 
 
+def elements_of(signature: GLSignature) -> list[list[int]]:
+    """A signature's elements as JSON-ready lists (how trial records store signatures)."""
+    return [list(e) for e in signature.elements]
+
+
 @dataclass
 class TrialRecord:
     """What happened in a trial (JSON-ready with :meth:`to_dict`).
@@ -100,6 +106,14 @@ class TrialRecord:
         return asdict(self)
 
     @classmethod
+    def start(cls, world: World, method: str, seed: int) -> TrialRecord:
+        """A record of a trial about to run on ``world``: its start grasps and signature."""
+        record = cls(task=world.scene.name, method=method, seed=seed)
+        record.grasps.append(dict(world.grasp_locs()))
+        record.signatures.append(elements_of(world.signature()))
+        return record
+
+    @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrialRecord:
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
@@ -122,9 +136,7 @@ def point_reaching(
     scene = world.scene
     goal = np.asarray(scene.goal_point, dtype=float)
     rng = np.random.default_rng(seed)
-    record = TrialRecord(task=scene.name, method=method.name, seed=seed)
-    record.grasps.append(dict(world.grasp_locs()))
-    record.signatures.append([list(e) for e in world.signature().elements])
+    record = TrialRecord.start(world, method.name, seed)
     mppi = MPPI.for_world(world, MPPIConfig(**{**cfg.mppi.__dict__, "seed": seed}))
     trap = TrapDetector(cfg.trap)
     blocklist = Blocklist()
@@ -155,14 +167,14 @@ def point_reaching(
                 t0 = time.perf_counter()
                 plan = _regrasp(world, method, blocklist, rng, cfg, pool)
                 record.planning_times_s.append(time.perf_counter() - t0)
-                record.blocklist = [[list(e) for e in s.elements] for s in blocklist]
+                record.blocklist = [elements_of(s) for s in blocklist]
                 record.regrasps.append(regrasp_summary(itr, plan))
                 if plan.best is not None and plan.best.end is not None:
                     world.restore(plan.best.end)
                     held = GraspGoal(dict(world.grasp_locs()))
                     cost = cost_for(held)
                     record.grasps.append(dict(held.locs))
-                    record.signatures.append([list(e) for e in world.signature().elements])
+                    record.signatures.append(elements_of(world.signature()))
                     mppi.reset()
                 # with no feasible change, as in the authors' code, MPPI goes on and the detector may fire again
                 trap.reset()
@@ -204,7 +216,7 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
         "best_cost": None if plan.best is None else plan.best.cost,
         "best_signature": None
         if plan.best is None or plan.best.signature is None
-        else [list(e) for e in plan.best.signature.elements],
+        else elements_of(plan.best.signature),
     }
 
 

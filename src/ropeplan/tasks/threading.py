@@ -48,7 +48,7 @@ from ropeplan.planning.plan_grasp import (
     threading_candidates,
 )
 from ropeplan.sim.world import World
-from ropeplan.tasks.point_reaching import TrialRecord, regrasp_summary
+from ropeplan.tasks.point_reaching import TrialRecord, elements_of, regrasp_summary
 from ropeplan.topology import GLSignature
 
 
@@ -215,7 +215,7 @@ class _Threading:
         self.held = GraspGoal(dict(self.world.grasp_locs()))
         self.signature = self.world.signature()
         self.record.grasps.append(dict(self.held.locs))
-        self.record.signatures.append([list(e) for e in self.signature.elements])
+        self.record.signatures.append(elements_of(self.signature))
         return True
 
     def observe(self) -> GLSignature:
@@ -227,8 +227,8 @@ class _Threading:
                 {
                     "iteration": self.record.iterations,
                     "what": "signature changed by motion",
-                    "from": [list(e) for e in self.signature.elements],
-                    "to": [list(e) for e in live.elements],
+                    "from": elements_of(self.signature),
+                    "to": elements_of(live),
                 }
             )
             self.signature = live
@@ -259,7 +259,7 @@ class _Threading:
                 {
                     "iteration": self.record.iterations,
                     "what": f"unthreaded: back to subgoal {implied + 1} of {len(self.subgoals)}",
-                    "to": [list(e) for e in live.elements],
+                    "to": elements_of(live),
                 }
             )
             self.stage = implied
@@ -350,7 +350,7 @@ class _Threading:
                 "subgoal": self.stage,
                 "fixture": self.fixture,
                 "how": how,
-                "signature": [list(e) for e in self.world.signature().elements],
+                "signature": elements_of(self.world.signature()),
             }
         )
         self.stage += 1
@@ -371,9 +371,7 @@ def threading(
     scene = world.scene
     if not hasattr(scene, "subgoals"):
         raise ValueError(f"world: the threading task needs a threading scene, got {scene.name!r}")
-    record = TrialRecord(task=scene.name, method=method.name, seed=seed)
-    record.grasps.append(dict(world.grasp_locs()))
-    record.signatures.append([list(e) for e in world.signature().elements])
+    record = TrialRecord.start(world, method.name, seed)
     pool = (
         CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed)
         if cfg.planning_workers > 1
