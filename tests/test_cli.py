@@ -75,3 +75,24 @@ def test_reach_rejects_a_bad_grasp_argument(capsys):
     assert exc.value.code == 2
     assert main(["reach", "untangle", "--grasp", "middle=0.5", "--steps", "1"]) == 2
     assert "unknown gripper 'middle'" in capsys.readouterr().err
+
+
+def test_bench_and_report_reject_bad_arguments_without_writing_anything(tmp_path, capsys):
+    import pytest
+
+    out = tmp_path / "results"
+    assert main(["bench", "untangle", "--seeds", "5-3", "--out", str(out)]) == 2
+    assert "'5-3' is an empty range" in capsys.readouterr().err
+    for bad in ("-1", "0", "nan", "soon"):
+        with pytest.raises(SystemExit) as exc:
+            main(["bench", "untangle", "--timeout", bad, "--out", str(out)])
+        assert exc.value.code == 2
+        assert "--timeout" in capsys.readouterr().err
+    assert not out.exists()  # no trial ran, no failure was recorded
+    assert main(["report", str(tmp_path / "missing")]) == 2
+    assert "not a directory of results" in capsys.readouterr().err
+    assert not (tmp_path / "missing").exists()
+    (tmp_path / "empty").mkdir()
+    assert main(["report", str(tmp_path / "empty")]) == 2
+    assert "no records" in capsys.readouterr().err
+    assert list((tmp_path / "empty").iterdir()) == []

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -260,6 +261,8 @@ def _bench(args: argparse.Namespace) -> int:
             seeds = range(int(lo), int(hi or lo) + 1)
         except ValueError:
             raise _Fail(2, f"--seeds: expected N or N-M, got {args.seeds!r}") from None
+        if not seeds:
+            raise _Fail(2, f"--seeds: {args.seeds!r} is an empty range (expected N-M with N <= M)")
     methods = [m for arg in args.methods for m in arg.split(",") if m]
     for m in methods:
         try:
@@ -417,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
         "needs ropeplan[ray]",
     )
     bench.add_argument("--iterations", type=_positive, default=None)
-    bench.add_argument("--timeout", type=float, default=3600.0, help="seconds per trial before it is killed")
+    bench.add_argument("--timeout", type=_positive_seconds, default=3600.0, help="seconds per trial before it is killed")
     bench.set_defaults(func=_bench)
 
     tab = sub.add_parser("table", help="print the table of a result directory")
@@ -460,6 +463,16 @@ def _positive(text: str) -> int:
     value = _seed(text)
     if value == 0:
         raise argparse.ArgumentTypeError("expected a positive integer, got 0")
+    return value
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
     return value
 
 

@@ -46,6 +46,12 @@ def test_trials_run_in_processes_write_records_and_resume(tmp_path):
     assert again == records  # in specs order, however the trials finished
     with pytest.raises(ValueError, match="workers"):
         run_trials(specs, tmp_path, workers=0)
+    for bad in (0, -5.0, float("nan")):
+        with pytest.raises(ValueError, match="timeout: expected a positive number"):
+            run_trials(specs, tmp_path / "other", timeout=bad)
+    with pytest.raises(ValueError, match="iterations"):
+        run_trials(specs, tmp_path / "other", iterations=0)
+    assert not (tmp_path / "other").exists()
     rows = summarize(tmp_path)
     assert [(r["method"], r["success"], r["trials"]) for r in rows] == [("no-signature", 0, 1), ("signature", 0, 1)]
     assert "| untangle | signature | 0/1 |" in table(rows)

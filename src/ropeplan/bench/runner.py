@@ -108,6 +108,10 @@ def run_trials(
     specs = list(specs)
     if workers < 1:
         raise ValueError(f"workers: expected at least 1, got {workers}")
+    if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
+        raise ValueError(f"timeout: expected a positive number of seconds, got {timeout!r}")
+    if iterations is not None and (not isinstance(iterations, int) or iterations < 1):
+        raise ValueError(f"iterations: expected a positive integer or None, got {iterations!r}")
     records: dict[TrialSpec, dict[str, Any]] = {}
     todo = []
     for spec in specs:
@@ -381,9 +385,11 @@ def update_table(path: str | Path, rows: Sequence[dict[str, Any]]) -> None:
 def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool = True) -> list[Path]:
     """Write ``report.md``, ``report.csv`` and (with matplotlib) the plots for the results under ``out`` into
     ``dest`` (default: ``out``); returns the written paths."""
+    rows = summarize(out)  # before anything is written: a wrong directory raises and leaves no trace
+    if not rows:
+        raise ValueError(f"{out}: no records (<task>/<method>/seed_<S>.json) to report")
     dest = Path(dest or out)
     dest.mkdir(parents=True, exist_ok=True)
-    rows = summarize(out)
     md = dest / "report.md"
     md.write_text(
         "Success k/N with the 95 % Wilson interval of the rate; times in minutes, mean (std); grasp changes per "
