@@ -420,7 +420,9 @@ def build_parser() -> argparse.ArgumentParser:
         "needs ropeplan[ray]",
     )
     bench.add_argument("--iterations", type=_positive, default=None)
-    bench.add_argument("--timeout", type=_positive_seconds, default=3600.0, help="seconds per trial before it is killed")
+    bench.add_argument(
+        "--timeout", type=_positive_seconds, default=3600.0, help="seconds per trial before it is killed"
+    )
     bench.set_defaults(func=_bench)
 
     tab = sub.add_parser("table", help="print the table of a result directory")
