@@ -15,6 +15,8 @@ from ropeplan.bench import (
     csv_table,
     report,
     run_trials,
+    stage_table,
+    stages,
     summarize,
     table,
     update_table,
@@ -196,3 +198,29 @@ def test_report_table_goes_between_the_markers_of_a_document(tmp_path):
     (tmp_path / "plain.md").write_text("no markers\n")
     with pytest.raises(ValueError, match="no '<!-- ropeplan report -->'"):
         update_table(tmp_path / "plain.md", [])
+
+
+def _threading_record(tmp_path, method, seed, milestones):
+    path = tmp_path / "threading" / method / f"seed_{seed}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scene = {"fixtures": [{"x": 0.2}, {"x": 0.0}, {"x": -0.2}], "threading_order": ["loop1", "loop2", "loop3"]}
+    rec = {"task": "threading", "method": method, "seed": seed, "success": False, "reason": "x", "grasps": []}
+    ms = [{"subgoal": k, "fixture": f"loop{k + 1}", "signature": sig} for k, sig in milestones]
+    path.write_text(
+        json.dumps({**rec, "wall_time_s": 60, "sim_time_s": 60, "milestones": ms, "config": {"scene": scene}})
+    )
+
+
+def test_threading_stages_count_milestones_with_the_subgoal_signature(tmp_path):
+    # seed 0 threads 1 and 2, then calls 3 done with fixture 3 unlinked; seed 1 gets 1 wrong and stops there;
+    # seed 2 reaches 1 twice (only the first counts: wrong) and nothing else
+    _threading_record(tmp_path, "wang", 0, [(0, [[1, 0, 0]]), (1, [[1, 1, 0]]), (2, [[1, 1, 0]])])
+    _threading_record(tmp_path, "wang", 1, [(0, [[0, 0, 0]])])
+    _threading_record(tmp_path, "wang", 2, [(0, [[-1, 0, 0]]), (0, [[1, 0, 0]])])
+    _record(tmp_path, "signature", 0, True, 60, 30, 1)  # an Untangle record has no stages
+    rows = stages(tmp_path)
+    got = [(r["method"], r["fixture"], r["reached"], r["threaded"], r["trials"]) for r in rows]
+    assert got == [("wang", "loop1", 3, 1, 3), ("wang", "loop2", 1, 1, 3), ("wang", "loop3", 1, 0, 3)]
+    assert "| threading | wang | 3 | loop3 | 1/3 | 0/1 |" in stage_table(rows)
+    report(tmp_path, tmp_path / "out", with_plots=False)
+    assert "## Threading stages" in (tmp_path / "out" / "report.md").read_text()

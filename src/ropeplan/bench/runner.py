@@ -273,6 +273,60 @@ def summarize(out: str | Path) -> list[dict[str, Any]]:
     return rows
 
 
+def _subgoal_elements(scene: dict[str, Any]) -> list[list[list[int]]]:
+    """The elements of each threading subgoal's signature, from a record's scene settings.
+
+    A Threading scene's obstacle loops are ``loop1 .. loopN``, one per fixture in the order of ``fixtures``
+    (``ThreadingScene.skeleton``); subgoal k links the first k + 1 names of ``threading_order`` once each.
+    """
+    names = [f"loop{k}" for k in range(1, len(scene["fixtures"]) + 1)]
+    order = list(scene["threading_order"])
+    return [[[1 if n in order[: k + 1] else 0 for n in names]] for k in range(len(order))]
+
+
+def stages(out: str | Path) -> list[dict[str, Any]]:
+    """Per threading (task, method) and fixture, over the records under ``out``: how many trials reached that
+    stage (a milestone for the fixture) and in how many the first such milestone had the subgoal's signature
+    (the fixture really threaded, the earlier ones still threaded). Records of tasks without fixtures are skipped.
+
+    This is where Wang et al.'s and TAMP's hand-overs go wrong: they count a fixture as done when the hand-over
+    at the tip works, whatever the signature.
+    """
+    rows = []
+    for (task, method), recs in load_records(out).items():
+        scenes = [r.get("config", {}).get("scene", {}) for r in recs]
+        if not scenes or not all("threading_order" in sc and "fixtures" in sc for sc in scenes):
+            continue
+        order = list(scenes[0]["threading_order"])
+        counts = [{"reached": 0, "threaded": 0} for _ in order]
+        for rec, sc in zip(recs, scenes, strict=True):
+            goals = _subgoal_elements(sc)
+            first: dict[int, dict[str, Any]] = {}
+            for m in rec.get("milestones", []):
+                first.setdefault(int(m["subgoal"]), m)
+            for k, m in first.items():
+                if 0 <= k < len(counts):
+                    counts[k]["reached"] += 1
+                    counts[k]["threaded"] += sorted(m["signature"]) == goals[k]
+        for k, c in enumerate(counts):
+            rows.append({"task": task, "method": method, "stage": k + 1, "fixture": order[k], "trials": len(recs), **c})
+    return rows
+
+
+def stage_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`stages` rows."""
+    lines = [
+        "| task | method | stage | fixture | trials that reached it | of which threaded (subgoal signature) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['task']} | {r['method']} | {r['stage']} | {r['fixture']} | {r['reached']}/{r['trials']} | "
+            f"{r['threaded']}/{r['reached']} |"
+        )
+    return "\n".join(lines)
+
+
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """A Markdown table of :func:`summarize` rows, in the paper's format."""
     lines = [
@@ -391,10 +445,17 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     dest = Path(dest or out)
     dest.mkdir(parents=True, exist_ok=True)
     md = dest / "report.md"
-    md.write_text(
+    text = (
         "Success k/N with the 95 % Wilson interval of the rate; times in minutes, mean (std); grasp changes per "
         "trial, mean (std).\n\n" + table(rows) + "\n"
     )
+    stage_rows = stages(out)
+    if stage_rows:
+        text += (
+            "\n## Threading stages\n\nPer fixture: the trials whose method counted it as done (a milestone), and "
+            "how many of those had the subgoal's signature at that moment.\n\n" + stage_table(stage_rows) + "\n"
+        )
+    md.write_text(text)
     csv = dest / "report.csv"
     csv.write_text(csv_table(rows))
     written = [md, csv]
