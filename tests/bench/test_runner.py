@@ -13,6 +13,7 @@ from ropeplan.bench import (
     Progress,
     TrialSpec,
     csv_table,
+    failed_record,
     report,
     run_trials,
     stage_table,
@@ -218,9 +219,11 @@ def test_threading_stages_count_milestones_with_the_subgoal_signature(tmp_path):
     _threading_record(tmp_path, "wang", 1, [(0, [[0, 0, 0]])])
     _threading_record(tmp_path, "wang", 2, [(0, [[-1, 0, 0]]), (0, [[1, 0, 0]])])
     _record(tmp_path, "signature", 0, True, 60, 30, 1)  # an Untangle record has no stages
+    crashed = failed_record(TrialSpec("threading", "wang", 3), "crashed (exit 1): boom", 1.0)
+    (tmp_path / "threading" / "wang" / "seed_3.json").write_text(json.dumps(crashed))
     rows = stages(tmp_path)
     got = [(r["method"], r["fixture"], r["reached"], r["threaded"], r["trials"]) for r in rows]
-    assert got == [("wang", "loop1", 3, 1, 3), ("wang", "loop2", 1, 1, 3), ("wang", "loop3", 1, 0, 3)]
-    assert "| threading | wang | 3 | loop3 | 1/3 | 0/1 |" in stage_table(rows)
+    assert got == [("wang", "loop1", 3, 1, 4), ("wang", "loop2", 1, 1, 4), ("wang", "loop3", 1, 0, 4)]
+    assert "| threading | wang | 3 | loop3 | 1/4 | 0/1 |" in stage_table(rows)
     report(tmp_path, tmp_path / "out", with_plots=False)
     assert "## Threading stages" in (tmp_path / "out" / "report.md").read_text()

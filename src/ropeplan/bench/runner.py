@@ -294,12 +294,15 @@ def stages(out: str | Path) -> list[dict[str, Any]]:
     """
     rows = []
     for (task, method), recs in load_records(out).items():
-        scenes = [r.get("config", {}).get("scene", {}) for r in recs]
-        if not scenes or not all("threading_order" in sc and "fixtures" in sc for sc in scenes):
+        scenes = [(r.get("config") or {}).get("scene") or {} for r in recs]
+        known = [sc for sc in scenes if "threading_order" in sc and "fixtures" in sc]
+        if not known:
             continue
-        order = list(scenes[0]["threading_order"])
+        order = list(known[0]["threading_order"])
         counts = [{"reached": 0, "threaded": 0} for _ in order]
         for rec, sc in zip(recs, scenes, strict=True):
+            if sc not in known:
+                continue  # a trial that crashed before it started: it reached no stage
             goals = _subgoal_elements(sc)
             first: dict[int, dict[str, Any]] = {}
             for m in rec.get("milestones", []):
