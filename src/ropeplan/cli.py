@@ -300,13 +300,14 @@ def _table(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from ropeplan.bench import report, summarize, table, update_table
+    from ropeplan.bench import report, stages, summarize, table, update_table
 
     try:
         written = report(args.results, args.out, with_plots=not args.no_plots)
         rows = summarize(args.results)
+        stage_rows = stages(args.results)
         for doc in args.into:
-            update_table(doc, rows)
+            update_table(doc, rows, stage_rows)
             written.append(Path(doc))
     except (ValueError, OSError) as exc:
         raise _Fail(2, str(exc)) from None

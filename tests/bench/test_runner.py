@@ -227,3 +227,12 @@ def test_threading_stages_count_milestones_with_the_subgoal_signature(tmp_path):
     assert "| threading | wang | 3 | loop3 | 1/4 | 0/1 |" in stage_table(rows)
     report(tmp_path, tmp_path / "out", with_plots=False)
     assert "## Threading stages" in (tmp_path / "out" / "report.md").read_text()
+    doc = tmp_path / "RESULTS.md"
+    doc.write_text(
+        "<!-- ropeplan report -->\n<!-- /ropeplan report -->\ntext\n<!-- ropeplan stages -->\n| old |\n"
+        "<!-- /ropeplan stages -->\nend\n"
+    )
+    update_table(doc, summarize(tmp_path), rows)
+    text = doc.read_text()
+    assert "| old |" not in text and "| threading | wang | 1 | loop1 | 3/4 | 1/3 |" in text
+    assert text.index("| untangle | signature | 1/1 |") < text.index("text") < text.index("loop1") < text.index("end")

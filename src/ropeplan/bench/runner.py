@@ -422,21 +422,27 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
 
 
 REPORT_START, REPORT_END = "<!-- ropeplan report -->", "<!-- /ropeplan report -->"
+STAGES_START, STAGES_END = "<!-- ropeplan stages -->", "<!-- /ropeplan stages -->"
 
 
-def update_table(path: str | Path, rows: Sequence[dict[str, Any]]) -> None:
+def update_table(path: str | Path, rows: Sequence[dict[str, Any]], stage_rows: Sequence[dict[str, Any]] = ()) -> None:
     """Replace the table between the ``<!-- ropeplan report -->`` and ``<!-- /ropeplan report -->`` lines of a
-    Markdown file with :func:`table` of ``rows``.
+    Markdown file with :func:`table` of ``rows``; and, when the file also has ``<!-- ropeplan stages -->`` ...
+    ``<!-- /ropeplan stages -->`` lines, the table between those with :func:`stage_table` of ``stage_rows``.
 
     Raises:
-        ValueError: if the file lacks the markers.
+        ValueError: if the file lacks the report markers.
     """
     path = Path(path)
     text = path.read_text()
     start, end = text.find(REPORT_START), text.find(REPORT_END)
     if start < 0 or end < start:
         raise ValueError(f"{path}: no '{REPORT_START}' ... '{REPORT_END}' block to put the table in")
-    path.write_text(text[: start + len(REPORT_START)] + "\n" + table(rows) + "\n" + text[end:])
+    text = text[: start + len(REPORT_START)] + "\n" + table(rows) + "\n" + text[end:]
+    start, end = text.find(STAGES_START), text.find(STAGES_END)
+    if 0 <= start < end:
+        text = text[: start + len(STAGES_START)] + "\n" + stage_table(stage_rows) + "\n" + text[end:]
+    path.write_text(text)
 
 
 def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool = True) -> list[Path]:
