@@ -96,3 +96,20 @@ def test_bench_and_report_reject_bad_arguments_without_writing_anything(tmp_path
     assert main(["report", str(tmp_path / "empty")]) == 2
     assert "no records" in capsys.readouterr().err
     assert list((tmp_path / "empty").iterdir()) == []
+
+
+def test_scene_settings_are_checked_before_any_trial_runs(tmp_path, capsys):
+    import pytest
+
+    out = tmp_path / "results"
+    assert main(["bench", "untangle", "--scene", "half_width=0.3", "--out", str(out)]) == 2
+    assert "randomises them for each trial" in capsys.readouterr().err
+    assert main(["bench", "untangle", "--scene", "route_levels=[3]", "--out", str(out)]) == 2
+    assert "route_levels: expected a non-empty list of 0, 1 or 2" in capsys.readouterr().err
+    assert main(["bench", "threading", "--scene", "route_levels=[1]", "--out", str(out)]) == 2
+    assert "threading has no such setting" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "untangle", "--scene", "route_levels"])
+    assert exc.value.code == 2
+    assert "expected NAME=VALUE" in capsys.readouterr().err
+    assert not out.exists()

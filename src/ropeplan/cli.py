@@ -68,14 +68,15 @@ class _Fail(Exception):
         self.code = code
 
 
-def _trial(scene: str, seed: int, robot: Any = None) -> Any:
-    """Generate a trial, turning a missing simulator or a failed generation into an exit status."""
+def _trial(scene: str, seed: int, robot: Any = None, settings: Sequence[tuple[str, Any]] = ()) -> Any:
+    """Generate a trial (of the named scene with ``settings`` changed), turning a missing simulator or a failed
+    generation into an exit status."""
     try:
-        from ropeplan.sim import TrialGenerationError, make_trial
+        from ropeplan.sim import TrialGenerationError, configure_scene, make_trial, scene_by_name
     except ImportError as exc:
         raise _Fail(2, f"the simulator is not installed ({exc}): pip install 'ropeplan[sim]'") from exc
     try:
-        return make_trial(scene, seed, robot=robot)
+        return make_trial(configure_scene(scene_by_name(scene), dict(settings)), seed, robot=robot)
     except TrialGenerationError as exc:
         raise _Fail(1, str(exc)) from exc
     except ValueError as exc:
@@ -116,7 +117,7 @@ def _show(args: argparse.Namespace) -> int:
         from ropeplan.sim.openarm import OpenArmRobot
 
         robot = OpenArmRobot()
-    trial = _trial(args.scene, args.seed, robot)
+    trial = _trial(args.scene, args.seed, robot, args.scene_setting)
     from ropeplan.sim.render import RenderingUnavailable, WorldRenderer, save_png
 
     world = trial.world
@@ -138,7 +139,7 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _reach(args: argparse.Namespace) -> int:
-    trial = _trial(args.scene, args.seed)
+    trial = _trial(args.scene, args.seed, settings=args.scene_setting)
     from ropeplan.control import MPPIConfig
     from ropeplan.tasks.reach import ReachConfig, StepReport, reach
 
@@ -202,7 +203,7 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
     seed_ompl(args.seed)
-    trial = _trial(args.task, args.seed)
+    trial = _trial(args.task, args.seed, settings=args.scene_setting)
     world = trial.world
     video = _Video(world, args.video)
     print(f"{args.task} trial {args.seed}, method {args.method}: start signature {trial.signature}")
@@ -237,7 +238,12 @@ def _run(args: argparse.Namespace) -> int:
         )
     finally:
         video.close()
-    record.config = {"version": __version__, "scene": dataclasses.asdict(trial.scene), **record.config}
+    record.config = {
+        "version": __version__,
+        "scene": dataclasses.asdict(trial.scene),
+        "scene_settings": dict(args.scene_setting),
+        **record.config,
+    }
     print(
         f"{'success' if record.success else 'failure'} ({record.reason}) after {record.iterations} iterations and "
         f"{len(record.grasps) - 1} grasp changes: {record.sim_time_s:.1f} s simulated, {record.wall_time_s:.1f} s "
@@ -271,7 +277,17 @@ def _bench(args: argparse.Namespace) -> int:
             raise _Fail(2, str(exc)) from None
     if args.workers < 1:
         raise _Fail(2, f"--workers: expected at least 1, got {args.workers}")
-    specs = [TrialSpec(args.task, m, s) for m in methods for s in seeds]
+    settings = dict(args.scene_setting)
+    if settings:
+        try:
+            from ropeplan.sim import configure_scene, scene_by_name
+
+            configure_scene(scene_by_name(args.task), settings)
+        except ImportError as exc:
+            raise _Fail(2, f"the simulator is not installed ({exc}): pip install 'ropeplan[sim]'") from exc
+        except ValueError as exc:
+            raise _Fail(2, f"--scene: {exc}") from None
+    specs = [TrialSpec.with_settings(args.task, m, s, settings) for m in methods for s in seeds]
     progress = Progress(len(specs))
     try:
         run_trials(
@@ -357,6 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--out", default="scene.png", help="PNG file to write (default scene.png)")
     show.add_argument("--width", type=int, default=800)
     show.add_argument("--height", type=int, default=600)
+    _add_scene_option(show)
     show.set_defaults(func=_show)
 
     rch = sub.add_parser(
@@ -378,6 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="plan (IK + OMPL) and execute this grasp first, e.g. right=0.9; may repeat",
     )
     rch.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
+    _add_scene_option(rch)
     rch.set_defaults(func=_reach)
 
     run = sub.add_parser(
@@ -397,6 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
     run.add_argument("--out", metavar="TRIAL.json", help="write the trial record here")
     run.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
+    _add_scene_option(run)
     run.set_defaults(func=_run)
 
     bench = sub.add_parser(
@@ -424,6 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--timeout", type=_positive_seconds, default=3600.0, help="seconds per trial before it is killed"
     )
+    _add_scene_option(bench)
     bench.set_defaults(func=_bench)
 
     tab = sub.add_parser("table", help="print the table of a result directory")
@@ -477,6 +497,29 @@ def _positive_seconds(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
     return value
+
+
+def _add_scene_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scene",
+        dest="scene_setting",
+        type=_scene_setting,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a scene setting (a JSON value), e.g. route_levels=[1] for Untangle through the rack's lower "
+        "level only; may repeat",
+    )
+
+
+def _scene_setting(text: str) -> tuple[str, Any]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    try:
+        return key.strip(), json.loads(value)
+    except json.JSONDecodeError:
+        return key.strip(), value  # a plain string, e.g. grasp_type=weld
 
 
 def _seed(text: str) -> int:

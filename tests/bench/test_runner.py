@@ -14,6 +14,7 @@ from ropeplan.bench import (
     TrialSpec,
     csv_table,
     failed_record,
+    record_settings,
     report,
     run_trials,
     stage_table,
@@ -23,6 +24,7 @@ from ropeplan.bench import (
     update_table,
     wilson_interval,
 )
+from ropeplan.bench.runner import trial_command
 
 
 def test_trials_run_in_processes_write_records_and_resume(tmp_path):
@@ -236,3 +238,25 @@ def test_threading_stages_count_milestones_with_the_subgoal_signature(tmp_path):
     text = doc.read_text()
     assert "| old |" not in text and "| threading | wang | 1 | loop1 | 3/4 | 1/3 |" in text
     assert text.index("| untangle | signature | 1/1 |") < text.index("text") < text.index("loop1") < text.index("end")
+
+
+def test_scene_settings_travel_with_the_trial_and_a_directory_keeps_one_set(tmp_path):
+    spec = TrialSpec.with_settings("untangle", "signature", 4, {"route_levels": [1]})
+    assert spec == TrialSpec("untangle", "signature", 4, (("route_levels", "[1]"),))
+    assert spec.settings == {"route_levels": [1]} and spec.path(tmp_path) == TrialSpec("untangle", "signature", 4).path(
+        tmp_path
+    )
+    cmd = trial_command(spec, tmp_path / "t.json")
+    assert cmd[cmd.index("--scene") + 1] == "route_levels=[1]"
+    crashed = failed_record(spec, "crashed (exit 1): boom")
+    assert record_settings(crashed) == {"route_levels": [1]}
+    assert record_settings({"task": "untangle"}) == {}
+    # a record made with other settings is not silently mixed in: nothing runs, nothing is overwritten
+    plain = TrialSpec("untangle", "signature", 4)
+    plain.path(tmp_path).parent.mkdir(parents=True)
+    plain.path(tmp_path).write_text(json.dumps({**failed_record(plain, "x"), "config": {}}))
+    before = plain.path(tmp_path).read_text()
+    with pytest.raises(ValueError, match=r"made with scene settings \{\}, not \{'route_levels': \[1\]\}"):
+        run_trials([spec], tmp_path)
+    assert plain.path(tmp_path).read_text() == before
+    assert run_trials([plain], tmp_path)[0]["reason"] == "x"  # the same settings: kept

@@ -142,3 +142,32 @@ def test_grasp_dynamics_open_releases_and_closed_near_the_rope_grasps(untangle_t
     w.update_grasps()
     assert w.grasp_locs()["right"] is None
     w.restore(untangle_trial.initial)
+
+
+def test_configured_scene_keeps_its_settings_through_randomisation():
+    from ropeplan.sim import configure_scene, scene_by_name, scene_settings
+
+    base = scene_by_name("untangle")
+    assert scene_settings(base)["route_levels"] == (1, 2)
+    assert "rope" not in scene_settings(base) and "fixtures" not in scene_settings(scene_by_name("threading"))
+    lower = configure_scene(base, {"route_levels": [1], "max_iterations": 120})
+    assert lower.route_levels == (1,) and lower.max_iterations == 120
+    rng = np.random.default_rng(3)
+    assert {lower.randomized(rng).route_level for _ in range(20)} == {1}
+    trial = make_trial(lower, 0)
+    assert trial.scene.route_level == 1
+    assert trial.signature.describe() == "base-attach0-right: rack1_left, rack1_front"
+    bad = {
+        "route_level": "randomises them",
+        "half_width": "randomises them",
+        "colour": "no such setting",
+        "goal_radius": "expected a finite number",
+        "max_iterations": "expected an integer",
+        "rope_root": "expected 3 numbers",
+    }
+    values = {"route_level": 1, "half_width": 0.3, "colour": 1, "goal_radius": float("nan"), "max_iterations": 2.5}
+    for key, message in bad.items():
+        with pytest.raises(ValueError, match=message):
+            configure_scene(base, {key: values.get(key, [0.0, 1.0])})
+    with pytest.raises(ValueError, match="route_levels: expected a non-empty list"):
+        configure_scene(base, {"route_levels": []})

@@ -37,20 +37,45 @@ ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One trial to run."""
+    """One trial to run.
+
+    Attributes:
+        scene: scene settings that differ from the task's defaults, as ``(name, JSON value)`` pairs (see
+            :func:`ropeplan.sim.configure_scene`), e.g. ``(("route_levels", "[1]"),)``; a record keeps them in
+            ``config["scene_settings"]``, and a directory's records must all have been made with the same ones.
+    """
 
     task: str
     method: str
     seed: int
+    scene: tuple[tuple[str, str], ...] = ()
+
+    @classmethod
+    def with_settings(cls, task: str, method: str, seed: int, settings: dict[str, Any] | None = None) -> TrialSpec:
+        """A spec whose scene settings are given as a dict of values."""
+        pairs = tuple(sorted((k, json.dumps(v)) for k, v in (settings or {}).items()))
+        return cls(task, method, seed, pairs)
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The scene settings as a dict of (JSON) values."""
+        return {k: json.loads(v) for k, v in self.scene}
 
     def path(self, out: Path) -> Path:
         return Path(out) / self.task / self.method / f"seed_{self.seed}.json"
+
+
+def record_settings(record: dict[str, Any]) -> dict[str, Any]:
+    """The scene settings a record was made with (``{}``: the task's defaults)."""
+    return dict((record.get("config") or {}).get("scene_settings") or {})
 
 
 def trial_command(spec: TrialSpec, out_file: str | Path, iterations: int | None = None) -> list[str]:
     """The command line that runs one trial and writes its record to ``out_file``."""
     cmd = [sys.executable, "-m", "ropeplan", "run", spec.task, "--method", spec.method, "--seed", str(spec.seed)]
     cmd += ["--out", str(out_file)]
+    for key, value in spec.scene:
+        cmd += ["--scene", f"{key}={value}"]
     if iterations is not None:
         cmd += ["--iterations", str(iterations)]
     return cmd
@@ -118,6 +143,11 @@ def run_trials(
         path = spec.path(out)
         if path.exists():
             records[spec] = json.loads(path.read_text())
+            if (made := record_settings(records[spec])) != spec.settings:
+                raise ValueError(
+                    f"{path}: this record was made with scene settings {made}, not {spec.settings}; "
+                    "give each set of scene settings its own result directory"
+                )
             if on_result is not None:
                 on_result(spec, records[spec], True)
         else:
@@ -183,6 +213,7 @@ def failed_record(spec: TrialSpec, reason: str, wall_time: float = 0.0) -> dict[
         "sim_time_s": 0.0,
         "wall_time_s": wall_time,
         "grasps": [],
+        "config": {"scene_settings": spec.settings},
     }
 
 

@@ -10,7 +10,16 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from ropeplan.sim.robot import GripperDescription, RobotDescription, ValRobot
 from ropeplan.sim.rope import PULLING_HOSE, PULLING_HOSE_LEAN, THREADING_CABLE, UNTANGLE_CABLE, RopeConfig
-from ropeplan.sim.scenes import SCENES, PullingScene, Scene, ThreadingScene, UntangleScene, scene_by_name
+from ropeplan.sim.scenes import (
+    SCENES,
+    PullingScene,
+    Scene,
+    ThreadingScene,
+    UntangleScene,
+    configure_scene,
+    scene_by_name,
+    scene_settings,
+)
 from ropeplan.sim.trial import Trial, TrialGenerationError, make_trial, make_world
 from ropeplan.sim.world import SimConfig, SimulationUnstable, Snapshot, World
 
@@ -34,7 +43,9 @@ __all__ = [
     "UntangleScene",
     "ValRobot",
     "World",
+    "configure_scene",
     "make_trial",
     "make_world",
     "scene_by_name",
+    "scene_settings",
 ]

@@ -8,7 +8,9 @@ returns a new scene with the paper's randomisation applied (the initial robot po
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -164,6 +166,12 @@ class UntangleScene(Scene):
     route_level: int = 2
     route_levels: tuple[int, ...] = (1, 2)
 
+    def __post_init__(self) -> None:
+        if self.route_level not in (0, 1, 2):
+            raise ValueError(f"route_level: expected 0 (untangled), 1 (lower) or 2 (upper), got {self.route_level!r}")
+        if not self.route_levels or any(level not in (0, 1, 2) for level in self.route_levels):
+            raise ValueError(f"route_levels: expected a non-empty list of 0, 1 or 2, got {list(self.route_levels)!r}")
+
     @property
     def wall_x(self) -> float:
         return self.rope_root[0] - 0.035
@@ -302,6 +310,77 @@ class ThreadingScene(Scene):
 
 
 SCENES: dict[str, type[Scene]] = {"pulling": PullingScene, "untangle": UntangleScene, "threading": ThreadingScene}
+
+
+def scene_settings(scene: Scene) -> dict[str, Any]:
+    """The settings of ``scene`` that :func:`configure_scene` can change, with their current values: the fields that
+    hold a number, a string or a tuple of numbers (not the rope, a :class:`RopeConfig` of its own, nor the threading
+    fixtures)."""
+
+    def settable(v: Any) -> bool:
+        if isinstance(v, tuple):
+            return all(settable(x) and not isinstance(x, (str, tuple)) for x in v)
+        return isinstance(v, (int, float, str)) and not isinstance(v, bool)
+
+    return {
+        f.name: getattr(scene, f.name) for f in fields(scene) if f.name != "name" and settable(getattr(scene, f.name))
+    }
+
+
+def configure_scene(scene: Scene, settings: Mapping[str, Any], *, seed: int = 0) -> Scene:
+    """``scene`` with some settings changed, each checked against the field's type.
+
+    A tuple setting takes a list or tuple of its element type (a 3-vector exactly 3 numbers); an int takes an
+    integer; a float any finite number.
+    A setting that each trial's randomisation overwrites (the Untangle rack's ``half_width``, the Threading
+    fixtures' positions, ...) is refused, since a trial would not use it; this is found by randomising 16 times
+    from ``seed``.
+
+    Raises:
+        ValueError: for an unknown setting, a value of the wrong type or length, a value the scene rejects, or a
+            randomised setting.
+    """
+    known = scene_settings(scene)
+    changes: dict[str, Any] = {}
+    for key, value in settings.items():
+        if key not in known:
+            raise ValueError(f"scene setting {key!r}: {scene.name} has no such setting; known are {sorted(known)}")
+        changes[key] = _coerce_setting(key, known[key], value)
+    try:
+        changed = replace(scene, **changes)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"scene settings {dict(settings)!r}: {exc}") from None
+    rng = np.random.default_rng(seed)
+    draws = [changed.randomized(rng) for _ in range(16)]
+    overwritten = sorted(k for k in changes if any(getattr(d, k) != changes[k] for d in draws))
+    if overwritten:
+        raise ValueError(
+            f"scene settings {overwritten}: {scene.name} randomises them for each trial, so setting them has no effect"
+        )
+    return changed
+
+
+def _coerce_setting(key: str, default: Any, value: Any) -> Any:
+    """``value`` as the type of the setting's ``default``, or a ValueError that says what was expected."""
+    if isinstance(default, tuple):
+        kind = int if default and all(isinstance(v, int) for v in default) else float
+        point = kind is float and len(default) == 3
+        if not isinstance(value, (list, tuple)) or (point and len(value) != 3):
+            raise ValueError(f"scene setting {key!r}: expected {'3 numbers' if point else 'a list'}, got {value!r}")
+        return tuple(_coerce_scalar(key, kind, v) for v in value)
+    return _coerce_scalar(key, type(default), value)
+
+
+def _coerce_scalar(key: str, kind: type, v: Any) -> Any:
+    numeric = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+    if kind is int and numeric and float(v).is_integer():
+        return int(v)
+    if kind is float and numeric and np.isfinite(v):
+        return float(v)
+    if kind is str and isinstance(v, str):
+        return v
+    what = {int: "an integer", float: "a finite number"}.get(kind, f"a {kind.__name__}")
+    raise ValueError(f"scene setting {key!r}: expected {what}, got {v!r}")
 
 
 def scene_by_name(name: str) -> Scene:
