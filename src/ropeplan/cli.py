@@ -309,7 +309,7 @@ def _table(args: argparse.Namespace) -> int:
     from ropeplan.bench import summarize, table
 
     try:
-        print(table(summarize(args.results)))
+        print(table(summarize(args.results, by=args.by)))
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
     return 0
@@ -448,6 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     tab = sub.add_parser("table", help="print the table of a result directory")
     tab.add_argument("results")
+    tab.add_argument(
+        "--by", metavar="SETTING", default=None, help="one row per value of this scene setting, e.g. route_level"
+    )
     tab.set_defaults(func=_table)
 
     rep = sub.add_parser(

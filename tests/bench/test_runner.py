@@ -260,3 +260,19 @@ def test_scene_settings_travel_with_the_trial_and_a_directory_keeps_one_set(tmp_
         run_trials([spec], tmp_path)
     assert plain.path(tmp_path).read_text() == before
     assert run_trials([plain], tmp_path)[0]["reason"] == "x"  # the same settings: kept
+
+
+def test_summaries_by_a_scene_setting(tmp_path):
+    for seed, (level, ok) in enumerate([(1, True), (2, True), (1, False), (2, True), (1, False)]):
+        _record(tmp_path, "signature", seed, ok, 60, 60, 1)
+        path = TrialSpec("untangle", "signature", seed).path(tmp_path)
+        rec = json.loads(path.read_text())
+        path.write_text(json.dumps({**rec, "config": {"scene": {"route_level": level}}}))
+    _record(tmp_path, "signature", 5, False, 60, 60, 0)  # crashed before its scene existed: no config
+    rows = summarize(tmp_path, by="route_level")
+    assert [(r["group"], r["success"], r["trials"]) for r in rows] == [(1, 1, 3), (2, 2, 2), (None, 0, 1)]
+    assert all(r["by"] == "route_level" for r in rows)
+    text = table(rows)
+    assert text.splitlines()[0].startswith("| task | method | route_level | success |")
+    assert "| untangle | signature | 1 | 1/3 |" in text and "| untangle | signature | null | 0/1 |" in text
+    assert [r["trials"] for r in summarize(tmp_path)] == [6]

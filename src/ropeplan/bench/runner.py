@@ -285,23 +285,45 @@ def _mean_std(values: Sequence[float]) -> tuple[float, float]:
     return mean, math.sqrt(var)
 
 
-def summarize(out: str | Path) -> list[dict[str, Any]]:
+def summarize(out: str | Path, by: str | None = None) -> list[dict[str, Any]]:
     """One row per (task, method) over the records under ``out``, as in the paper's tables: successes out of
     trials with the 95 % Wilson interval of the rate, and mean and std of wall time and simulated time (minutes)
-    and of grasp changes; also the median wall time."""
+    and of grasp changes; also the median wall time.
+
+    With ``by`` (a scene setting of the records, e.g. ``"route_level"``), one row per (task, method, value), the
+    value in ``row["group"]`` and the setting's name in ``row["by"]``; a record without it (a trial that crashed
+    before its scene was made) is grouped under ``None``.
+    """
     rows = []
-    for (task, method), recs in load_records(out).items():
-        ok = sum(bool(r["success"]) for r in recs)
-        lo, hi = wilson_interval(ok, len(recs))
-        wall = [r["wall_time_s"] / 60 for r in recs]
-        row: dict[str, Any] = {"task": task, "method": method, "success": ok, "trials": len(recs)}
-        row["rate_low"], row["rate_high"] = lo, hi
-        row["wall_mean"], row["wall_std"] = _mean_std(wall)
-        row["wall_median"] = statistics.median(wall)
-        row["sim_mean"], row["sim_std"] = _mean_std([r["sim_time_s"] / 60 for r in recs])
-        row["grasps_mean"], row["grasps_std"] = _mean_std([max(len(r["grasps"]) - 1, 0) for r in recs])
-        rows.append(row)
+    for (task, method), all_recs in load_records(out).items():
+        for group, recs in _grouped(all_recs, by):
+            row = {"task": task, "method": method, **({} if by is None else {"by": by, "group": group})}
+            rows.append({**row, **_summary(recs)})
     return rows
+
+
+def _grouped(recs: list[dict[str, Any]], by: str | None) -> list[tuple[Any, list[dict[str, Any]]]]:
+    if by is None:
+        return [(None, recs)]
+    groups: dict[str, tuple[Any, list[dict[str, Any]]]] = {}
+    for r in recs:
+        value = ((r.get("config") or {}).get("scene") or {}).get(by)
+        groups.setdefault(json.dumps(value), (value, []))[1].append(r)
+    return [groups[k] for k in sorted(groups)]
+
+
+def _summary(recs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The numbers of one row of :func:`summarize`."""
+    ok = sum(bool(r["success"]) for r in recs)
+    lo, hi = wilson_interval(ok, len(recs))
+    wall = [r["wall_time_s"] / 60 for r in recs]
+    row: dict[str, Any] = {"success": ok, "trials": len(recs)}
+    row["rate_low"], row["rate_high"] = lo, hi
+    row["wall_mean"], row["wall_std"] = _mean_std(wall)
+    row["wall_median"] = statistics.median(wall)
+    row["sim_mean"], row["sim_std"] = _mean_std([r["sim_time_s"] / 60 for r in recs])
+    row["grasps_mean"], row["grasps_std"] = _mean_std([max(len(r["grasps"]) - 1, 0) for r in recs])
+    return row
 
 
 def _subgoal_elements(scene: dict[str, Any]) -> list[list[list[int]]]:
@@ -363,14 +385,16 @@ def stage_table(rows: Sequence[dict[str, Any]]) -> str:
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """A Markdown table of :func:`summarize` rows, in the paper's format."""
+    by = next((r["by"] for r in rows if "by" in r), None)
     lines = [
-        "| task | method | success | 95 % interval | wall time (min) | median wall (min) | sim time (min) "
-        "| grasp changes |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| task | method |{f' {by} |' if by else ''} success | 95 % interval | wall time (min) | median wall (min) "
+        "| sim time (min) | grasp changes |",
+        "|---|---|---|---|---|---|---|---|" + ("---|" if by else ""),
     ]
     for r in rows:
+        group = f" {json.dumps(r.get('group'))} |" if by else ""
         lines.append(
-            f"| {r['task']} | {r['method']} | {r['success']}/{r['trials']} | "
+            f"| {r['task']} | {r['method']} |{group} {r['success']}/{r['trials']} | "
             f"{100 * r['rate_low']:.0f}-{100 * r['rate_high']:.0f} % | {r['wall_mean']:.1f} ({r['wall_std']:.1f}) | "
             f"{r['wall_median']:.1f} | {r['sim_mean']:.1f} ({r['sim_std']:.1f}) | "
             f"{r['grasps_mean']:.1f} ({r['grasps_std']:.1f}) |"
