@@ -113,3 +113,19 @@ def test_scene_settings_are_checked_before_any_trial_runs(tmp_path, capsys):
     assert exc.value.code == 2
     assert "expected NAME=VALUE" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_report_into_a_document_without_the_block_writes_nothing(tmp_path, capsys):
+    rec = {"task": "untangle", "method": "signature", "seed": 0, "success": True, "reason": "reached"}
+    path = tmp_path / "results" / "untangle" / "signature" / "seed_0.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({**rec, "wall_time_s": 60, "sim_time_s": 30, "grasps": [{}]}))
+    doc = tmp_path / "doc.md"
+    doc.write_text("<!-- ropeplan report -->\n<!-- /ropeplan report -->\n")
+    args = ["report", str(tmp_path / "results"), "--no-plots", "--into", str(doc)]
+    assert main([*args, "--block", "lower"]) == 2
+    assert "no '<!-- ropeplan report lower -->'" in capsys.readouterr().err
+    assert not (tmp_path / "results" / "report.md").exists()
+    assert main(args) == 0
+    assert "| untangle | signature | 1/1 |" in doc.read_text()
+    assert (tmp_path / "results" / "report.md").exists()

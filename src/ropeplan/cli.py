@@ -316,15 +316,19 @@ def _table(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from ropeplan.bench import report, stages, summarize, table, update_table
+    from ropeplan.bench.runner import filled_document, report, stages, summarize, table
 
     try:
-        written = report(args.results, args.out, with_plots=not args.no_plots)
         rows = summarize(args.results)
         stage_rows = stages(args.results)
-        for doc in args.into:
-            update_table(doc, rows, stage_rows)
-            written.append(Path(doc))
+        # every document is checked (markers, block name) before anything is written
+        docs = {
+            Path(d): filled_document(Path(d).read_text(), rows, stage_rows, block=args.block, name=d) for d in args.into
+        }
+        written = report(args.results, args.out, with_plots=not args.no_plots)
+        for doc, text in docs.items():
+            doc.write_text(text)
+            written.append(doc)
     except (ValueError, OSError) as exc:
         raise _Fail(2, str(exc)) from None
     print(table(rows))
@@ -469,6 +473,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="DOC.md",
         help="also put the table between the '<!-- ropeplan report -->' markers of this Markdown file; may repeat",
+    )
+    rep.add_argument(
+        "--block",
+        metavar="NAME",
+        default=None,
+        help="with --into: use the markers '<!-- ropeplan report NAME -->' ... '<!-- /ropeplan report NAME -->' "
+        "(one document, several result directories)",
     )
     rep.set_defaults(func=_report)
     return parser

@@ -201,6 +201,21 @@ def test_report_table_goes_between_the_markers_of_a_document(tmp_path):
     (tmp_path / "plain.md").write_text("no markers\n")
     with pytest.raises(ValueError, match="no '<!-- ropeplan report -->'"):
         update_table(tmp_path / "plain.md", [])
+    # a named block: one document, several result directories
+    doc.write_text(text + "<!-- ropeplan report lower -->\n<!-- /ropeplan report lower -->\n")
+    _record(tmp_path, "signature", 1, False, 60, 30, 1)
+    update_table(doc, summarize(tmp_path), block="lower")
+    named = doc.read_text()
+    assert named.startswith(text) and named.endswith(
+        "| untangle | signature | 1/2 | 9-91 % | 1.0 (0.0) | 1.0 | 0.5 (0.0) | 1.0 (0.0) |\n"
+        "<!-- /ropeplan report lower -->\n"
+    )
+    for bad in ("", "a b", "x-->"):
+        with pytest.raises(ValueError, match="block: expected a name"):
+            update_table(doc, [], block=bad)
+    with pytest.raises(ValueError, match="no '<!-- ropeplan report upper -->'"):
+        update_table(doc, [], block="upper")
+    assert doc.read_text() == named
 
 
 def _threading_record(tmp_path, method, seed, milestones):

@@ -476,28 +476,49 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
     return written
 
 
-REPORT_START, REPORT_END = "<!-- ropeplan report -->", "<!-- /ropeplan report -->"
-STAGES_START, STAGES_END = "<!-- ropeplan stages -->", "<!-- /ropeplan stages -->"
-
-
-def update_table(path: str | Path, rows: Sequence[dict[str, Any]], stage_rows: Sequence[dict[str, Any]] = ()) -> None:
+def update_table(
+    path: str | Path,
+    rows: Sequence[dict[str, Any]],
+    stage_rows: Sequence[dict[str, Any]] = (),
+    *,
+    block: str | None = None,
+) -> None:
     """Replace the table between the ``<!-- ropeplan report -->`` and ``<!-- /ropeplan report -->`` lines of a
     Markdown file with :func:`table` of ``rows``; and, when the file also has ``<!-- ropeplan stages -->`` ...
     ``<!-- /ropeplan stages -->`` lines, the table between those with :func:`stage_table` of ``stage_rows``.
 
+    With ``block``, the markers carry that name (``<!-- ropeplan report NAME -->`` ... ``<!-- /ropeplan report
+    NAME -->``), so one document can hold the tables of several result directories.
+
     Raises:
-        ValueError: if the file lacks the report markers.
+        ValueError: if the file lacks the report markers, or ``block`` is not a plain name.
     """
     path = Path(path)
-    text = path.read_text()
-    start, end = text.find(REPORT_START), text.find(REPORT_END)
+    path.write_text(filled_document(path.read_text(), rows, stage_rows, block=block, name=str(path)))
+
+
+def filled_document(
+    text: str,
+    rows: Sequence[dict[str, Any]],
+    stage_rows: Sequence[dict[str, Any]] = (),
+    *,
+    block: str | None = None,
+    name: str = "document",
+) -> str:
+    """The Markdown ``text`` with its report (and stages) blocks filled, as :func:`update_table` writes it."""
+    if block is not None and (not block or not all(c.isalnum() or c in "-_" for c in block)):
+        raise ValueError(f"block: expected a name of letters, digits, '-' or '_', got {block!r}")
+    tag = "" if block is None else f" {block}"
+    report_start, report_end = f"<!-- ropeplan report{tag} -->", f"<!-- /ropeplan report{tag} -->"
+    stages_start, stages_end = f"<!-- ropeplan stages{tag} -->", f"<!-- /ropeplan stages{tag} -->"
+    start, end = text.find(report_start), text.find(report_end)
     if start < 0 or end < start:
-        raise ValueError(f"{path}: no '{REPORT_START}' ... '{REPORT_END}' block to put the table in")
-    text = text[: start + len(REPORT_START)] + "\n" + table(rows) + "\n" + text[end:]
-    start, end = text.find(STAGES_START), text.find(STAGES_END)
+        raise ValueError(f"{name}: no '{report_start}' ... '{report_end}' block to put the table in")
+    text = text[: start + len(report_start)] + "\n" + table(rows) + "\n" + text[end:]
+    start, end = text.find(stages_start), text.find(stages_end)
     if 0 <= start < end:
-        text = text[: start + len(STAGES_START)] + "\n" + stage_table(stage_rows) + "\n" + text[end:]
-    path.write_text(text)
+        text = text[: start + len(stages_start)] + "\n" + stage_table(stage_rows) + "\n" + text[end:]
+    return text
 
 
 def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool = True) -> list[Path]:
