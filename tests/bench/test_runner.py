@@ -93,32 +93,49 @@ def _wait_for(predicate, timeout: float = 120.0) -> None:
         time.sleep(0.2)
 
 
-def test_a_killed_worker_is_recorded_and_an_interrupted_benchmark_resumes(tmp_path):
-    spec = [TrialSpec("untangle", "signature", s) for s in range(3)]
-    bench = _bench(tmp_path, "0-2")
-    try:
-        # trial 0 runs; its worker process is killed mid-trial: recorded as a crash, the benchmark goes on
+def _kill_a_running_trial(bench: subprocess.Popen) -> None:
+    """SIGKILL the trial process the benchmark is running now (on a loaded machine the one seen may end first)."""
+    while True:
         _wait_for(lambda: bool(_trial_pids(bench.pid)))
-        os.kill(_trial_pids(bench.pid)[0], signal.SIGKILL)
-        _wait_for(lambda: spec[0].path(tmp_path).exists())
-        # trial 1 completes; then the whole benchmark is interrupted while trial 2 runs
-        _wait_for(lambda: spec[1].path(tmp_path).exists())
+        try:
+            os.kill(_trial_pids(bench.pid)[0], signal.SIGKILL)
+            return
+        except (ProcessLookupError, IndexError):
+            continue  # it ended between the look and the kill: take the next one
+
+
+def test_a_killed_worker_is_recorded_and_an_interrupted_benchmark_resumes(tmp_path):
+    spec = [TrialSpec("untangle", "signature", s) for s in range(4)]
+    bench = _bench(tmp_path, "0-3")
+    try:
+        # a trial runs; its worker process is killed mid-trial: recorded as a crash, the benchmark goes on
+        _kill_a_running_trial(bench)
+        _wait_for(lambda: any("killed" in s.path(tmp_path).read_text() for s in spec if s.path(tmp_path).exists()))
+        k = next(
+            i for i, s in enumerate(spec) if s.path(tmp_path).exists() and "killed" in s.path(tmp_path).read_text()
+        )
+        assert k <= 1, "two 1-iteration trials ended before the kill could land"
+        # the next trial completes; then the whole benchmark is interrupted while the one after runs
+        _wait_for(lambda: spec[k + 1].path(tmp_path).exists())
         _wait_for(lambda: bool(_trial_pids(bench.pid)))
     finally:
         os.killpg(bench.pid, signal.SIGKILL)
         bench.wait()
-    killed = json.loads(spec[0].path(tmp_path).read_text())
+    killed = json.loads(spec[k].path(tmp_path).read_text())
     assert killed["success"] is False and killed["reason"].startswith("crashed (killed by signal 9)")
-    finished = spec[1].path(tmp_path).read_text()
+    assert all(json.loads(s.path(tmp_path).read_text())["reason"] == "iteration limit" for s in spec[:k])
+    finished = spec[k + 1].path(tmp_path).read_text()
     assert json.loads(finished)["reason"] == "iteration limit"
-    assert not spec[2].path(tmp_path).exists()
-    # the same command again runs only the missing trial
-    again = _bench(tmp_path, "0-2")
+    assert not spec[k + 2].path(tmp_path).exists()
+    # the same command again runs only the missing trials
+    kept = sum(s.path(tmp_path).exists() for s in spec)
+    again = _bench(tmp_path, "0-3")
     output, _ = again.communicate(timeout=300)
     assert again.returncode == 0, output
-    assert spec[1].path(tmp_path).read_text() == finished
-    assert json.loads(spec[2].path(tmp_path).read_text())["reason"] == "iteration limit"
-    assert "3/3 trials" in output and output.count("kept") == 2
+    assert spec[k + 1].path(tmp_path).read_text() == finished
+    assert json.loads(spec[k].path(tmp_path).read_text())["reason"] == killed["reason"]  # a record is kept as is
+    assert all(json.loads(s.path(tmp_path).read_text())["reason"] == "iteration limit" for s in spec[k + 2 :])
+    assert "4/4 trials" in output and output.count("kept") == kept
 
 
 def _record(tmp_path, method: str, seed: int, success: bool, wall_s: float, sim_s: float, changes: int) -> None:
