@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ropeplan import __version__
+from ropeplan.bench.runner import NO_TRIAL_EXIT
 
 
 def _signature(args: argparse.Namespace) -> int:
@@ -78,7 +79,7 @@ def _trial(scene: str, seed: int, robot: Any = None, settings: Sequence[tuple[st
     try:
         return make_trial(configure_scene(scene_by_name(scene), dict(settings)), seed, robot=robot)
     except TrialGenerationError as exc:
-        raise _Fail(1, str(exc)) from exc
+        raise _Fail(NO_TRIAL_EXIT, str(exc)) from exc
     except ValueError as exc:
         raise _Fail(2, str(exc)) from exc
 
@@ -406,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="run a task with a method (the paper's Algorithm 1 or, for threading, 2)",
         description="Run a generated trial of a task with a planning method and write its record. Exit status 0 on "
-        "success, 1 on task failure, 2 for bad arguments.",
+        "success, 1 on task failure, 2 for bad arguments, 3 when no valid trial can be generated for the seed.",
     )
     run.add_argument("task", choices=["pulling", "untangle", "threading"])
     run.add_argument(

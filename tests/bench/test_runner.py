@@ -14,6 +14,7 @@ from ropeplan.bench import (
     TrialSpec,
     csv_table,
     failed_record,
+    invalid_seeds,
     record_settings,
     report,
     run_trials,
@@ -308,3 +309,21 @@ def test_summaries_by_a_scene_setting(tmp_path):
     assert text.splitlines()[0].startswith("| task | method | route_level | success |")
     assert "| untangle | signature | 1 | 1/3 |" in text and "| untangle | signature | null | 0/1 |" in text
     assert [r["trials"] for r in summarize(tmp_path)] == [6]
+
+
+def test_a_seed_without_a_valid_trial_is_kept_but_left_out_of_the_tables(tmp_path):
+    # the rack of lower-level seed 6 leaves no route of the cable's length: every attempt fails its checks
+    spec = TrialSpec.with_settings("untangle", "signature", 6, {"route_levels": [1]})
+    [rec] = run_trials([spec], tmp_path, timeout=300)
+    assert rec["valid"] is False and rec["success"] is False
+    assert rec["reason"].startswith("no valid trial: no valid untangle trial for seed 6: attempt 1:")
+    assert json.loads(spec.path(tmp_path).read_text()) == rec  # kept: a resumed benchmark does not retry it
+    assert summarize(tmp_path) == [] and stages(tmp_path) == []
+    assert invalid_seeds(tmp_path) == {"untangle": [6]}
+    with pytest.raises(ValueError, match="no records"):
+        report(tmp_path, with_plots=False)
+    _record(tmp_path, "no-signature", 0, True, 60, 30, 1)
+    report(tmp_path, with_plots=False)
+    text = (tmp_path / "report.md").read_text()
+    assert "| untangle | no-signature | 1/1 |" in text and "signature | 0/" not in text
+    assert "Seeds that gave no valid trial, left out of the table (the same for every method): untangle: 6." in text

@@ -32,6 +32,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+NO_TRIAL_EXIT = 3
+"""The exit status of ``ropeplan run`` when its seed gives no valid trial (every randomised attempt failed its
+checks)."""
+
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
 
@@ -95,6 +99,8 @@ def run_trial(spec: TrialSpec, *, iterations: int | None = None, timeout: float 
         if out_file.exists():
             return json.loads(out_file.read_text())
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
+        if proc.returncode == NO_TRIAL_EXIT:
+            return no_trial_record(spec, tail[0].removeprefix("error: "))
         how = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
         return failed_record(spec, f"crashed ({how}): {tail[0]}", time.perf_counter() - t0)
 
@@ -217,6 +223,13 @@ def failed_record(spec: TrialSpec, reason: str, wall_time: float = 0.0) -> dict[
     }
 
 
+def no_trial_record(spec: TrialSpec, reason: str) -> dict[str, Any]:
+    """The record of a seed that gives no valid trial (``ropeplan run`` exit status 3): kept, so that a resumed
+    benchmark does not try again, but marked ``"valid": False``, which leaves it out of every summary (it says
+    nothing about the method; the same seed has no trial for any method)."""
+    return {**failed_record(spec, f"no valid trial: {reason}"), "valid": False}
+
+
 class Progress:
     """A one-line progress bar over trials: done/total, successes so far, and the ETA from the mean trial time of
     this run (kept records count as done but not in the ETA)."""
@@ -249,8 +262,9 @@ def _minutes(seconds: float) -> str:
     return f"{seconds / 60:.1f} min"
 
 
-def load_records(out: str | Path) -> dict[tuple[str, str], list[dict[str, Any]]]:
-    """(task, method) -> the records under ``out`` (``<task>/<method>/seed_*.json``), in seed order."""
+def load_records(out: str | Path, *, invalid: bool = False) -> dict[tuple[str, str], list[dict[str, Any]]]:
+    """(task, method) -> the records under ``out`` (``<task>/<method>/seed_*.json``), in seed order: the records
+    of real trials, or with ``invalid`` those of seeds that gave no valid trial (:func:`no_trial_record`)."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     root = Path(out)
     if not root.is_dir():
@@ -258,10 +272,18 @@ def load_records(out: str | Path) -> dict[tuple[str, str], list[dict[str, Any]]]
     for task_dir in sorted(p for p in root.iterdir() if p.is_dir()):
         for method_dir in sorted(p for p in task_dir.iterdir() if p.is_dir()):
             files = sorted(method_dir.glob("seed_*.json"), key=lambda f: int(f.stem.split("_")[1]))
-            recs = [json.loads(f.read_text()) for f in files]
+            recs = [r for f in files if ((r := json.loads(f.read_text())).get("valid") is False) == invalid]
             if recs:
                 groups[(task_dir.name, method_dir.name)] = recs
     return groups
+
+
+def invalid_seeds(out: str | Path) -> dict[str, list[int]]:
+    """Per task, the seeds whose records say they gave no valid trial (:func:`no_trial_record`), for any method."""
+    seeds: dict[str, set[int]] = {}
+    for (task, _), recs in load_records(out, invalid=True).items():
+        seeds.setdefault(task, set()).update(int(r["seed"]) for r in recs)
+    return {task: sorted(v) for task, v in sorted(seeds.items())}
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -534,6 +556,10 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
         "Success k/N with the 95 % Wilson interval of the rate; times in minutes, mean (std); grasp changes per "
         "trial, mean (std).\n\n" + table(rows) + "\n"
     )
+    skipped = invalid_seeds(out)
+    if skipped:
+        listed = "; ".join(f"{task}: {', '.join(map(str, seeds))}" for task, seeds in skipped.items())
+        text += f"\nSeeds that gave no valid trial, left out of the table (the same for every method): {listed}.\n"
     stage_rows = stages(out)
     if stage_rows:
         text += (
