@@ -182,12 +182,16 @@ def test_trial_record_round_trips():
 
 def test_parallel_candidates_are_reproducible():
     from ropeplan.planning.candidate_pool import CandidatePool
+    from ropeplan.planning.execution import ExecutionConfig
+    from ropeplan.planning.motion import MotionConfig
     from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
     from ropeplan.sim import make_trial
 
     trial = make_trial("untangle", 0)
     w = trial.world
-    cfg = PlanGraspConfig(per_strategy=2)
+    # OMPL stops at a wall-clock limit: a plan is reproducible only while that limit does not bind (a loaded CI
+    # machine once ran one query past the default 2 s, "no path: Approximate solution"); give it room here
+    cfg = PlanGraspConfig(per_strategy=2, execution=ExecutionConfig(motion=MotionConfig(time_limit=20.0)))
     runs = []
     for _ in range(2):
         with CandidatePool(trial.scene, w.robot_model, w.sim, workers=2, seed=0) as pool:
