@@ -69,15 +69,26 @@ class _Fail(Exception):
         self.code = code
 
 
-def _trial(scene: str, seed: int, robot: Any = None, settings: Sequence[tuple[str, Any]] = ()) -> Any:
-    """Generate a trial (of the named scene with ``settings`` changed), turning a missing simulator or a failed
-    generation into an exit status."""
+def _scene(name: str, settings: Sequence[tuple[str, Any]] = ()) -> Any:
+    """The named scene with ``settings`` changed, turning a missing simulator or a bad setting into an exit status."""
     try:
-        from ropeplan.sim import TrialGenerationError, configure_scene, make_trial, scene_by_name
+        from ropeplan.sim import configure_scene, scene_by_name
     except ImportError as exc:
         raise _Fail(2, f"the simulator is not installed ({exc}): pip install 'ropeplan[sim]'") from exc
     try:
-        return make_trial(configure_scene(scene_by_name(scene), dict(settings)), seed, robot=robot)
+        return configure_scene(scene_by_name(name), dict(settings))
+    except ValueError as exc:
+        raise _Fail(2, f"--scene: {exc}" if settings else str(exc)) from None
+
+
+def _trial(scene: str, seed: int, robot: Any = None, settings: Sequence[tuple[str, Any]] = ()) -> Any:
+    """Generate a trial (of the named scene with ``settings`` changed), turning a missing simulator, a bad setting
+    or a failed generation into an exit status."""
+    configured = _scene(scene, settings)
+    from ropeplan.sim import TrialGenerationError, make_trial
+
+    try:
+        return make_trial(configured, seed, robot=robot)
     except TrialGenerationError as exc:
         raise _Fail(NO_TRIAL_EXIT, str(exc)) from exc
     except ValueError as exc:
@@ -280,14 +291,7 @@ def _bench(args: argparse.Namespace) -> int:
         raise _Fail(2, f"--workers: expected at least 1, got {args.workers}")
     settings = dict(args.scene_setting)
     if settings:
-        try:
-            from ropeplan.sim import configure_scene, scene_by_name
-
-            configure_scene(scene_by_name(args.task), settings)
-        except ImportError as exc:
-            raise _Fail(2, f"the simulator is not installed ({exc}): pip install 'ropeplan[sim]'") from exc
-        except ValueError as exc:
-            raise _Fail(2, f"--scene: {exc}") from None
+        _scene(args.task, args.scene_setting)  # checked here, before any trial runs
     specs = [TrialSpec.with_settings(args.task, m, s, settings) for m in methods for s in seeds]
     progress = Progress(len(specs))
     try:
