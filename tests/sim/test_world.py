@@ -103,12 +103,32 @@ def test_injected_instability_is_reported_not_reset():
     assert world.step(3) is False
     assert world.instability is not None
     assert "t = " in world.instability
-    # not silently reset to the initial state: time went on
-    assert world.data.time > t0
+    # not silently reset to the initial state; stepping stopped at the step that diverged (stepping on from a NaN
+    # state crashes MuJoCo 4.1)
+    assert world.data.time == pytest.approx(t0 + world.model.opt.timestep)
+    assert world.instability.endswith(f"t = {world.data.time:.3f} s")
     with pytest.raises(SimulationUnstable, match="went unstable earlier"):
         world.step(1)
     with pytest.raises(SimulationUnstable, match="no signature of an unstable state"):
         world.signature()
+    with pytest.raises(SimulationUnstable, match="went unstable earlier"):
+        world.set_joint_positions({world.robot.gripper("left").arm_joints[0]: 0.1})
+
+
+def test_a_diverged_snapshot_restores_without_recomputing_and_a_good_one_recovers():
+    world = make_world("untangle")
+    good = world.snapshot()
+    world.data.qvel[:] = np.nan
+    assert world.step(2) is False
+    bad = world.snapshot()
+    world.restore(good)
+    assert world.instability is None
+    world.restore(bad)  # no forward pass over the NaN pose
+    assert world.instability == bad.instability
+    assert not np.all(np.isfinite(world.data.qpos))
+    world.restore(good)
+    assert world.step(3) is True
+    assert np.all(np.isfinite(world.data.qpos))
 
 
 def test_absurd_force_is_reported():

@@ -192,6 +192,8 @@ class World:
         )
         self._warning_index = [int(getattr(mujoco.mjtWarning, w)) for w in WARNINGS]
         self._warnings_seen = np.zeros(len(WARNINGS), dtype=np.int64)
+        # the warnings MuJoCo raises for a diverged state (NaN, Inf or huge qpos, qvel, qacc)
+        self._diverged_index = [int(getattr(mujoco.mjtWarning, w)) for w in WARNINGS[:3]]
         self.skeleton = scene.skeleton()
         self.instability: str | None = None
         self._state_buf = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
@@ -289,8 +291,13 @@ class World:
         if self.instability is not None:
             raise SimulationUnstable(f"the world went unstable earlier: {self.instability}")
         m, d = self.model, self.data
+        warning, bad = d.warning, self._diverged_index
+        seen = sum(warning[i].number for i in bad)
         for _ in range(int(n)):
             mujoco.mj_step(m, d)
+            # stop at the step that diverged: stepping a NaN state crashes MuJoCo 4.1 (in collision detection)
+            if sum(warning[i].number for i in bad) != seen:
+                break
         return self._check()
 
     def control_step(self, ctrl: ArrayLike, duration: float | None = None) -> bool:
@@ -518,6 +525,8 @@ class World:
 
     def set_joint_positions(self, values: Mapping[str, float]) -> None:
         """Teleport robot joints (and their actuators' set-points) to the given angles, then recompute kinematics."""
+        if self.instability is not None:
+            raise SimulationUnstable(f"the world went unstable earlier: {self.instability}")
         m, d = self.model, self.data
         for name, value in values.items():
             try:
@@ -549,7 +558,8 @@ class World:
         self.model.eq_data[self._all_grasp_eq] = snapshot.eq_data
         self.instability = snapshot.instability
         self._warnings_seen = np.array([self.data.warning[i].number for i in self._warning_index])
-        if forward:
+        # a diverged state is restored as it was, not recomputed: MuJoCo 4.1 crashes on collision with a NaN pose
+        if forward and snapshot.instability is None:
             mujoco.mj_forward(self.model, self.data)
 
     @property
