@@ -206,6 +206,7 @@ def _reach(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     import dataclasses
 
+    from ropeplan.bench import software_versions
     from ropeplan.planning import seed_ompl
     from ropeplan.tasks.point_reaching import TrialRecord
     from ropeplan.tasks.registry import check_method, run_task
@@ -252,6 +253,7 @@ def _run(args: argparse.Namespace) -> int:
         video.close()
     record.config = {
         "version": __version__,
+        "software": software_versions(),
         "scene": dataclasses.asdict(trial.scene),
         "scene_settings": dict(args.scene_setting),
         **record.config,

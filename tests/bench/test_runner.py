@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from importlib.metadata import version
 
 import pytest
 
@@ -18,6 +19,8 @@ from ropeplan.bench import (
     record_settings,
     report,
     run_trials,
+    software_summary,
+    software_versions,
     stage_table,
     stages,
     summarize,
@@ -127,6 +130,8 @@ def test_a_killed_worker_is_recorded_and_an_interrupted_benchmark_resumes(tmp_pa
     assert all(json.loads(s.path(tmp_path).read_text())["reason"] == "iteration limit" for s in spec[:k])
     finished = spec[k + 1].path(tmp_path).read_text()
     assert json.loads(finished)["reason"] == "iteration limit"
+    software = json.loads(finished)["config"]["software"]
+    assert software["mujoco"] == version("mujoco") and software["ompl"] == version("ompl")
     assert not spec[k + 2].path(tmp_path).exists()
     # the same command again runs only the missing trials
     kept = sum(s.path(tmp_path).exists() for s in spec)
@@ -168,11 +173,22 @@ def test_report_numbers_on_hand_made_records(tmp_path):
     assert csv[0].startswith("task,method,success,trials,rate_low,rate_high,wall_mean")
     assert csv[2].startswith("untangle,signature,2,3,0.2077,0.9385,2.0000,1.0000,2.0000")
     written = report(tmp_path, tmp_path / "out")
+    assert "Software of the records: not recorded: 5 records." in (tmp_path / "out" / "report.md").read_text()
     names = sorted(p.name for p in written)
     assert names == ["report.csv", "report.md", "untangle_success.png", "untangle_wall_time.png"]
     for p in written:
         if p.suffix == ".png":
             assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_software_summary_counts_the_versions_that_made_the_records():
+    made = {"mujoco": "4.1.0", "ompl": "2.0.1", "numpy": "2.4.6"}
+    recs = [{"config": {"software": made}}] * 2 + [{"config": {"software": {**made, "mujoco": "4.0.1"}}}, {}]
+    assert software_summary(recs) == (
+        "mujoco 4.0.1, ompl 2.0.1: 1 record; mujoco 4.1.0, ompl 2.0.1: 2 records; not recorded: 1 record"
+    )
+    here = software_versions()
+    assert here["mujoco"] == version("mujoco") and here["python"].count(".") == 2
 
 
 def test_wilson_interval_matches_known_values_and_checks_input():

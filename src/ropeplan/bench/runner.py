@@ -69,6 +69,35 @@ class TrialSpec:
         return Path(out) / self.task / self.method / f"seed_{self.seed}.json"
 
 
+SOFTWARE = ("mujoco", "ompl", "mink", "numpy", "networkx")
+"""The distributions whose versions a trial record keeps (``config["software"]``): physics and planning results
+change between their releases (MuJoCo 4.1 changed which of a fixed seed's MPPI runs get trapped)."""
+
+
+def software_versions() -> dict[str, str]:
+    """The versions of Python and :data:`SOFTWARE` installed here (``"not installed"`` where absent)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    found = {"python": ".".join(map(str, sys.version_info[:3]))}
+    for name in SOFTWARE:
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+def software_summary(records: Iterable[dict[str, Any]]) -> str:
+    """One line on which MuJoCo and OMPL versions made ``records``, with counts, e.g. ``"mujoco 4.1.0, ompl
+    2.0.1: 25 records"``; records from before versions were recorded count as ``"not recorded"``."""
+    counts: dict[str, int] = {}
+    for r in records:
+        sw = (r.get("config") or {}).get("software")
+        key = f"mujoco {sw.get('mujoco')}, ompl {sw.get('ompl')}" if sw else "not recorded"
+        counts[key] = counts.get(key, 0) + 1
+    return "; ".join(f"{key}: {n} record{'s' if n != 1 else ''}" for key, n in sorted(counts.items()))
+
+
 def record_settings(record: dict[str, Any]) -> dict[str, Any]:
     """The scene settings a record was made with (``{}``: the task's defaults)."""
     return dict((record.get("config") or {}).get("scene_settings") or {})
@@ -560,6 +589,8 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     if skipped:
         listed = "; ".join(f"{task}: {', '.join(map(str, seeds))}" for task, seeds in skipped.items())
         text += f"\nSeeds that gave no valid trial, left out of the table (the same for every method): {listed}.\n"
+    made_with = software_summary(r for recs in load_records(out).values() for r in recs)
+    text += f"\nSoftware of the records: {made_with}.\n"
     stage_rows = stages(out)
     if stage_rows:
         text += (
