@@ -189,9 +189,8 @@ def test_parallel_candidates_are_reproducible():
 
     trial = make_trial("untangle", 0)
     w = trial.world
-    # OMPL stops at a wall-clock limit: a plan is reproducible only while that limit does not bind (a loaded CI
-    # machine once ran one query past the default 2 s, "no path: Approximate solution"); give it room here
-    cfg = PlanGraspConfig(per_strategy=2, execution=ExecutionConfig(motion=MotionConfig(time_limit=20.0)))
+    # the default motion budget (validity checks, not seconds): a loaded machine plans the same paths
+    cfg = PlanGraspConfig(per_strategy=2, execution=ExecutionConfig(motion=MotionConfig()))
     runs = []
     for _ in range(2):
         with CandidatePool(trial.scene, w.robot_model, w.sim, workers=2, seed=0) as pool:

@@ -1,5 +1,9 @@
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -45,6 +49,64 @@ def test_motion_plan_is_collision_free_at_a_finer_resolution(untangle_trial):
     np.testing.assert_allclose(plan.path[-1], ik.solutions[0], atol=1e-9)
     checker = ArmCollisionChecker(w, joints, cfg.clearance)
     assert checker.path_valid(plan.path, resolution=0.002)  # 10x finer than the planner's checks
+
+
+_PLAN_IN_A_FRESH_PROCESS = """
+import json, sys, time
+import numpy as np
+from ropeplan.planning import ArmIK, plan_motion, seed_ompl
+from ropeplan.planning import motion
+from ropeplan.planning.ik import planning_joints
+from ropeplan.sim import make_trial
+
+if sys.argv[1] == "slow":  # a checker 10x slower than MuJoCo's: a wall-clock limit would now stop earlier
+    fast = motion.ArmCollisionChecker.valid
+    def valid(self, q):
+        time.sleep(2e-4)
+        return fast(self, q)
+    motion.ArmCollisionChecker.valid = valid
+seed_ompl(3)
+w = make_trial("untangle", 0).world
+joints = planning_joints(w, "left", with_torso=False)
+ik = ArmIK(w, "left").solve(w, w.rope_point(0.2), np.random.default_rng(1))
+cfg = motion.MotionConfig(max_checks=int(sys.argv[2]), time_limit=float(sys.argv[3]))
+plan = plan_motion(w, joints, ik.solutions[0], config=cfg)
+print(json.dumps({"success": plan.success, "reason": plan.reason, "checks": plan.checks, "path": plan.path.tolist()}))
+"""
+
+
+def _plan_in_a_fresh_process(speed: str, max_checks: int, time_limit: float) -> dict:
+    out = subprocess.run(
+        [sys.executable, "-c", _PLAN_IN_A_FRESH_PROCESS, speed, str(max_checks), str(time_limit)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_motion_planning_stops_at_a_budget_of_checks_not_of_seconds():
+    # the same seed plans the same path on a fast and on a 10x slower checker
+    fast = _plan_in_a_fresh_process("fast", 60_000, 60.0)
+    slow = _plan_in_a_fresh_process("slow", 60_000, 60.0)
+    assert fast["success"], fast["reason"]
+    assert slow == fast
+    assert 0 < fast["checks"] < 60_000
+    # a budget too small for the query: no path, after about the budgeted checks (an RRTConnect iteration can
+    # take a few more before the condition is evaluated again)
+    starved = _plan_in_a_fresh_process("fast", 20, 60.0)
+    assert not starved["success"] and starved["reason"].startswith("no path")
+    assert 20 <= starved["checks"] < 200
+
+
+def test_motion_config_rejects_impossible_values():
+    with pytest.raises(ValueError, match="max_checks: expected a positive count, got 0"):
+        MotionConfig(max_checks=0)
+    with pytest.raises(ValueError, match="time_limit: expected a positive value"):
+        MotionConfig(time_limit=float("nan"))
+    with pytest.raises(ValueError, match="clearance"):
+        MotionConfig(clearance=-0.01)
 
 
 def test_motion_plan_reports_a_goal_in_collision(untangle_trial):

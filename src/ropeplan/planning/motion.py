@@ -9,7 +9,10 @@ not checked against the moving arm either (the scenes' grasps are one arm at a t
 different sides); the robot model has no self-collision.
 
 OMPL's random generator is global: :func:`seed_ompl` must run before the first planner is built in a process, and
-then the sequence of plans in that process is reproducible.
+then the sequence of plans in that process is reproducible. Planning and simplification stop at a budget of
+validity checks, not at a wall-clock limit, so a plan does not depend on how fast or how loaded the machine is (a
+query that succeeds on a quiet machine would otherwise return "Approximate solution" beside a running benchmark).
+A wall-clock limit stays as a guard against a pathologically slow checker; at the defaults it does not bind.
 """
 
 from __future__ import annotations
@@ -48,32 +51,48 @@ def seed_ompl(seed: int) -> bool:
 
 @dataclass(frozen=True)
 class MotionConfig:
-    """Attributes: time_limit (s per plan), resolution (rad between collision checks along motions), clearance (m),
-    simplify_time (s), waypoints (states of the returned path after interpolation), planner_range (rad, RRTConnect's
-    step; OMPL's default of a fifth of the space's extent, ~5 rad here, made hard queries 10x slower),
-    check_resolution (rad, the finer re-check of the final path), start_fix_tries / start_fix_seed (a start in
-    collision is replaced by the first clear one of this many 2-degree perturbations, as the authors do)."""
+    """Attributes: max_checks (validity checks RRTConnect may spend on one plan: 60,000 is about 2 s of checking on
+    a 2-core VM, where the hardest successful plans of a trial took 26,000), simplify_checks (the same for the path
+    simplification), time_limit (s, a wall-clock guard on solving and on simplifying; binding only for a checker
+    far slower than MuJoCo's), resolution (rad between collision checks along motions), clearance (m), waypoints
+    (states of the returned path after interpolation), planner_range (rad, RRTConnect's step; OMPL's default of a
+    fifth of the space's extent, ~5 rad here, made hard queries 10x slower), check_resolution (rad, the finer
+    re-check of the final path), start_fix_tries / start_fix_seed (a start in collision is replaced by the first
+    clear one of this many 2-degree perturbations, as the authors do)."""
 
-    time_limit: float = 2.0
+    max_checks: int = 60_000
+    simplify_checks: int = 15_000
+    time_limit: float = 60.0
     resolution: float = 0.02
     clearance: float = 0.005
-    simplify_time: float = 0.5
     waypoints: int = 12
     planner_range: float = 0.5
     start_fix_tries: int = 100
     start_fix_seed: int = 0
     check_resolution: float = 0.005
 
+    def __post_init__(self) -> None:
+        for name in ("max_checks", "simplify_checks", "waypoints"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: expected a positive count, got {getattr(self, name)}")
+        for name in ("time_limit", "resolution", "planner_range", "check_resolution"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: expected a positive value, got {getattr(self, name)}")
+        if not self.clearance >= 0:
+            raise ValueError(f"clearance: expected a non-negative distance, got {self.clearance}")
+
 
 @dataclass(frozen=True)
 class MotionPlan:
-    """Attributes: success, reason, joints, path ((N, J) waypoints, start to goal), planning_time (s)."""
+    """Attributes: success, reason, joints, path ((N, J) waypoints, start to goal), planning_time (s), checks
+    (validity checks spent, planning and simplification; the finer re-check not included)."""
 
     success: bool
     reason: str
     joints: tuple[str, ...]
     path: NDArray[np.float64]
     planning_time: float
+    checks: int = 0
 
 
 class ArmCollisionChecker:
@@ -180,16 +199,26 @@ def plan_motion(
     planner = og.RRTConnect(setup.getSpaceInformation())
     planner.setRange(cfg.planner_range)
     setup.setPlanner(planner)
-    status = setup.solve(cfg.time_limit)
+    checker.checks = 0
+    status = setup.solve(_check_budget(ob, checker, cfg.max_checks, cfg.time_limit))
     if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
-        return MotionPlan(False, f"no path: {status.asString()}", joints, empty, time.perf_counter() - t0)
-    setup.simplifySolution(cfg.simplify_time)
+        elapsed = time.perf_counter() - t0
+        return MotionPlan(False, f"no path: {status.asString()}", joints, empty, elapsed, checker.checks)
+    setup.simplifySolution(_check_budget(ob, checker, checker.checks + cfg.simplify_checks, cfg.time_limit))
+    checks = checker.checks
     path = setup.getSolutionPath()
     path.interpolate(max(cfg.waypoints, path.getStateCount()))
     waypoints = np.array([[st[i] for i in range(n)] for st in path.getStates()])
     clear = checker.path_valid(waypoints, cfg.check_resolution)  # the planned part, from the clear start
     if len(prefix) > 1:
         waypoints = np.vstack([prefix[0], waypoints])
+    elapsed = time.perf_counter() - t0
     if not clear:
-        return MotionPlan(False, "path collides at the finer check", joints, waypoints, time.perf_counter() - t0)
-    return MotionPlan(True, "ok", joints, waypoints, time.perf_counter() - t0)
+        return MotionPlan(False, "path collides at the finer check", joints, waypoints, elapsed, checks)
+    return MotionPlan(True, "ok", joints, waypoints, elapsed, checks)
+
+
+def _check_budget(ob, checker: ArmCollisionChecker, until: int, time_limit: float):
+    """Stop when ``checker`` has made ``until`` validity checks, or (a guard) after ``time_limit`` seconds."""
+    budget = ob.PlannerTerminationCondition(lambda: checker.checks >= until)
+    return ob.plannerOrTerminationCondition(budget, ob.timedPlannerTerminationCondition(time_limit))
