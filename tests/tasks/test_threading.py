@@ -168,3 +168,15 @@ def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the
     world.live = GLSignature.from_elements([(1, 1, 1), (0, 0, 0)])
     assert state.observe() == world.live
     assert record.events[-1]["what"] == "signature changed by motion"
+
+
+@pytest.mark.parametrize(("method", "counted"), [("signature", "fixtures threaded"), ("wang", "fixture discs passed")])
+def test_the_iteration_limit_reason_says_how_the_method_counted_fixtures(method, counted):
+    # the baselines count a fixture when the tip passes its disc, which the signature may contradict; the reason
+    # must not call that "threaded"
+    from ropeplan.sim import make_trial
+
+    trial = make_trial("threading", 0)
+    config = ThreadingConfig(max_iterations=2, planning_workers=1)
+    record = threading(trial.world, method=THREADING_METHODS[method], seed=0, config=config)
+    assert record.reason == f"iteration limit (0 of 3 {counted}, signature {trial.world.signature()})"

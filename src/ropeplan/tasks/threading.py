@@ -426,7 +426,10 @@ def threading(
                 on_iteration(record)
         else:
             record.iterations = limit
-            where = f"{state.stage} of {len(state.subgoals)} fixtures threaded, signature {state.signature}"
+            # the signature method counts a fixture when the signature says so; the baselines (as in the paper) when
+            # the tip passes the fixture's disc, which the signature may contradict (a loop threaded backwards)
+            counted = "fixtures threaded" if method.planner == "signature" else "fixture discs passed"
+            where = f"{state.stage} of {len(state.subgoals)} {counted}, signature {state.observe()}"
             record.reason = f"iteration limit ({where})"
     finally:
         if own_backend:
