@@ -1,42 +1,54 @@
-"""Whole trials of Algorithm 1 (slow: tens of seconds each; the cheapest solved trials of each scene)."""
+"""Whole trials of Algorithms 1 and 2 (slow: one to three minutes each; cheap solved trials of each scene).
+
+Each runs as the benchmark runs it, ``python -m ropeplan run`` in a fresh process: OMPL's generator can be seeded
+only once per process, so a trial run inside the test process would depend on which tests ran before it. The
+outcome of one seed is chaotic (MuJoCo 4.1 changed which seeds of a method succeed, not how many): these seeds
+succeeded with MuJoCo 4.0.1 and 4.1.0 alike.
+"""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
 import pytest
 
-from ropeplan.planning import seed_ompl
-from ropeplan.sim import make_trial
-from ropeplan.tasks.point_reaching import METHODS, point_reaching
-from ropeplan.tasks.threading import THREADING_METHODS, threading
+
+def _run(tmp_path: Path, task: str, seed: int, method: str = "signature") -> dict[str, Any]:
+    out = tmp_path / f"{task}_{method}_{seed}.json"
+    cmd = [sys.executable, "-m", "ropeplan", "run", task, "--method", method, "--seed", str(seed), "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    assert proc.returncode in (0, 1), proc.stdout[-2000:] + proc.stderr[-2000:]  # 1: the trial failed
+    record = json.loads(out.read_text())
+    assert (proc.returncode == 0) == record["success"]
+    return record
 
 
 @pytest.mark.slow
-def test_untangle_trial_3_succeeds_with_the_signature_method():
-    seed_ompl(3)
-    trial = make_trial("untangle", 3)
-    record = point_reaching(trial.world, method=METHODS["signature"], seed=3)
-    assert record.success, record.reason
-    assert record.distances[-1] < trial.scene.goal_radius
+def test_untangle_trial_3_succeeds_with_the_signature_method(tmp_path):
+    record = _run(tmp_path, "untangle", 3)
+    assert record["success"], record["reason"]
+    assert record["distances"][-1] < record["config"]["scene"]["goal_radius"]
 
 
 @pytest.mark.slow
-def test_pulling_trial_0_succeeds_with_the_signature_method():
+def test_pulling_trial_0_succeeds_with_the_signature_method(tmp_path):
     # the head starts out of reach: grasp as far down as possible, pull, regrasp nearer the head (the paper's story)
-    seed_ompl(0)
-    trial = make_trial("pulling", 0)
-    record = point_reaching(trial.world, method=METHODS["signature"], seed=0)
-    assert record.success, record.reason
-    assert len(record.grasps) >= 3
-    assert record.grasps[-1]["right"] is not None or record.grasps[-1]["left"] is not None
+    record = _run(tmp_path, "pulling", 0)
+    assert record["success"], record["reason"]
+    assert len(record["grasps"]) >= 3
+    assert any(loc is not None for loc in record["grasps"][-1].values())
 
 
 @pytest.mark.slow
-def test_threading_trial_0_succeeds_with_the_signature_method():
-    # about two minutes: three fixtures threaded by hand-overs, each accepted only with its subgoal's signature
-    trial = make_trial("threading", 0)
-    record = threading(trial.world, method=THREADING_METHODS["signature"], seed=0)
-    assert record.success, record.reason
-    assert [m["fixture"] for m in record.milestones] == ["loop1", "loop2", "loop3"]
-    assert record.signatures[-1] == [[1, 1, 1]]
-    assert trial.world.signature() == trial.scene.subgoals()[-1]
-    assert record.distances[-1] < trial.scene.goal_radius
+def test_threading_trial_2_succeeds_with_the_signature_method(tmp_path):
+    # three fixtures threaded by hand-overs, each accepted only with its subgoal's signature
+    record = _run(tmp_path, "threading", 2)
+    assert record["success"], record["reason"]
+    assert [m["fixture"] for m in record["milestones"]] == ["loop1", "loop2", "loop3"]
+    assert [m["signature"] for m in record["milestones"]] == [[[1, 0, 0]], [[1, 1, 0]], [[1, 1, 1]]]
+    assert record["signatures"][-1] == [[1, 1, 1]]
+    assert record["distances"][-1] < record["config"]["scene"]["goal_radius"]
