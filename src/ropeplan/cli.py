@@ -271,6 +271,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _bench(args: argparse.Namespace) -> int:
     from ropeplan.bench import Progress, TrialSpec, run_trials, summarize, table
+    from ropeplan.bench.runner import records_software
     from ropeplan.tasks.registry import check_method
 
     if args.trials is not None:
@@ -309,6 +310,8 @@ def _bench(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
     print(table(summarize(args.out)))
+    # a directory that mixes MuJoCo or OMPL versions says so (a trial's course changes between releases)
+    print(f"software of the records: {records_software(args.out)}")
     return 0
 
 

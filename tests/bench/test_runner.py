@@ -142,6 +142,9 @@ def test_a_killed_worker_is_recorded_and_an_interrupted_benchmark_resumes(tmp_pa
     assert json.loads(spec[k].path(tmp_path).read_text())["reason"] == killed["reason"]  # a record is kept as is
     assert all(json.loads(s.path(tmp_path).read_text())["reason"] == "iteration limit" for s in spec[k + 2 :])
     assert "4/4 trials" in output and output.count("kept") == kept
+    here = f"mujoco {version('mujoco')}, ompl {version('ompl')}"
+    killed_record = 1  # made by the benchmark, not by a trial: no software recorded
+    assert f"software of the records: {here}: 3 records; not recorded: {killed_record} record" in output
 
 
 def _record(tmp_path, method: str, seed: int, success: bool, wall_s: float, sim_s: float, changes: int) -> None:

@@ -98,6 +98,11 @@ def software_summary(records: Iterable[dict[str, Any]]) -> str:
     return "; ".join(f"{key}: {n} record{'s' if n != 1 else ''}" for key, n in sorted(counts.items()))
 
 
+def records_software(out: str | Path) -> str:
+    """:func:`software_summary` of the valid records under ``out``."""
+    return software_summary(r for recs in load_records(out).values() for r in recs)
+
+
 def record_settings(record: dict[str, Any]) -> dict[str, Any]:
     """The scene settings a record was made with (``{}``: the task's defaults)."""
     return dict((record.get("config") or {}).get("scene_settings") or {})
@@ -589,8 +594,7 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     if skipped:
         listed = "; ".join(f"{task}: {', '.join(map(str, seeds))}" for task, seeds in skipped.items())
         text += f"\nSeeds that gave no valid trial, left out of the table (the same for every method): {listed}.\n"
-    made_with = software_summary(r for recs in load_records(out).values() for r in recs)
-    text += f"\nSoftware of the records: {made_with}.\n"
+    text += f"\nSoftware of the records: {records_software(out)}.\n"
     stage_rows = stages(out)
     if stage_rows:
         text += (
