@@ -1,6 +1,9 @@
 from __future__ import annotations
 
 import json
+from importlib.metadata import version
+
+import pytest
 
 from ropeplan.cli import main
 from ropeplan.topology.examples import example_states
@@ -129,3 +132,12 @@ def test_report_into_a_document_without_the_block_writes_nothing(tmp_path, capsy
     assert main(args) == 0
     assert "| untangle | signature | 1/1 |" in doc.read_text()
     assert (tmp_path / "results" / "report.md").exists()
+
+
+def test_version_names_the_software_a_bug_report_needs(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert out.startswith(f"ropeplan {version('ropeplan')} (python ")
+    assert f"mujoco {version('mujoco')}, ompl {version('ompl')}, mink {version('mink')}" in out

@@ -352,7 +352,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ropeplan",
         description="Topology-aware manipulation planning with ropes, cables and hoses (the Grasp Loop Signature).",
     )
-    parser.add_argument("--version", action="version", version=f"ropeplan {__version__}")
+    from ropeplan.bench.runner import software_versions
+
+    software = ", ".join(f"{name} {v}" for name, v in software_versions().items())
+    parser.add_argument("--version", action="version", version=f"ropeplan {__version__} ({software})")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     sig = sub.add_parser(
