@@ -347,15 +347,23 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: ropeplan's and the software's versions, looked up only when asked for."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        from ropeplan.bench.runner import software_versions
+
+        software = ", ".join(f"{name} {v}" for name, v in software_versions().items())
+        print(f"ropeplan {__version__} ({software})")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ropeplan",
         description="Topology-aware manipulation planning with ropes, cables and hoses (the Grasp Loop Signature).",
     )
-    from ropeplan.bench.runner import software_versions
-
-    software = ", ".join(f"{name} {v}" for name, v in software_versions().items())
-    parser.add_argument("--version", action="version", version=f"ropeplan {__version__} ({software})")
+    parser.add_argument("--version", action=_VersionAction, nargs=0, help="show the versions and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     sig = sub.add_parser(

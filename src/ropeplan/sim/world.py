@@ -192,8 +192,9 @@ class World:
         )
         self._warning_index = [int(getattr(mujoco.mjtWarning, w)) for w in WARNINGS]
         self._warnings_seen = np.zeros(len(WARNINGS), dtype=np.int64)
-        # the warnings MuJoCo raises for a diverged state (NaN, Inf or huge qpos, qvel, qacc)
-        self._diverged_index = [int(getattr(mujoco.mjtWarning, w)) for w in WARNINGS[:3]]
+        # the warnings MuJoCo raises for a diverged state (NaN, Inf or huge qacc, qvel, qpos)
+        diverged = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS")
+        self._diverged_index = [int(getattr(mujoco.mjtWarning, w)) for w in diverged]
         self.skeleton = scene.skeleton()
         self.instability: str | None = None
         self._state_buf = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
