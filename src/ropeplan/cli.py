@@ -433,8 +433,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--method",
         default="signature",
-        help="signature (the paper's, default); pulling/untangle: always-blocklist, no-signature, tamp5, tamp50; "
-        "threading: wang, tamp5, tamp50",
+        help="signature (ropeplan's: the paper's method with whole-body grasp changes and the per-grasp blocklist; "
+        "default), signature-paper (the paper's rules exactly); pulling/untangle: always-blocklist, no-signature, "
+        "tamp5, tamp50; threading: wang, tamp5, tamp50",
     )
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")

@@ -133,6 +133,58 @@ def test_blocklist_rule_when_no_closer_grasp_exists():
     assert plan.best.signature == FREE
 
 
+# Untangle's signatures (8 obstacle loops): the untangled class and the cable through the rack's upper level
+UNTANGLED = GLSignature.from_elements([(0,) * 8])
+TANGLED = GLSignature.from_elements([(0, 0, 0, 0, 1, 0, 1, 0)])
+
+
+@pytest.mark.parametrize(("per_grasp", "kept"), [(False, False), (True, True)])
+def test_the_per_grasp_rule_keeps_the_untangled_class_that_the_papers_rule_drops(per_grasp, kept):
+    # Untangle seed 9 (docs/results-mujoco41): the start grasp (right at the tip, tangled) was blocklisted at the
+    # first trap; after two regrasps the left gripper holds the untangled cable at loc 0.93 and is trapped short of
+    # the goal. Hand-computed costs: a right grasp at 0.94 keeps the untangled class with both grippers (geodesic
+    # 0.06, cost 30 x 0.06 = 1.8); a right grasp at the tip after the left lets go goes back into the blocklisted
+    # tangled class (geodesic 0, cost 100); a left move to 0.90 keeps the failed grasp (0.10, 3.0). The best, at
+    # 0.06, is not 0.025 closer than 0.07, so the rule blocklists the current (untangled) signature.
+    both = _result({"left": 0.93, "right": 0.94}, UNTANGLED, strategy={"left": S.STAY, "right": S.GRASP})
+    back = _result({"left": None, "right": 1.0}, TANGLED, strategy={"left": S.RELEASE, "right": S.GRASP})
+    same = _result({"left": 0.90, "right": None}, UNTANGLED, strategy={"left": S.MOVE, "right": S.STAY})
+    current = {"left": 0.93, "right": None}
+    blocklist = Blocklist(per_grasp=per_grasp)
+    blocklist.add(TANGLED, {"left": None, "right": 1.0})
+    plan = _scored([both, back, same], blocklist, start_locs=current)
+    assert [r.cost for r in plan.results] == pytest.approx([1.8, 100.0, 3.0])
+    plan = apply_blocklist_rule(
+        plan,
+        current=UNTANGLED,
+        current_locs=current,
+        keypoint_loc=1.0,
+        blocklist=blocklist,
+        weights=GraspCostWeights(),
+    )
+    assert UNTANGLED in blocklist
+    # the failed grasp is penalised by both rules
+    assert plan.results[2].terms["blocklisted"] == 100.0
+    if kept:  # only the left-alone grasp failed: the untangled class with both grippers stays open
+        assert "blocklisted" not in plan.results[0].terms
+        assert set(blocklist.entries()) == {(TANGLED, ("right",)), (UNTANGLED, ("left",))}
+        assert plan.best.signature == UNTANGLED
+    else:  # the paper's rule forbids the untangled class for every grasp and sends the planner back
+        assert plan.results[0].terms["blocklisted"] == 100.0
+        assert set(blocklist.entries()) == {(TANGLED, None), (UNTANGLED, None)}
+        assert plan.best.signature == TANGLED
+
+
+def test_per_grasp_blocklist_needs_the_grasps():
+    with pytest.raises(ValueError, match="locs: a per-grasp blocklist needs the grasps"):
+        Blocklist(per_grasp=True).add(UNTANGLED)
+    blocklist = Blocklist(per_grasp=True)
+    assert blocklist.add(UNTANGLED, {"left": 0.5, "right": None})
+    assert not blocklist.add(UNTANGLED, {"left": 0.9, "right": None})  # same grippers, same entry
+    assert blocklist.blocks(UNTANGLED, {"left": 0.2, "right": None})
+    assert not blocklist.blocks(UNTANGLED, {"left": None, "right": 0.2})
+
+
 def test_blocklist_rule_keeps_a_closer_grasp():
     closer = _result({"left": 0.9, "right": None}, LINKED)
     blocklist = Blocklist()

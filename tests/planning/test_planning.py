@@ -8,18 +8,18 @@ import numpy as np
 import pytest
 
 from ropeplan.planning import ArmIK, MotionConfig, execute_grasp, plan_motion
+from ropeplan.planning.collision import CollisionChecker
 from ropeplan.planning.ik import planning_joints
-from ropeplan.planning.motion import ArmCollisionChecker
 
 
 def test_ik_reaches_a_reachable_rope_point(untangle_trial):
     w = untangle_trial.world
     target = w.rope_point(0.2)
     ik = ArmIK(w, "left")
+    before = w.data.qpos.copy()
     result = ik.solve(w, target, np.random.default_rng(0))
     assert result.success
     assert 1 <= len(result.solutions) <= ik.config.n_solutions
-    before = w.data.qpos.copy()
     # the world itself is untouched; applying a solution puts the tool on the target
     np.testing.assert_array_equal(w.data.qpos, before)
     w.set_joint_positions(dict(zip(w.robot.gripper("left").arm_joints, result.solutions[0], strict=True)))
@@ -43,11 +43,16 @@ def test_motion_plan_is_collision_free_at_a_finer_resolution(untangle_trial):
     ik = ArmIK(w, "left").solve(w, w.rope_point(0.2), np.random.default_rng(1))
     assert ik.success
     cfg = MotionConfig(resolution=0.02)
-    plan = plan_motion(w, joints, ik.solutions[0], config=cfg)
-    assert plan.success, plan.reason
+    # a path that grazes the rack between the planner's checks fails the finer one: execution then takes the next
+    # solution, as here (which query grazes depends on OMPL's generator, global to the test process)
+    plans = [(q, plan_motion(w, joints, q, config=cfg)) for q in ik.solutions]
+    assert all(p.success or p.reason == "path collides at the finer check" for _, p in plans), [
+        p.reason for _, p in plans
+    ]
+    goal, plan = next((q, p) for q, p in plans if p.success)
     np.testing.assert_allclose(plan.path[0], w.joint_positions(joints))
-    np.testing.assert_allclose(plan.path[-1], ik.solutions[0], atol=1e-9)
-    checker = ArmCollisionChecker(w, joints, cfg.clearance)
+    np.testing.assert_allclose(plan.path[-1], goal, atol=1e-9)
+    checker = CollisionChecker(w, joints, cfg.clearance)
     assert checker.path_valid(plan.path, resolution=0.002)  # 10x finer than the planner's checks
 
 
@@ -60,11 +65,11 @@ from ropeplan.planning.ik import planning_joints
 from ropeplan.sim import make_trial
 
 if sys.argv[1] == "slow":  # a checker 10x slower than MuJoCo's: a wall-clock limit would now stop earlier
-    fast = motion.ArmCollisionChecker.valid
+    fast = motion.CollisionChecker.valid
     def valid(self, q):
         time.sleep(2e-4)
         return fast(self, q)
-    motion.ArmCollisionChecker.valid = valid
+    motion.CollisionChecker.valid = valid
 seed_ompl(3)
 w = make_trial("untangle", 0).world
 joints = planning_joints(w, "left", with_torso=False)
@@ -112,7 +117,7 @@ def test_motion_config_rejects_impossible_values():
 def test_motion_plan_reports_a_goal_in_collision(untangle_trial):
     w = untangle_trial.world
     joints = planning_joints(w, "left", with_torso=False)
-    checker = ArmCollisionChecker(w, joints, 0.005)
+    checker = CollisionChecker(w, joints, 0.005)
     rng = np.random.default_rng(0)
     bad = None
     for _ in range(500):  # find an arm configuration inside the rack or the floor
@@ -146,7 +151,7 @@ def test_executed_grasp_holds_the_rope(untangle_trial):
 
 def test_failed_grasp_is_reported_not_raised(untangle_trial):
     w = untangle_trial.world
-    out = execute_grasp(w, "left", 0.55, rng=np.random.default_rng(0))  # inside the rack
+    out = execute_grasp(w, "left", 0.05, rng=np.random.default_rng(0))  # by the wall, 4 cm out of the arm's reach
     assert not out.success
     assert out.reason.startswith(("IK failed", "no motion plan"))
     assert w.grasp_locs()["left"] is None

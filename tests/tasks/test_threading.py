@@ -55,7 +55,10 @@ def test_hand_over_needs_a_free_gripper_and_a_candidate():
 
 
 def test_methods_are_configurations_with_checked_fields():
-    assert set(THREADING_METHODS) == {"signature", "wang", "tamp5", "tamp50"}
+    assert set(THREADING_METHODS) == {"signature", "signature-paper", "wang", "tamp5", "tamp50"}
+    # ropeplan's row and the paper's differ only in the planner of a hand-over
+    assert THREADING_METHODS["signature"].whole_body and not THREADING_METHODS["signature-paper"].whole_body
+    assert THREADING_METHODS["signature-paper"].planner == THREADING_METHODS["signature"].planner
     assert THREADING_METHODS["tamp50"].tamp_horizon == 50
     with pytest.raises(ValueError, match="planner"):
         ThreadingMethod("x", "greedy")

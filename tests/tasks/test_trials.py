@@ -44,10 +44,25 @@ def test_pulling_trial_0_succeeds_with_the_signature_method(tmp_path):
 
 
 @pytest.mark.slow
-def test_threading_trial_2_succeeds_with_the_signature_method(tmp_path):
-    # three fixtures threaded by hand-overs, each accepted only with its subgoal's signature
-    record = _run(tmp_path, "threading", 2)
+def test_threading_trial_10_succeeds_with_whole_body_handovers(tmp_path):
+    # the paper's one-arm planner never hands over on this trial (its free arm misses every hand-over point by
+    # 9-21 cm, docs/results-mujoco41); with the torso and both arms, three fixtures are threaded by hand-overs,
+    # each accepted only with its subgoal's signature
+    record = _run(tmp_path, "threading", 10)
     assert record["success"], record["reason"]
+    assert record["config"]["method"]["whole_body"]
+    assert [m["fixture"] for m in record["milestones"]] == ["loop1", "loop2", "loop3"]
+    assert [m["signature"] for m in record["milestones"]] == [[[1, 0, 0]], [[1, 1, 0]], [[1, 1, 1]]]
+    assert record["signatures"][-1] == [[1, 1, 1]]
+    assert record["distances"][-1] < record["config"]["scene"]["goal_radius"]
+
+
+@pytest.mark.slow
+def test_threading_trial_2_succeeds_with_the_papers_planner(tmp_path):
+    # three fixtures threaded by one-arm hand-overs, each accepted only with its subgoal's signature
+    record = _run(tmp_path, "threading", 2, method="signature-paper")
+    assert record["success"], record["reason"]
+    assert not record["config"]["method"]["whole_body"]
     assert [m["fixture"] for m in record["milestones"]] == ["loop1", "loop2", "loop3"]
     assert [m["signature"] for m in record["milestones"]] == [[[1, 0, 0]], [[1, 1, 0]], [[1, 1, 1]]]
     assert record["signatures"][-1] == [[1, 1, 1]]

@@ -1,6 +1,14 @@
 """Executing a grasp change in the simulated world (facts 8.2, 8.3): release, move along a collision-free plan,
-grasp, settle. Every failure (no IK solution, no motion plan, tracking stalled, grasp slipped, instability) is
-reported in the outcome, never raised.
+grasp, settle. Every failure (no IK solution, no motion plan, tracking stalled, grasp slipped, a held tool moved,
+instability) is reported in the outcome, never raised.
+
+The paper moves one arm at a time (with the torso when no other gripper holds the rope). With
+``ExecutionConfig.whole_body``, a grasp that the arm alone cannot reach or plan while another gripper holds the rope
+is tried with the torso and both arms: :class:`~ropeplan.planning.ik.WholeBodyIK`, then a constrained plan that
+keeps every held tool at its pose (:func:`~ropeplan.planning.motion.plan_motion` with ``hold``), tracked on all
+moved joints with one velocity scale for all of them (so the executed motion stays on the planned straight
+segments), while a :class:`HoldMonitor` measures the held tools at every physics step and stops the motion if one
+strays beyond ``MotionConfig.hold``.
 """
 
 from __future__ import annotations
@@ -9,7 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ropeplan.planning.ik import ArmIK, IKConfig, planning_joints
+from ropeplan.planning.hold import HoldTolerance, ToolPose
+from ropeplan.planning.ik import ArmIK, IKConfig, IKResult, WholeBodyIK, planning_joints
 from ropeplan.planning.motion import MotionConfig, MotionPlan, plan_motion
 from ropeplan.sim.world import World
 from ropeplan.validation import as_loc
@@ -31,7 +40,13 @@ class ExecutionConfig:
         max_steps_per_waypoint: tracking steps before a waypoint counts as unreachable.
         settle_time: s of settling after releasing and after grasping.
         hold_tolerance: m, the largest tool-to-rope distance for a grasp that holds.
-        ik: IK settings. motion: motion-planning settings.
+        whole_body: when the moving arm alone finds no IK solution or no plan while another gripper holds the rope,
+            try the torso and both arms with the held tools kept in place (ropeplan's planner; False: the paper's).
+        whole_body_speed: the fraction of each joint's velocity limit a whole-body motion may use. The joints'
+            servos lag by their velocity times their time constants, which differ from joint to joint, so a held
+            tool strays from its pose with the speed (measured on eight hand-overs of Threading seed 10: up to 1.6 cm
+            and 5.7 degrees at full speed, 0.4 cm and 4.1 degrees at 0.3, 0.24 cm and 1.0 degree at 0.2).
+        ik: IK settings. motion: motion-planning settings (``motion.hold``: how far a held tool may stray).
     """
 
     finger_speed: float = 0.4
@@ -45,6 +60,8 @@ class ExecutionConfig:
     max_steps_per_waypoint: int = 40
     settle_time: float = 3.0
     hold_tolerance: float = 0.02
+    whole_body: bool = False
+    whole_body_speed: float = 0.2
     ik: IKConfig = field(default_factory=IKConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
 
@@ -52,7 +69,8 @@ class ExecutionConfig:
 @dataclass(frozen=True)
 class GraspOutcome:
     """Attributes: success; reason ("ok" or what failed); gripper; loc; plan (the motion, if one was found);
-    sim_time (s of simulation the execution took)."""
+    sim_time (s of simulation the execution took); held (the grippers kept in place by a whole-body motion);
+    hold_drift (m, rad: the largest move of a held tool over the physics steps of that motion, or None)."""
 
     success: bool
     reason: str
@@ -60,6 +78,30 @@ class GraspOutcome:
     loc: float | None
     plan: MotionPlan | None
     sim_time: float
+    held: tuple[str, ...] = ()
+    hold_drift: tuple[float, float] | None = None
+
+
+class HoldMonitor:
+    """Measures, after every physics step, how far the ``held`` grippers' tools are from their poses at the start
+    (attach with ``world.step_observers.append(monitor)``). ``drift`` is the worst (m, rad) seen; ``violated``
+    says whether it ever left ``tolerance``."""
+
+    def __init__(self, world: World, held: tuple[str, ...], tolerance: HoldTolerance) -> None:
+        self.tolerance = tolerance
+        self.sites = [world.model.site(world.robot.gripper(g).tool_site).id for g in held]
+        self.poses = [ToolPose.of(world, g) for g in held]
+        self.drift = (0.0, 0.0)
+
+    def __call__(self, world: World) -> None:
+        d = world.data
+        for site, pose in zip(self.sites, self.poses, strict=True):
+            p, a = pose.error(d.site_xpos[site], d.site_xmat[site].reshape(3, 3))
+            self.drift = (max(self.drift[0], p), max(self.drift[1], a))
+
+    @property
+    def violated(self) -> bool:
+        return self.drift[0] > self.tolerance.position or self.drift[1] > self.tolerance.angle
 
 
 def _finger_command(world: World, gripper: str, opening: bool, cfg: ExecutionConfig) -> bool:
@@ -107,33 +149,61 @@ def actuators_of(world: World, joints: tuple[str, ...]) -> list[int]:
 
 
 def follow(
-    world: World, joints: tuple[str, ...], path: np.ndarray, cfg: ExecutionConfig | None = None
+    world: World,
+    joints: tuple[str, ...],
+    path: np.ndarray,
+    cfg: ExecutionConfig | None = None,
+    *,
+    synchronized: bool = False,
+    monitor: HoldMonitor | None = None,
 ) -> tuple[bool, str]:
-    """Track a joint path with a proportional velocity controller, as the paper does."""
+    """Track a joint path with a proportional velocity controller, as the paper does.
+
+    With ``synchronized``, a command beyond a joint's velocity limit is scaled down as a whole (every joint by the
+    same factor) instead of clipped joint by joint, so the robot moves along the straight segment between waypoints:
+    what a whole-body path needs, whose holding arm must move in step with the torso. With ``monitor`` (attached to
+    the world's step observers for the motion), the motion stops as soon as a held tool has strayed beyond the
+    monitor's tolerance.
+    """
     cfg = cfg or ExecutionConfig()
     acts = actuators_of(world, joints)
     low, high = world.model.actuator_ctrlrange[world.actuator_ids][acts].T
     ctrl = np.zeros(len(world.robot.actuators))
-    for k, target in enumerate(path):
-        last = k == len(path) - 1
-        tol = cfg.final_tolerance if last else cfg.waypoint_tolerance
-        best, stalled = np.inf, 0
-        for _ in range(cfg.max_steps_per_waypoint):
+    if monitor is not None:
+        world.step_observers.append(monitor)
+    try:
+        for k, target in enumerate(path):
+            last = k == len(path) - 1
+            tol = cfg.final_tolerance if last else cfg.waypoint_tolerance
+            best, stalled = np.inf, 0
+            for _ in range(cfg.max_steps_per_waypoint):
+                error = float(np.abs(target - world.joint_positions(joints)).max())
+                if error < tol:
+                    break
+                # the paper's rule: give up on a waypoint after 10 steps without progress
+                stalled = stalled + 1 if error > best - 1e-4 else 0
+                best = min(best, error)
+                if stalled > 10:
+                    break
+                command = cfg.kp * (target - world.joint_positions(joints))
+                if synchronized:
+                    limit = cfg.whole_body_speed * np.where(command > 0, high, low)
+                    ctrl[acts] = command / max(1.0, float(np.max(command / limit)))
+                else:
+                    ctrl[acts] = np.clip(command, low, high)
+                if not world.control_step(ctrl, cfg.control_duration):
+                    return False, f"unstable: {world.instability}"
+                if monitor is not None and monitor.violated:
+                    p, a = monitor.drift
+                    return False, f"a held tool moved ({p * 100:.1f} cm, {np.rad2deg(a):.1f} deg)"
             error = float(np.abs(target - world.joint_positions(joints)).max())
-            if error < tol:
-                break
-            # the paper's rule: give up on a waypoint after 10 steps without progress
-            stalled = stalled + 1 if error > best - 1e-4 else 0
-            best = min(best, error)
-            if stalled > 10:
-                break
-            ctrl[acts] = np.clip(cfg.kp * (target - world.joint_positions(joints)), low, high)
-            if not world.control_step(ctrl, cfg.control_duration):
-                return False, f"unstable: {world.instability}"
-        error = float(np.abs(target - world.joint_positions(joints)).max())
-        # the last waypoint may stop short where the hand presses on the rope; within the waypoint tolerance is enough
-        if error >= (cfg.waypoint_tolerance if last else 2 * cfg.waypoint_tolerance):
-            return False, f"tracking stalled at waypoint {k + 1} of {len(path)} ({np.rad2deg(error):.1f} deg off)"
+            # the last waypoint may stop short where the hand presses on the rope; within the waypoint tolerance is
+            # enough
+            if error >= (cfg.waypoint_tolerance if last else 2 * cfg.waypoint_tolerance):
+                return False, f"tracking stalled at waypoint {k + 1} of {len(path)} ({np.rad2deg(error):.1f} deg off)"
+    finally:
+        if monitor is not None:
+            world.step_observers.remove(monitor)
     return True, "ok"
 
 
@@ -148,37 +218,54 @@ def execute_grasp(
 ) -> GraspOutcome:
     """Move ``gripper`` to grasp the rope at ``loc``: release it if it holds something, find IK solutions for the
     rope point, plan a collision-free motion to the first reachable one, follow it, close, grasp, settle, and check
-    that the grasp holds. The torso takes part when no other gripper holds the rope."""
+    that the grasp holds. The torso takes part when no other gripper holds the rope; with ``config.whole_body``, see
+    the module's docs."""
     cfg = config or ExecutionConfig()
     loc = as_loc(loc, "loc")
     world.robot.gripper(gripper)
     t0 = world.data.time
     plan: MotionPlan | None = None
 
-    def outcome(ok: bool, reason: str) -> GraspOutcome:
-        return GraspOutcome(ok, reason, gripper, loc, plan, world.data.time - t0)
+    def outcome(
+        ok: bool, reason: str, held: tuple[str, ...] = (), drift: tuple[float, float] | None = None
+    ) -> GraspOutcome:
+        return GraspOutcome(ok, reason, gripper, loc, plan, world.data.time - t0, held, drift)
 
     ok, reason = release(world, gripper, cfg)
     if not ok:
         return outcome(False, reason)
-    others_hold = any(loc is not None for g, loc in world.grasp_locs().items() if g != gripper)
-    joints = planning_joints(world, gripper, with_torso=not others_hold)
+    holding = tuple(g for g, at in world.grasp_locs().items() if g != gripper and at is not None)
+    target = world.rope_point(loc)
+    joints = planning_joints(world, gripper, with_torso=not holding)
     solver = ik if ik is not None and ik.joints == joints else ArmIK(world, gripper, cfg.ik, joints=joints)
-    result = solver.solve(world, world.rope_point(loc), rng)
-    if not result.success:
-        return outcome(False, f"IK failed: {result.reason}")
-    reasons = []
-    for q in result.solutions:
-        candidate = plan_motion(world, joints, q, config=cfg.motion)
-        if candidate.success:
-            plan = candidate
-            break
-        reasons.append(candidate.reason)
+    result = solver.solve(world, target, rng)
+    failures = []
+    if result.success:
+        plan, reasons = _first_plan(world, joints, result, cfg.motion)
+        if plan is None:
+            failures.append(f"no motion plan to any of {len(result.solutions)} IK solutions ({'; '.join(reasons)})")
+    else:
+        failures.append(f"IK failed: {result.reason}")
+    held: tuple[str, ...] = ()
+    if plan is None and cfg.whole_body and holding:
+        whole = WholeBodyIK(world, gripper, holding, cfg.ik)
+        wresult = whole.solve(world, target, rng)
+        if wresult.success:
+            plan, reasons = _first_plan(world, whole.joints, wresult, cfg.motion, hold=holding)
+            if plan is None:
+                n = len(wresult.solutions)
+                failures.append(f"no motion plan to any of {n} whole-body IK solutions ({'; '.join(reasons)})")
+            held = holding
+        else:
+            failures.append(f"whole-body IK failed: {wresult.reason}")
     if plan is None:
-        return outcome(False, f"no motion plan to any of {len(result.solutions)} IK solutions ({'; '.join(reasons)})")
-    ok, reason = follow(world, joints, plan.path, cfg)
+        # the first failure names the kind (records count outcomes by it); a whole-body failure follows it
+        return outcome(False, "; ".join(failures))
+    monitor = HoldMonitor(world, held, cfg.motion.hold) if held else None
+    ok, reason = follow(world, plan.joints, plan.path, cfg, synchronized=bool(held), monitor=monitor)
+    drift = monitor.drift if monitor is not None else None
     if not ok:
-        return outcome(False, reason)
+        return outcome(False, reason, held, drift)
     world.grasp(gripper, loc)
     if not _finger_command(world, gripper, False, cfg):
         return outcome(False, f"unstable: {world.instability}")
@@ -188,4 +275,17 @@ def execute_grasp(
     err = world.grasp_error(gripper)
     if err is None or err > cfg.hold_tolerance:
         return outcome(False, f"grasp slipped ({err:.3f} m from the tool)" if err is not None else "grasp lost")
-    return outcome(True, "ok")
+    return outcome(True, "ok", held, drift)
+
+
+def _first_plan(
+    world: World, joints: tuple[str, ...], ik: IKResult, motion: MotionConfig, *, hold: tuple[str, ...] = ()
+) -> tuple[MotionPlan | None, list[str]]:
+    """The plan to the first IK solution that has one (solutions come nearest first), and why the others failed."""
+    reasons = []
+    for q in ik.solutions:
+        candidate = plan_motion(world, joints, q, config=motion, hold=hold)
+        if candidate.success:
+            return candidate, reasons
+        reasons.append(candidate.reason)
+    return None, reasons

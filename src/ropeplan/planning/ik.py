@@ -1,9 +1,13 @@
 """Inverse kinematics with mink: several distinct joint solutions that put a tool point at a rope location.
 
-Only the moving arm's joints change; every other degree of freedom (torso, the other arm, fingers, the rope) is
-held by mink's ``DofFreezingTask`` as an equality constraint. Joint limits come from ``ConfigurationLimit`` and the
-arm keeps ``min_distance`` from the obstacles through ``CollisionAvoidanceLimit``. Position goals only, as in the
-paper. Distinct solutions come from restarts at perturbed seeds drawn from the caller's generator.
+:class:`ArmIK` (the paper's planner): only the moving arm's joints change; every other degree of freedom (torso,
+the other arm, fingers, the rope) is held by mink's ``DofFreezingTask`` as an equality constraint. Joint limits
+come from ``ConfigurationLimit`` and the arm keeps ``min_distance`` from the obstacles through
+``CollisionAvoidanceLimit``. Position goals only, as in the paper. Distinct solutions come from restarts at
+perturbed seeds drawn from the caller's generator.
+
+:class:`WholeBodyIK`: the torso and both arms, with every gripper that holds the rope kept at its pose by an
+equality constraint, and self-collision among the limits (for a hand-over the free arm alone often cannot reach).
 """
 
 from __future__ import annotations
@@ -16,7 +20,8 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ropeplan.sim.robot import ENV_BIT, FINGER_BIT, ROBOT_BIT
+from ropeplan.planning.collision import env_geoms, moved_geoms, planning_model, self_collision_pairs
+from ropeplan.planning.hold import ToolPose
 from ropeplan.sim.world import World
 from ropeplan.validation import as_point
 
@@ -25,7 +30,13 @@ from ropeplan.validation import as_point
 class IKConfig:
     """Attributes: tolerance (m, the paper's ik_tol 0.01), max_iterations per solve, restarts, seed_noise (rad std of
     the perturbed seeds), min_separation (rad, L-inf between kept solutions), n_solutions (stop after this many),
-    min_distance (m from obstacles), damping (of the QP)."""
+    min_distance (m from obstacles), self_distance (m between the robot's parts: twice the motion checker's
+    clearance, since mink's linearised limit lets a solution end a few millimetres inside it), damping (of the QP),
+    max_step (rad per joint and iteration: mink's collision limits only see pairs within 5 cm of the current
+    iterate, and unbounded QP steps jumped through obstacles: on six Untangle and twelve Threading queries, 37 of 48
+    solutions were collision-free with 0.1 rad, and on Untangle seed 0 loc 0.2 none of 4 without it); for
+    :class:`WholeBodyIK`: posture_cost (per joint, of the task that keeps the joints near their start),
+    hold_accuracy (m) and hold_angle (rad): how far a held tool may end from its pose for a solution to count."""
 
     tolerance: float = 0.005
     max_iterations: int = 300
@@ -34,7 +45,12 @@ class IKConfig:
     min_separation: float = 0.3
     n_solutions: int = 4
     min_distance: float = 0.005
+    self_distance: float = 0.01
     damping: float = 1e-3
+    posture_cost: float = 0.01
+    hold_accuracy: float = 0.002
+    hold_angle: float = float(np.deg2rad(1.0))
+    max_step: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -46,28 +62,6 @@ class IKResult:
     errors: tuple[float, ...]
     success: bool
     reason: str
-
-
-def arm_geoms(model: mujoco.MjModel, first_joint: str) -> list[int]:
-    """The collision geoms (robot or finger bits) of the bodies moved by ``first_joint`` (the arm's subtree)."""
-    root = model.jnt_bodyid[model.joint(first_joint).id]
-    bodies = {root}
-    for b in range(model.nbody):
-        p = b
-        while p > 0:
-            if p == root:
-                bodies.add(b)
-                break
-            p = model.body_parentid[p]
-    return [
-        g
-        for g in range(model.ngeom)
-        if model.geom_bodyid[g] in bodies and model.geom_contype[g] & (ROBOT_BIT | FINGER_BIT)
-    ]
-
-
-def env_geoms(model: mujoco.MjModel) -> list[int]:
-    return [g for g in range(model.ngeom) if model.geom_contype[g] & ENV_BIT]
 
 
 def planning_joints(world: World, gripper: str, *, with_torso: bool) -> tuple[str, ...]:
@@ -103,14 +97,14 @@ class ArmIK:
         limited.jnt_limited[jids] = m.jnt_limited[jids]
         self.limits = [
             mink.ConfigurationLimit(limited),
-            mink.CollisionAvoidanceLimit(
-                m,
-                geom_pairs=[(arm_geoms(m, self.joints[0]), env_geoms(m))],
-                minimum_distance_from_collisions=self.config.min_distance,
-                collision_detection_distance=0.05,
-            ),
+            _obstacle_limit(m, moved_geoms(m, self.joints[:1]), self.config.min_distance),
+            *_self_limit(world, moved_geoms(m, self.joints), self.config.self_distance),
+            mink.VelocityLimit(m, dict.fromkeys(self.joints, self.config.max_step)),
         ]
         self.site = m.site(g.tool_site).id
+        self.tasks: list = [self.task]
+        self.constraints: list = [self.freeze]
+        self.seed_mask = np.ones(len(self.joints))
 
     def _solve(self, q_full: NDArray[np.float64], seed: NDArray[np.float64], target: NDArray[np.float64]):
         c = self.config
@@ -130,12 +124,12 @@ class ArmIK:
             try:
                 v = mink.solve_ik(
                     self.configuration,
-                    [self.task],
+                    self.tasks,
                     1.0,
                     solver="daqp",
                     damping=c.damping,
                     limits=self.limits,
-                    constraints=[self.freeze],
+                    constraints=self.constraints,
                 )
             except mink.exceptions.NoSolutionFound:
                 break  # an infeasible QP (e.g. a start that already violates a limit): this restart failed
@@ -149,14 +143,19 @@ class ArmIK:
         goal = as_point(target, "target")
         q_full = world.data.qpos.copy()
         start = q_full[self.qadr].copy()
+        self._prepare(world, start)
         sols: list[NDArray[np.float64]] = []
         errs: list[float] = []
         best = np.inf
         for k in range(c.restarts):
-            seed = start if k == 0 else np.clip(start + rng.normal(0.0, c.seed_noise, len(start)), self.low, self.high)
+            if k == 0:
+                seed = start
+            else:
+                noise = rng.normal(0.0, c.seed_noise, len(start)) * self.seed_mask
+                seed = np.clip(start + noise, self.low, self.high)
             q, err = self._solve(q_full, seed, goal)
             best = min(best, err)
-            if err < c.tolerance and all(np.abs(q - s).max() > c.min_separation for s in sols):
+            if err < c.tolerance and self._keeps_holds() and all(np.abs(q - s).max() > c.min_separation for s in sols):
                 sols.append(q)
                 errs.append(err)
                 if len(sols) >= c.n_solutions:
@@ -166,3 +165,93 @@ class ArmIK:
         # nearest to the current configuration first: the shortest motions
         order = np.argsort([np.abs(s - start).sum() for s in sols])
         return IKResult(tuple(sols[i] for i in order), tuple(errs[i] for i in order), True, "ok")
+
+    def _prepare(self, world: World, start: NDArray[np.float64]) -> None:
+        """Per-query set-up before the restarts (nothing for one arm)."""
+
+    def _keeps_holds(self) -> bool:
+        """Whether the solver's configuration keeps every held tool in place (always, for one arm)."""
+        return True
+
+
+def _obstacle_limit(model: mujoco.MjModel, moved: list[int], distance: float) -> mink.CollisionAvoidanceLimit:
+    return mink.CollisionAvoidanceLimit(
+        model,
+        geom_pairs=[(moved, env_geoms(model))],
+        minimum_distance_from_collisions=distance,
+        collision_detection_distance=0.05,
+    )
+
+
+def _self_limit(world: World, moved: list[int], distance: float) -> list[mink.CollisionAvoidanceLimit]:
+    """The self-collision limit over the robot pairs that ``moved`` geoms take part in (none, or one limit)."""
+    pairs = self_collision_pairs(world, moved)
+    if not pairs:
+        return []
+    return [
+        mink.CollisionAvoidanceLimit(
+            planning_model(world.model),  # mink drops pairs whose collision bits do not match: robot-robot pairs
+            geom_pairs=[([a], [b]) for a, b in pairs],
+            minimum_distance_from_collisions=distance,
+            collision_detection_distance=0.05,
+        )
+    ]
+
+
+class WholeBodyIK(ArmIK):
+    """IK for a grasp change with the torso and both arms (the paper plans one arm at a time).
+
+    The tasks of each QP step: ``gripper``'s tool point at the target (position cost 1) and a posture task towards
+    the start configuration (``posture_cost`` per joint, so that of many solutions the nearest is found); as
+    equality constraints, every ``holding`` gripper's tool at its current pose (position and orientation: the rope
+    it holds must not be dragged) and every other degree of freedom frozen. Limits: the joints' ranges and
+    ``min_distance`` between the moved geoms and the obstacles, and between the robot's parts
+    (:func:`~ropeplan.planning.collision.self_collision_pairs`). Restarts perturb only ``gripper``'s own arm, so
+    every seed keeps the holds. A solution counts only if the held tools end within ``hold_accuracy`` and
+    ``hold_angle`` of their poses.
+    """
+
+    def __init__(self, world: World, gripper: str, holding: tuple[str, ...], config: IKConfig | None = None) -> None:
+        robot = world.robot
+        if not holding:
+            raise ValueError("holding: expected at least one gripper that holds the rope (else use ArmIK)")
+        if gripper in holding:
+            raise ValueError(f"holding: {gripper!r} is the gripper that moves; it cannot also hold")
+        arms = [robot.gripper(gripper).arm_joints] + [robot.gripper(h).arm_joints for h in holding]
+        joints = (*robot.torso_joints, *(j for arm in arms for j in arm))
+        super().__init__(world, gripper, config, joints=joints)
+        m = world.model
+        c = self.config
+        moved = moved_geoms(m, self.joints)
+        self.limits = [
+            self.limits[0],
+            _obstacle_limit(m, moved, c.min_distance),
+            *_self_limit(world, moved, c.self_distance),
+            mink.VelocityLimit(m, dict.fromkeys(self.joints, c.max_step)),
+        ]
+        self.holding = tuple(holding)
+        self.hold_tasks = [
+            mink.FrameTask(robot.gripper(h).tool_site, "site", position_cost=1.0, orientation_cost=1.0) for h in holding
+        ]
+        self.hold_sites = [m.site(robot.gripper(h).tool_site).id for h in holding]
+        self.posture = mink.PostureTask(m, cost=c.posture_cost)
+        self.tasks = [self.task, self.posture]
+        self.constraints = [self.freeze, *self.hold_tasks]
+        own = set(robot.gripper(gripper).arm_joints)
+        self.seed_mask = np.array([1.0 if j in own else 0.0 for j in self.joints])
+        self._hold_poses: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
+
+    def _prepare(self, world: World, start: NDArray[np.float64]) -> None:
+        d = world.data
+        self._hold_poses = [(d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy()) for s in self.hold_sites]
+        for task, (p, r) in zip(self.hold_tasks, self._hold_poses, strict=True):
+            task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(r), p))
+        self.posture.set_target(world.data.qpos.copy())
+
+    def _keeps_holds(self) -> bool:
+        d = self.configuration.data
+        for s, (p, r) in zip(self.hold_sites, self._hold_poses, strict=True):
+            position, angle = ToolPose(p, r).error(d.site_xpos[s], d.site_xmat[s].reshape(3, 3))
+            if position > self.config.hold_accuracy or angle > self.config.hold_angle:
+                return False
+        return True

@@ -1,12 +1,16 @@
-"""Collision-free arm motion with OMPL (RRTConnect) in the joint space of the moving arm, checked with MuJoCo.
+"""Collision-free motion with OMPL (RRTConnect) in the joint space of the planned joints, checked with MuJoCo.
 
-The validity checker works on a private copy of the model whose collision bits are rewritten so that MuJoCo's
-collision pass only produces pairs between the moving arm's geoms and the environment's, with the arm geoms'
-margin set to the required clearance; a state is valid when no such contact is closer than the clearance. The rope
-is not an obstacle, as in the paper: the arm may pass through it (it is soft and gets pushed aside in the
-simulation), and treating it as rigid would make most grasps on it unreachable. The other arm and the torso are
-not checked against the moving arm either (the scenes' grasps are one arm at a time and the arms work on
-different sides); the robot model has no self-collision.
+The validity checker (:class:`~ropeplan.planning.collision.CollisionChecker`) keeps the moved robot geoms
+``clearance`` from the obstacles and, with ``MotionConfig.self_collision``, the robot's parts (each arm, the torso)
+from each other. The rope is not an obstacle, as in the paper: the arm may pass through it (it is soft and gets
+pushed aside in the simulation), and treating it as rigid would make most grasps on it unreachable.
+
+With ``hold`` (the grippers that hold the rope while other joints move: a whole-body grasp change), the plan runs
+on OMPL's constrained planning: a ``ProjectedStateSpace`` over the joints with the
+:class:`~ropeplan.planning.hold.HoldKinematics` constraint (each held tool keeps its pose), so every state the
+planner makes is projected onto the manifold of grasp-keeping configurations. The returned path is re-checked
+densely for both collision and the hold tolerance (``MotionConfig.hold``), between its waypoints too, since that is
+where a tracking controller runs.
 
 OMPL's random generator is global: :func:`seed_ompl` must run before the first planner is built in a process, and
 then the sequence of plans in that process is reproducible. Planning and simplification stop at a budget of
@@ -17,17 +21,15 @@ A wall-clock limit stays as a guard against a pathologically slow checker; at th
 
 from __future__ import annotations
 
-import copy
 import itertools
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ropeplan.planning.ik import arm_geoms
-from ropeplan.sim.robot import ENV_BIT, ROBOT_BIT
+from ropeplan.planning.collision import CollisionChecker
+from ropeplan.planning.hold import HoldKinematics, HoldTolerance, hold_constraint
 from ropeplan.sim.world import World
 
 _seeded: int | None = None
@@ -54,28 +56,50 @@ class MotionConfig:
     """Attributes: max_checks (validity checks RRTConnect may spend on one plan: 60,000 is about 2 s of checking on
     a 2-core VM, where the hardest successful plans of a trial took 26,000), simplify_checks (the same for the path
     simplification), time_limit (s, a wall-clock guard on solving and on simplifying; binding only for a checker
-    far slower than MuJoCo's), resolution (rad between collision checks along motions), clearance (m), waypoints
+    far slower than MuJoCo's), resolution (rad between collision checks along motions), clearance (m: the hard
+    limit; IK aims at 5 mm from obstacles and 1 cm between the robot's parts, and mink's linearised limits end a
+    few millimetres short of that: with a 5 mm clearance here 11 of 48 IK solutions on 18 Untangle and Threading
+    queries were refused as goals, with 2 mm none), waypoints
     (states of the returned path after interpolation), planner_range (rad, RRTConnect's step; OMPL's default of a
     fifth of the space's extent, ~5 rad here, made hard queries 10x slower), check_resolution (rad, the finer
     re-check of the final path), start_fix_tries / start_fix_seed (a start in collision is replaced by the first
-    clear one of this many 2-degree perturbations, as the authors do)."""
+    clear one of this many 2-degree perturbations, as the authors do), self_collision (check the robot's parts
+    against each other; the paper's MoveIt does), hold (how far a held tool may stray along a whole-body path),
+    hold_delta (rad, the constrained space's step between projected states: the spacing of a whole-body path's
+    waypoints), hold_projection (the norm of F within which OMPL's projection counts a state as on the manifold),
+    hold_margin (rad: a whole-body plan samples joint values at most this far beyond the range its start and goal
+    span; random states far from there seldom project onto the manifold, and each failed projection costs 50
+    Newton steps)."""
 
     max_checks: int = 60_000
     simplify_checks: int = 15_000
     time_limit: float = 60.0
     resolution: float = 0.02
-    clearance: float = 0.005
+    clearance: float = 0.002
     waypoints: int = 12
     planner_range: float = 0.5
     start_fix_tries: int = 100
     start_fix_seed: int = 0
     check_resolution: float = 0.005
+    self_collision: bool = True
+    hold: HoldTolerance = field(default_factory=HoldTolerance)
+    hold_delta: float = 0.05
+    hold_projection: float = 1e-4
+    hold_margin: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("max_checks", "simplify_checks", "waypoints"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: expected a positive count, got {getattr(self, name)}")
-        for name in ("time_limit", "resolution", "planner_range", "check_resolution"):
+        for name in (
+            "time_limit",
+            "resolution",
+            "planner_range",
+            "check_resolution",
+            "hold_delta",
+            "hold_projection",
+            "hold_margin",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: expected a positive value, got {getattr(self, name)}")
         if not self.clearance >= 0:
@@ -95,56 +119,19 @@ class MotionPlan:
     checks: int = 0
 
 
-class ArmCollisionChecker:
-    """Is a configuration of ``joints`` clear of the obstacles, with the rest of the world frozen at its current
-    state? The geoms checked are those the joints move (the subtree of the first joint's body)."""
-
-    def __init__(self, world: World, joints: tuple[str, ...], clearance: float) -> None:
-        m = world.model
-        self.model = copy.copy(m)
-        mm = self.model
-        env = (m.geom_contype & ENV_BIT).astype(bool)
-        arm = np.zeros(m.ngeom, dtype=bool)
-        arm[arm_geoms(m, joints[0])] = True
-        mm.geom_contype[:] = 0
-        mm.geom_conaffinity[:] = 0
-        mm.geom_contype[env], mm.geom_conaffinity[env] = ENV_BIT, ROBOT_BIT
-        mm.geom_contype[arm], mm.geom_conaffinity[arm] = ROBOT_BIT, 0
-        mm.geom_margin[:] = 0.0
-        mm.geom_gap[:] = 0.0
-        mm.geom_margin[arm] = clearance
-        self.clearance = clearance
-        self.data = mujoco.MjData(mm)
-        self.data.qpos[:] = world.data.qpos
-        jids = [m.joint(j).id for j in joints]
-        self.qadr = m.jnt_qposadr[jids]
-        self.low, self.high = m.jnt_range[jids].T
-        self.checks = 0
-
-    def valid(self, q: NDArray[np.float64]) -> bool:
-        self.checks += 1
-        if np.any(q < self.low) or np.any(q > self.high):
-            return False
-        d = self.data
-        d.qpos[self.qadr] = q
-        mujoco.mj_kinematics(self.model, d)
-        mujoco.mj_collision(self.model, d)
-        return not d.ncon or float(d.contact.dist[: d.ncon].min()) >= self.clearance
-
-    def path_valid(self, path: NDArray[np.float64], resolution: float) -> bool:
-        """Re-check a path by linear interpolation at ``resolution`` rad."""
-        for a, b in itertools.pairwise(path):
-            n = max(1, int(np.ceil(np.linalg.norm(b - a) / resolution)))
-            for t in np.linspace(0.0, 1.0, n + 1):
-                if not self.valid(a + t * (b - a)):
-                    return False
-        return True
-
-
 def plan_motion(
-    world: World, joints: tuple[str, ...], goal: ArrayLike, *, config: MotionConfig | None = None
+    world: World,
+    joints: tuple[str, ...],
+    goal: ArrayLike,
+    *,
+    config: MotionConfig | None = None,
+    hold: tuple[str, ...] = (),
 ) -> MotionPlan:
     """RRTConnect for ``joints`` from their current angles to ``goal``, simplified and re-checked finer.
+
+    ``hold`` names grippers whose tools must keep their current pose along the whole path (within
+    ``config.hold``): the plan is then made in OMPL's ``ProjectedStateSpace`` on that constraint, and ``goal``
+    must satisfy it (as whole-body IK's solutions do; it is projected onto the manifold first).
 
     Failures (invalid start or goal, no path in time, a path that fails the finer check) are reported in the
     result, not raised.
@@ -154,36 +141,61 @@ def plan_motion(
 
     cfg = config or MotionConfig()
     joints = tuple(joints)
-    checker = ArmCollisionChecker(world, tuple(joints), cfg.clearance)
+    checker = CollisionChecker(world, joints, cfg.clearance, self_collision=cfg.self_collision)
     start = world.data.qpos[checker.qadr].copy()
-    q_goal = np.asarray(goal, dtype=np.float64)
+    q_goal = np.array(goal, dtype=np.float64)
     n = len(start)
     if q_goal.shape != (n,) or not np.all(np.isfinite(q_goal)):
         raise ValueError(f"goal: expected a finite ({n},) joint vector, got shape {q_goal.shape}")
     t0 = time.perf_counter()
     empty = np.zeros((0, n))
+    held = HoldKinematics(world, joints, tuple(hold)) if hold else None
+    constraint = hold_constraint(held, cfg.hold_projection) if held is not None else None
+
+    def within_hold(q: np.ndarray) -> bool:
+        if held is None:
+            return True
+        position, angle = held.errors(q)
+        return position <= cfg.hold.position and angle <= cfg.hold.angle
+
     prefix = [start]
     if not checker.valid(start):
         # the authors' fix: a slightly perturbed start (within 2 degrees) that is clear; the path begins there
         rng = np.random.default_rng(cfg.start_fix_seed)
         for _ in range(cfg.start_fix_tries):
             trial = np.clip(start + rng.uniform(-1, 1, n) * np.deg2rad(2.0), checker.low, checker.high)
-            if checker.valid(trial):
+            if constraint is not None and not constraint.project(trial):
+                continue
+            if checker.valid(trial) and within_hold(trial):
                 start = trial
                 prefix = [prefix[0], trial]
                 break
         else:
             return MotionPlan(False, "start configuration in collision", joints, empty, 0.0)
+    if constraint is not None and not (constraint.project(q_goal) and within_hold(q_goal)):
+        return MotionPlan(False, "goal does not keep the held tools in place", joints, empty, 0.0)
     if not checker.valid(q_goal):
         return MotionPlan(False, "goal configuration in collision or out of range", joints, empty, 0.0)
-    space = ob.RealVectorStateSpace(n)
+    ambient = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
+    low, high = checker.low, checker.high
+    if constraint is not None:
+        # a whole-body plan samples near its start and goal: far samples rarely project onto the manifold
+        low = np.maximum(low, np.minimum(start, q_goal) - cfg.hold_margin)
+        high = np.minimum(high, np.maximum(start, q_goal) + cfg.hold_margin)
     for i in range(n):
-        bounds.setLow(i, float(checker.low[i]))
-        bounds.setHigh(i, float(checker.high[i]))
-    space.setBounds(bounds)
-    space.setLongestValidSegmentFraction(cfg.resolution / space.getMaximumExtent())
-    setup = og.SimpleSetup(space)
+        bounds.setLow(i, float(low[i]))
+        bounds.setHigh(i, float(high[i]))
+    ambient.setBounds(bounds)
+    if constraint is None:
+        space = ambient
+        space.setLongestValidSegmentFraction(cfg.resolution / space.getMaximumExtent())
+        setup = og.SimpleSetup(space)
+    else:
+        space = ob.ProjectedStateSpace(ambient, constraint)
+        space.setDelta(cfg.hold_delta)
+        space.setLongestValidSegmentFraction(cfg.resolution / ambient.getMaximumExtent())
+        setup = og.SimpleSetup(ob.ConstrainedSpaceInformation(space))
     buf = np.empty(n)
 
     def is_valid(state) -> bool:
@@ -193,8 +205,12 @@ def plan_motion(
 
     setup.setStateValidityChecker(is_valid)
     s, g = space.allocState(), space.allocState()
-    for i in range(n):
-        s[i], g[i] = float(start[i]), float(q_goal[i])
+    if constraint is None:
+        for i in range(n):
+            s[i], g[i] = float(start[i]), float(q_goal[i])
+    else:
+        s.copy([float(v) for v in start])
+        g.copy([float(v) for v in q_goal])
     setup.setStartAndGoalStates(s, g)
     planner = og.RRTConnect(setup.getSpaceInformation())
     planner.setRange(cfg.planner_range)
@@ -207,18 +223,34 @@ def plan_motion(
     setup.simplifySolution(_check_budget(ob, checker, checker.checks + cfg.simplify_checks, cfg.time_limit))
     checks = checker.checks
     path = setup.getSolutionPath()
-    path.interpolate(max(cfg.waypoints, path.getStateCount()))
+    count = path.getStateCount()
+    if constraint is not None:
+        count = max(count, int(np.ceil(path.length() / cfg.hold_delta)) + 1)
+    path.interpolate(max(cfg.waypoints, count))
     waypoints = np.array([[st[i] for i in range(n)] for st in path.getStates()])
-    clear = checker.path_valid(waypoints, cfg.check_resolution)  # the planned part, from the clear start
+    # the planned part, from the clear start, re-checked finer, the hold too
+    clear = checker.path_valid(waypoints, cfg.check_resolution)
+    kept = held is None or all(within_hold(q) for q in _densify(waypoints, cfg.check_resolution))
     if len(prefix) > 1:
         waypoints = np.vstack([prefix[0], waypoints])
     elapsed = time.perf_counter() - t0
     if not clear:
         return MotionPlan(False, "path collides at the finer check", joints, waypoints, elapsed, checks)
+    if not kept:
+        return MotionPlan(False, "path moves a held tool at the finer check", joints, waypoints, elapsed, checks)
     return MotionPlan(True, "ok", joints, waypoints, elapsed, checks)
 
 
-def _check_budget(ob, checker: ArmCollisionChecker, until: int, time_limit: float):
+def _densify(path: NDArray[np.float64], resolution: float) -> NDArray[np.float64]:
+    """The path's linear interpolation at ``resolution`` rad (its waypoints included)."""
+    out = [path[:1]]
+    for a, b in itertools.pairwise(path):
+        k = max(1, int(np.ceil(np.linalg.norm(b - a) / resolution)))
+        out.append(a + np.linspace(0.0, 1.0, k + 1)[1:, None] * (b - a))
+    return np.vstack(out)
+
+
+def _check_budget(ob, checker: CollisionChecker, until: int, time_limit: float):
     """Stop when ``checker`` has made ``until`` validity checks, or (a guard) after ``time_limit`` seconds."""
     budget = ob.PlannerTerminationCondition(lambda: checker.checks >= until)
     return ob.plannerOrTerminationCondition(budget, ob.timedPlannerTerminationCondition(time_limit))

@@ -145,26 +145,56 @@ def _reflect(x: float) -> float:
 
 
 class Blocklist:
-    """The set of G_L-signatures in which the planner failed to reach the goal (the paper's B)."""
+    """The G_L-signatures in which the planner failed to reach the goal (the paper's B).
 
-    def __init__(self, signatures: Iterable[GLSignature] = ()) -> None:
-        self._set: set[GLSignature] = set(signatures)
+    With ``per_grasp`` (ropeplan's rule), an entry is a signature *together with the grippers that held the rope*
+    when it failed: a candidate is blocklisted only if it has that signature with those same grippers grasping. The
+    paper's rule (``per_grasp=False``) blocklists the signature whatever grasps it: after a regrasp into the
+    untangled class with a gripper that cannot bring the tip to the goal, it forbids the untangled class itself
+    and forces the planner back into the tangled one (docs/tasks.md).
+    """
 
-    def add(self, signature: GLSignature) -> bool:
-        """Add a signature; returns False when it was already there."""
-        if signature in self._set:
+    def __init__(self, signatures: Iterable[GLSignature] = (), *, per_grasp: bool = False) -> None:
+        self.per_grasp = per_grasp
+        self._set: set[tuple[GLSignature, frozenset[str] | None]] = {(s, None) for s in signatures}
+
+    def _key(
+        self, signature: GLSignature, locs: Mapping[str, float | None] | None
+    ) -> tuple[GLSignature, frozenset[str] | None]:
+        if not self.per_grasp:
+            return signature, None
+        if locs is None:
+            raise ValueError("locs: a per-grasp blocklist needs the grasps of the signature")
+        return signature, frozenset(g for g, loc in locs.items() if loc is not None)
+
+    def add(self, signature: GLSignature, locs: Mapping[str, float | None] | None = None) -> bool:
+        """Add a signature (with the grasps ``locs`` it was failed with, for a per-grasp blocklist); returns False
+        when it was already there."""
+        key = self._key(signature, locs)
+        if key in self._set:
             return False
-        self._set.add(signature)
+        self._set.add(key)
         return True
 
+    def blocks(self, signature: GLSignature, locs: Mapping[str, float | None]) -> bool:
+        """Whether a candidate with ``signature`` and grasps ``locs`` is blocklisted."""
+        return self._key(signature, locs) in self._set or (signature, None) in self._set
+
     def __contains__(self, signature: object) -> bool:
-        return signature in self._set
+        """Whether ``signature`` is blocklisted with some grasp."""
+        return any(s == signature for s, _ in self._set)
 
     def __len__(self) -> int:
         return len(self._set)
 
     def __iter__(self):
-        return iter(sorted(self._set, key=repr))
+        """The blocklisted signatures (each once)."""
+        return iter(sorted({s for s, _ in self._set}, key=repr))
+
+    def entries(self) -> list[tuple[GLSignature, tuple[str, ...] | None]]:
+        """Every entry: a signature and the grippers it was failed with (None: with any grasp)."""
+        out = [(s, None if g is None else tuple(sorted(g))) for s, g in self._set]
+        return sorted(out, key=repr)
 
 
 @dataclass(frozen=True)
@@ -254,7 +284,7 @@ def score(
     if not result.feasible or result.signature is None:
         return {"infeasible": weights.infeasible}
     terms = {"geodesic": weights.geodesic * geodesic(c.locs, keypoint_loc)}
-    if result.signature in blocklist:
+    if blocklist.blocks(result.signature, c.locs):
         terms["blocklisted"] = weights.blocklisted
     if goal_signature is not None:
         terms["goal_signature"] = weights.goal_signature * signature_distance(result.signature, goal_signature)
@@ -351,7 +381,7 @@ class GraspPlan:
         for r in self.results:
             terms = dict(r.terms)
             if r.signature is not None and "infeasible" not in terms and "unchanged" not in terms:
-                if r.signature in blocklist:
+                if blocklist.blocks(r.signature, r.candidate.locs):
                     terms["blocklisted"] = weights.blocklisted
             updated.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
         return GraspPlan(_best(updated), tuple(updated))
@@ -462,10 +492,11 @@ def apply_blocklist_rule(
 ) -> GraspPlan:
     """Alg. 1 lines 8-12: when the best candidate cannot get meaningfully closer to the keypoint than the current
     grasps (its geodesic distance is not below the current one minus ``improvement``), blocklist the current
-    signature and re-score the same candidates. Returns the (possibly re-scored) plan."""
+    signature (with the current grasps, for a per-grasp blocklist) and re-score the same candidates. Returns the
+    (possibly re-scored) plan."""
     d0 = geodesic(current_locs, keypoint_loc)
     best = plan.best
     if best is None or not geodesic(best.candidate.locs, keypoint_loc) < d0 - improvement:
-        if blocklist.add(current):
+        if blocklist.add(current, current_locs):
             return plan.rescore(blocklist, weights)
     return plan

@@ -17,7 +17,7 @@ the warning counters and the finiteness and size of the state. A world that went
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -197,6 +197,8 @@ class World:
         self._diverged_index = [int(getattr(mujoco.mjtWarning, w)) for w in diverged]
         self.skeleton = scene.skeleton()
         self.instability: str | None = None
+        # called with the world after every physics step of :meth:`step` (e.g. to measure a held tool's drift)
+        self.step_observers: list[Callable[[World], None]] = []
         self._state_buf = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         if self.robot.home:
             self.set_joint_positions(self.robot.home)
@@ -294,11 +296,14 @@ class World:
         m, d = self.model, self.data
         warning, bad = d.warning, self._diverged_index
         seen = sum(warning[i].number for i in bad)
+        observers = self.step_observers
         for _ in range(int(n)):
             mujoco.mj_step(m, d)
             # stop at the step that diverged: stepping a NaN state crashes MuJoCo 4.1 (in collision detection)
             if sum(warning[i].number for i in bad) != seen:
                 break
+            for observe in observers:
+                observe(self)
         return self._check()
 
     def control_step(self, ctrl: ArrayLike, duration: float | None = None) -> bool:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -30,21 +30,41 @@ class PointReachingMethod:
     """A method of the paper's Untangle/Pulling table.
 
     Attributes:
-        name: ``"signature"`` (the paper's), ``"always-blocklist"`` or ``"no-signature"``.
+        name: ``"signature"`` (ropeplan's: the paper's method with whole-body grasp changes and the per-grasp
+            blocklist), ``"signature-paper"`` (the paper's rules exactly), ``"always-blocklist"``, ``"no-signature"``,
+            ``"tamp5"``, ``"tamp50"``.
         use_signature: whether blocklisted signatures are penalised in the grasp cost.
         always_blocklist: blocklist the current signature at every regrasp, not only when no closer grasp exists.
         tamp_horizon: 0, or the TAMP baseline's look-ahead (TAMP5, TAMP50): each candidate is also run H MPPI steps
             and scored by its final keypoint distance; no signature terms.
+        whole_body: grasp changes that one arm cannot make while the other holds the rope are planned with the torso
+            and both arms (:class:`~ropeplan.planning.execution.ExecutionConfig`); False: one arm at a time, as the
+            paper's planner.
+        blocklist_rule: ``"per-grasp"`` (a signature is blocklisted together with the grippers that failed in it)
+            or ``"paper"`` (the signature whatever grasps it); see :class:`~ropeplan.planning.plan_grasp.Blocklist`.
     """
 
     name: str = "signature"
     use_signature: bool = True
     always_blocklist: bool = False
     tamp_horizon: int = 0
+    whole_body: bool = True
+    blocklist_rule: str = "per-grasp"
+
+    def __post_init__(self) -> None:
+        if self.blocklist_rule not in BLOCKLIST_RULES:
+            raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
+
+    def blocklist(self) -> Blocklist:
+        """An empty blocklist with this method's rule."""
+        return Blocklist(per_grasp=self.blocklist_rule == "per-grasp")
 
 
+BLOCKLIST_RULES = ("per-grasp", "paper")
+PAPER = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
     "signature": PointReachingMethod(),
+    "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True),
     "no-signature": PointReachingMethod("no-signature", use_signature=False),
     "tamp5": PointReachingMethod("tamp5", use_signature=False, tamp_horizon=5),
@@ -77,10 +97,11 @@ def elements_of(signature: GLSignature) -> list[list[int]]:
 class TrialRecord:
     """What happened in a trial (JSON-ready with :meth:`to_dict`).
 
-    ``grasps`` and ``signatures`` hold the start and each executed grasp change; ``distances`` the keypoint's
-    distance to the target at each iteration; ``regrasps`` a summary of each PlanGrasp call; ``milestones`` the
-    threading subgoals reached (iteration, fixture, how); ``events`` what else changed the course of a trial (a
-    signature change without a grasp change, a subgoal lost).
+    ``grasps`` and ``signatures`` hold the start and each executed grasp change; ``blocklist`` the blocklisted
+    signatures and, for a per-grasp blocklist, ``blocklist_grasps`` each entry with the grippers it holds for;
+    ``distances`` the keypoint's distance to the target at each iteration; ``regrasps`` a summary of each PlanGrasp
+    call; ``milestones`` the threading subgoals reached (iteration, fixture, how); ``events`` what else changed the
+    course of a trial (a signature change without a grasp change, a subgoal lost).
     """
 
     task: str
@@ -96,6 +117,7 @@ class TrialRecord:
     grasps: list[dict[str, float | None]] = field(default_factory=list)
     signatures: list[list[list[int]]] = field(default_factory=list)
     blocklist: list[list[list[int]]] = field(default_factory=list)
+    blocklist_grasps: list[dict[str, Any]] = field(default_factory=list)
     distances: list[float] = field(default_factory=list)
     regrasps: list[dict[str, Any]] = field(default_factory=list)
     milestones: list[dict[str, Any]] = field(default_factory=list)
@@ -139,7 +161,7 @@ def point_reaching(
     record = TrialRecord.start(world, method.name, seed)
     mppi = MPPI.for_world(world, MPPIConfig(**{**cfg.mppi.__dict__, "seed": seed}))
     trap = TrapDetector(cfg.trap)
-    blocklist = Blocklist()
+    blocklist = method.blocklist()
     held = GraspGoal(dict(world.grasp_locs()))
     own_backend = backend is None
     rollouts = backend or MujocoRollout()
@@ -168,6 +190,10 @@ def point_reaching(
                 plan = _regrasp(world, method, blocklist, rng, cfg, pool)
                 record.planning_times_s.append(time.perf_counter() - t0)
                 record.blocklist = [elements_of(s) for s in blocklist]
+                if blocklist.per_grasp:
+                    record.blocklist_grasps = [
+                        {"signature": elements_of(s), "grippers": list(g or ())} for s, g in blocklist.entries()
+                    ]
                 record.regrasps.append(regrasp_summary(itr, plan))
                 if plan.best is not None and plan.best.end is not None:
                     world.restore(plan.best.end)
@@ -230,16 +256,16 @@ def _regrasp(
 ) -> GraspPlan:
     """Alg. 1 lines 8-12."""
     scene = world.scene
-    used = blocklist if method.use_signature else Blocklist()
+    used = blocklist if method.use_signature else method.blocklist()
     current = world.signature()
-    if method.always_blocklist and method.use_signature:
-        blocklist.add(current)
     locs = world.grasp_locs()
+    if method.always_blocklist and method.use_signature:
+        blocklist.add(current, locs)
     plan_cfg = cfg.plan_grasp
     if method.tamp_horizon:
-        from dataclasses import replace
-
         plan_cfg = replace(plan_cfg, tamp_horizon=method.tamp_horizon)
+    if method.whole_body != plan_cfg.execution.whole_body:
+        plan_cfg = replace(plan_cfg, execution=replace(plan_cfg.execution, whole_body=method.whole_body))
     plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=plan_cfg, pool=pool)
     if method.use_signature and not method.always_blocklist:
         plan = apply_blocklist_rule(

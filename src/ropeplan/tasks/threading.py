@@ -57,14 +57,18 @@ class ThreadingMethod:
     """A method of the paper's Threading table.
 
     Attributes:
-        name: ``"signature"`` (the paper's), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
+        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs), ``"signature-paper"``
+            (one arm at a time, as the paper), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
         planner: ``"signature"``, ``"wang"`` or ``"tamp"``.
         tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
+        whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
+            tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
     """
 
     name: str = "signature"
     planner: str = "signature"
     tamp_horizon: int = 0
+    whole_body: bool = True
 
     def __post_init__(self) -> None:
         if self.planner not in ("signature", "wang", "tamp"):
@@ -75,6 +79,7 @@ class ThreadingMethod:
 
 THREADING_METHODS = {
     "signature": ThreadingMethod(),
+    "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
     "wang": ThreadingMethod("wang", "wang"),
     "tamp5": ThreadingMethod("tamp5", "tamp", 5),
     "tamp50": ThreadingMethod("tamp50", "tamp", 50),
@@ -188,6 +193,8 @@ class _Threading:
             w.grasp_locs(), key_loc, n=n or self.cfg.candidates, std=self.cfg.loc_std, rng=self.rng
         )
         cfg = self.cfg.plan_grasp
+        if m.whole_body != cfg.execution.whole_body:
+            cfg = replace(cfg, execution=replace(cfg.execution, whole_body=m.whole_body))
         goal_signature = self.subgoals[self.stage] if m.planner == "signature" and self.threading else None
         if m.planner == "tamp":
             cfg = replace(cfg, tamp_horizon=m.tamp_horizon, tamp_fixture=lookahead_to)
