@@ -31,10 +31,15 @@ def test_ik_reaches_a_reachable_rope_point(untangle_trial):
 
 def test_ik_reports_an_unreachable_point(untangle_trial):
     w = untangle_trial.world
-    result = ArmIK(w, "left").solve(w, w.tool_position("left") + [0.0, 2.0, 0.0], np.random.default_rng(0))
+    ik = ArmIK(w, "left")
+    far = w.tool_position("left") + [0.0, 2.0, 0.0]
+    result = ik.solve(w, far, np.random.default_rng(0))
     assert not result.success
-    assert "no IK solution" in result.reason
+    assert "no IK solution" in result.reason and "beyond the arm's reach" in result.reason
     assert result.solutions == ()
+    # the arm (shoulder to tool, about 0.8 m) cannot reach 2 m further; where the tool is, it can
+    assert 1.0 < ik.beyond_reach(w, far) < 2.0
+    assert ik.beyond_reach(w, w.tool_position("left")) == 0.0
 
 
 def test_motion_plan_is_collision_free_at_a_finer_resolution(untangle_trial):

@@ -13,6 +13,7 @@ equality constraint, and self-collision among the limits (for a hand-over the fr
 from __future__ import annotations
 
 import copy
+import itertools
 from dataclasses import dataclass
 
 import mink
@@ -20,7 +21,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ropeplan.planning.collision import env_geoms, moved_geoms, planning_model, self_collision_pairs
+from ropeplan.planning.collision import env_geoms, moved_geoms, planning_model, self_collision_pairs, subtree_bodies
 from ropeplan.planning.hold import ToolPose
 from ropeplan.sim.world import World
 from ropeplan.validation import as_point
@@ -34,9 +35,14 @@ class IKConfig:
     clearance, since mink's linearised limit lets a solution end a few millimetres inside it), damping (of the QP),
     max_step (rad per joint and iteration: mink's collision limits only see pairs within 5 cm of the current
     iterate, and unbounded QP steps jumped through obstacles: on six Untangle and twelve Threading queries, 37 of 48
-    solutions were collision-free with 0.1 rad, and on Untangle seed 0 loc 0.2 none of 4 without it); for
+    solutions were collision-free with 0.1 rad, and on Untangle seed 0 loc 0.2 none of 4 without it),
+    give_up_after / give_up_distance (stop after this many restarts when none has come closer than this: a target
+    centimetres out of reach costs the 12 restarts 0.5 s each time, and another seed has not been seen to find it);
+    a target beyond the chain's reach sphere fails at once; for
     :class:`WholeBodyIK`: posture_cost (per joint, of the task that keeps the joints near their start),
-    hold_accuracy (m) and hold_angle (rad): how far a held tool may end from its pose for a solution to count."""
+    hold_accuracy (m) and hold_angle (rad): how far a held tool may end from its pose for a solution to count,
+    whole_body_solutions (its n_solutions: each solution costs about 0.1 s of 16-joint QPs, and on Threading seed
+    10's hand-overs the first or second always had a constrained plan)."""
 
     tolerance: float = 0.005
     max_iterations: int = 300
@@ -51,6 +57,9 @@ class IKConfig:
     hold_accuracy: float = 0.002
     hold_angle: float = float(np.deg2rad(1.0))
     max_step: float = 0.1
+    give_up_after: int = 4
+    give_up_distance: float = 0.02
+    whole_body_solutions: int = 2
 
 
 @dataclass(frozen=True)
@@ -84,6 +93,7 @@ class ArmIK:
         self.joints = joints or g.arm_joints
         self.model = m
         jids = [m.joint(j).id for j in self.joints]
+        self._jids = jids
         self.qadr = m.jnt_qposadr[jids]
         self.low, self.high = m.jnt_range[jids].T
         arm_dofs = set(m.jnt_dofadr[jids].tolist())
@@ -102,6 +112,7 @@ class ArmIK:
             mink.VelocityLimit(m, dict.fromkeys(self.joints, self.config.max_step)),
         ]
         self.site = m.site(g.tool_site).id
+        self.n_solutions = self.config.n_solutions
         self.tasks: list = [self.task]
         self.constraints: list = [self.freeze]
         self.seed_mask = np.ones(len(self.joints))
@@ -141,6 +152,9 @@ class ArmIK:
         """Distinct arm configurations that put the tool point at ``target`` (3,), from the world's current state."""
         c = self.config
         goal = as_point(target, "target")
+        beyond = self.beyond_reach(world, goal)
+        if beyond > 0.0:
+            return IKResult((), (), False, f"no IK solution: the target is {beyond:.3f} m beyond the arm's reach")
         q_full = world.data.qpos.copy()
         start = q_full[self.qadr].copy()
         self._prepare(world, start)
@@ -148,6 +162,8 @@ class ArmIK:
         errs: list[float] = []
         best = np.inf
         for k in range(c.restarts):
+            if not sols and k >= c.give_up_after and best > c.give_up_distance:
+                break  # every restart so far ended centimetres away: more seeds seldom help
             if k == 0:
                 seed = start
             else:
@@ -158,13 +174,26 @@ class ArmIK:
             if err < c.tolerance and self._keeps_holds() and all(np.abs(q - s).max() > c.min_separation for s in sols):
                 sols.append(q)
                 errs.append(err)
-                if len(sols) >= c.n_solutions:
+                if len(sols) >= self.n_solutions:
                     break
         if not sols:
             return IKResult((), (), False, f"no IK solution within {c.tolerance} m (closest {best:.3f} m)")
         # nearest to the current configuration first: the shortest motions
         order = np.argsort([np.abs(s - start).sum() for s in sols])
         return IKResult(tuple(sols[i] for i in order), tuple(errs[i] for i in order), True, "ok")
+
+    def beyond_reach(self, world: World, target: NDArray[np.float64]) -> float:
+        """How far (m) ``target`` lies outside the sphere the tool can reach with the planned joints (0 inside).
+
+        The joints that carry the tool form a chain; the distance between consecutive joint anchors, and from the
+        last one to the tool point, does not change as the chain moves, so their sum bounds how far the tool can
+        get from the first anchor (which the chain itself does not move)."""
+        m, d = self.model, world.data
+        site_body = int(m.site_bodyid[self.site])
+        chain = [j for j in self._jids if site_body in subtree_bodies(m, int(m.jnt_bodyid[j]))]
+        points = [d.xanchor[j] for j in chain] + [d.site_xpos[self.site]]
+        reach = sum(float(np.linalg.norm(b - a)) for a, b in itertools.pairwise(points))
+        return max(0.0, float(np.linalg.norm(target - points[0])) - reach - self.config.tolerance)
 
     def _prepare(self, world: World, start: NDArray[np.float64]) -> None:
         """Per-query set-up before the restarts (nothing for one arm)."""
@@ -229,6 +258,7 @@ class WholeBodyIK(ArmIK):
             *_self_limit(world, moved, c.self_distance),
             mink.VelocityLimit(m, dict.fromkeys(self.joints, c.max_step)),
         ]
+        self.n_solutions = c.whole_body_solutions
         self.holding = tuple(holding)
         self.hold_tasks = [
             mink.FrameTask(robot.gripper(h).tool_site, "site", position_cost=1.0, orientation_cost=1.0) for h in holding
