@@ -165,3 +165,19 @@ def test_self_collision_pairs(untangle_trial):
         assert a in checker.moved or b in checker.moved
     # the right arm does not move here, so right-torso pairs are not checked
     assert not any(parts.part_of[a] != "left" and parts.part_of[b] != "left" for a, b in pairs)
+
+
+def test_a_constrained_plan_stops_at_its_budget_of_constraint_evaluations(handover):
+    # failed projections make no validity check, so the check budget alone cannot stop a hard constrained query
+    world, start = handover
+    world.restore(start)
+    release(world, "left")
+    ik = WholeBodyIK(world, "left", ("right",))
+    goal = ik.solve(world, world.rope_point(1.0), np.random.default_rng(0)).solutions[-1]
+    starved = plan_motion(world, ik.joints, goal, config=MotionConfig(hold_evaluations=300), hold=("right",))
+    assert not starved.success and starved.reason.startswith("no path")
+    # the condition is evaluated between RRTConnect iterations; one iteration may hold a few failed projections
+    # (50 Newton steps, 100 evaluations each)
+    assert 300 <= starved.evaluations < 1300
+    assert starved.checks < MotionConfig().max_checks
+    world.restore(start)

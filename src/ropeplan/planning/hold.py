@@ -82,8 +82,10 @@ class HoldKinematics:
         self.targets = [ToolPose.of(world, g) for g in held]
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
+        self.evaluations = 0  # of F and of its Jacobian: what a constrained plan's budget counts
 
     def _set(self, q: NDArray[np.float64]) -> None:
+        self.evaluations += 1
         self.data.qpos[self.qadr] = q
         mujoco.mj_kinematics(self.model, self.data)
 

@@ -69,7 +69,10 @@ class MotionConfig:
     waypoints), hold_projection (the norm of F within which OMPL's projection counts a state as on the manifold),
     hold_margin (rad: a whole-body plan samples joint values at most this far beyond the range its start and goal
     span; random states far from there seldom project onto the manifold, and each failed projection costs 50
-    Newton steps)."""
+    Newton steps), hold_evaluations / hold_simplify_evaluations (the budget of a constrained plan in evaluations
+    of the constraint and its Jacobian, besides the validity checks: projections that fail make no validity check,
+    so a check budget alone let a hard query run to the wall-clock guard; 100,000 are about 3 s here, and the
+    successful constrained plans of 20 hand-over queries of Threading seed 10 took 650-42,000)."""
 
     max_checks: int = 60_000
     simplify_checks: int = 15_000
@@ -86,9 +89,11 @@ class MotionConfig:
     hold_delta: float = 0.05
     hold_projection: float = 1e-4
     hold_margin: float = 0.5
+    hold_evaluations: int = 100_000
+    hold_simplify_evaluations: int = 25_000
 
     def __post_init__(self) -> None:
-        for name in ("max_checks", "simplify_checks", "waypoints"):
+        for name in ("max_checks", "simplify_checks", "waypoints", "hold_evaluations", "hold_simplify_evaluations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: expected a positive count, got {getattr(self, name)}")
         for name in (
@@ -109,7 +114,8 @@ class MotionConfig:
 @dataclass(frozen=True)
 class MotionPlan:
     """Attributes: success, reason, joints, path ((N, J) waypoints, start to goal), planning_time (s), checks
-    (validity checks spent, planning and simplification; the finer re-check not included)."""
+    (validity checks spent, planning and simplification; the finer re-check not included), evaluations (of the hold
+    constraint, for a constrained plan)."""
 
     success: bool
     reason: str
@@ -117,6 +123,7 @@ class MotionPlan:
     path: NDArray[np.float64]
     planning_time: float
     checks: int = 0
+    evaluations: int = 0
 
 
 def plan_motion(
@@ -216,12 +223,17 @@ def plan_motion(
     planner.setRange(cfg.planner_range)
     setup.setPlanner(planner)
     checker.checks = 0
-    status = setup.solve(_check_budget(ob, checker, cfg.max_checks, cfg.time_limit))
+    if held is not None:
+        held.evaluations = 0
+    status = setup.solve(_check_budget(ob, checker, cfg.max_checks, cfg.time_limit, held, cfg.hold_evaluations))
     if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
         elapsed = time.perf_counter() - t0
-        return MotionPlan(False, f"no path: {status.asString()}", joints, empty, elapsed, checker.checks)
-    setup.simplifySolution(_check_budget(ob, checker, checker.checks + cfg.simplify_checks, cfg.time_limit))
+        spent = 0 if held is None else held.evaluations
+        return MotionPlan(False, f"no path: {status.asString()}", joints, empty, elapsed, checker.checks, spent)
+    more = 0 if held is None else held.evaluations + cfg.hold_simplify_evaluations
+    setup.simplifySolution(_check_budget(ob, checker, checker.checks + cfg.simplify_checks, cfg.time_limit, held, more))
     checks = checker.checks
+    spent = 0 if held is None else held.evaluations
     path = setup.getSolutionPath()
     count = path.getStateCount()
     if constraint is not None:
@@ -235,10 +247,11 @@ def plan_motion(
         waypoints = np.vstack([prefix[0], waypoints])
     elapsed = time.perf_counter() - t0
     if not clear:
-        return MotionPlan(False, "path collides at the finer check", joints, waypoints, elapsed, checks)
+        return MotionPlan(False, "path collides at the finer check", joints, waypoints, elapsed, checks, spent)
     if not kept:
-        return MotionPlan(False, "path moves a held tool at the finer check", joints, waypoints, elapsed, checks)
-    return MotionPlan(True, "ok", joints, waypoints, elapsed, checks)
+        reason = "path moves a held tool at the finer check"
+        return MotionPlan(False, reason, joints, waypoints, elapsed, checks, spent)
+    return MotionPlan(True, "ok", joints, waypoints, elapsed, checks, spent)
 
 
 def _densify(path: NDArray[np.float64], resolution: float) -> NDArray[np.float64]:
@@ -250,7 +263,19 @@ def _densify(path: NDArray[np.float64], resolution: float) -> NDArray[np.float64
     return np.vstack(out)
 
 
-def _check_budget(ob, checker: CollisionChecker, until: int, time_limit: float):
-    """Stop when ``checker`` has made ``until`` validity checks, or (a guard) after ``time_limit`` seconds."""
-    budget = ob.PlannerTerminationCondition(lambda: checker.checks >= until)
+def _check_budget(
+    ob,
+    checker: CollisionChecker,
+    until: int,
+    time_limit: float,
+    held: HoldKinematics | None = None,
+    evaluations: int = 0,
+):
+    """Stop when ``checker`` has made ``until`` validity checks, or, for a constrained plan, when the constraint has
+    been evaluated ``evaluations`` times (a projection that does not converge costs 50 evaluations and no validity
+    check), or (a guard) after ``time_limit`` seconds."""
+    if held is None:
+        budget = ob.PlannerTerminationCondition(lambda: checker.checks >= until)
+    else:
+        budget = ob.PlannerTerminationCondition(lambda: checker.checks >= until or held.evaluations >= evaluations)
     return ob.plannerOrTerminationCondition(budget, ob.timedPlannerTerminationCondition(time_limit))
