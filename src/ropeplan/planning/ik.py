@@ -2,9 +2,10 @@
 
 :class:`ArmIK` (the paper's planner): only the moving arm's joints change; every other degree of freedom (torso,
 the other arm, fingers, the rope) is held by mink's ``DofFreezingTask`` as an equality constraint. Joint limits
-come from ``ConfigurationLimit`` and the arm keeps ``min_distance`` from the obstacles through
-``CollisionAvoidanceLimit``. Position goals only, as in the paper. Distinct solutions come from restarts at
-perturbed seeds drawn from the caller's generator.
+come from ``ConfigurationLimit``, the arm keeps ``min_distance`` from the obstacles and ``self_distance`` from the
+robot's other parts through ``CollisionAvoidanceLimit``s, and each QP step is bounded by ``max_step``. Position
+goals only, as in the paper. Distinct solutions come from restarts at perturbed seeds drawn from the caller's
+generator.
 
 :class:`WholeBodyIK`: the torso and both arms, with every gripper that holds the rope kept at its pose by an
 equality constraint, and self-collision among the limits (for a hand-over the free arm alone often cannot reach).
@@ -31,8 +32,9 @@ from ropeplan.validation import as_point
 class IKConfig:
     """Attributes: tolerance (m, the paper's ik_tol 0.01), max_iterations per solve, restarts, seed_noise (rad std of
     the perturbed seeds), min_separation (rad, L-inf between kept solutions), n_solutions (stop after this many),
-    min_distance (m from obstacles), self_distance (m between the robot's parts: twice the motion checker's
-    clearance, since mink's linearised limit lets a solution end a few millimetres inside it), damping (of the QP),
+    min_distance (m from obstacles), self_distance (m between the robot's parts: mink's linearised limit lets a
+    solution end a few millimetres inside it, and the motion checker refuses what is closer than its 2 mm
+    clearance), damping (of the QP),
     max_step (rad per joint and iteration: mink's collision limits only see pairs within 5 cm of the current
     iterate, and unbounded QP steps jumped through obstacles: on six Untangle and twelve Threading queries, 37 of 48
     solutions were collision-free with 0.1 rad, and on Untangle seed 0 loc 0.2 none of 4 without it),
@@ -233,11 +235,11 @@ class WholeBodyIK(ArmIK):
     The tasks of each QP step: ``gripper``'s tool point at the target (position cost 1) and a posture task towards
     the start configuration (``posture_cost`` per joint, so that of many solutions the nearest is found); as
     equality constraints, every ``holding`` gripper's tool at its current pose (position and orientation: the rope
-    it holds must not be dragged) and every other degree of freedom frozen. Limits: the joints' ranges and
-    ``min_distance`` between the moved geoms and the obstacles, and between the robot's parts
-    (:func:`~ropeplan.planning.collision.self_collision_pairs`). Restarts perturb only ``gripper``'s own arm, so
-    every seed keeps the holds. A solution counts only if the held tools end within ``hold_accuracy`` and
-    ``hold_angle`` of their poses.
+    it holds must not be dragged) and every other degree of freedom frozen. Limits: the joints' ranges,
+    ``min_distance`` between the moved geoms and the obstacles, ``self_distance`` between the robot's parts
+    (:func:`~ropeplan.planning.collision.self_collision_pairs`) and ``max_step``. Restarts perturb only
+    ``gripper``'s own arm, so every seed keeps the holds. A solution counts only if the held tools end within
+    ``hold_accuracy`` and ``hold_angle`` of their poses.
     """
 
     def __init__(self, world: World, gripper: str, holding: tuple[str, ...], config: IKConfig | None = None) -> None:
