@@ -8,8 +8,10 @@ runs as ``ropeplan run TASK --method signature-paper`` does until its first Plan
 are then simulated one after another from its start state twice: with the paper's planner (one arm at a time,
 ``ExecutionConfig(whole_body=False)``) and with ropeplan's (``whole_body=True``: the arm alone first, then the torso
 and both arms with the holding tool kept in place when the arm alone finds no IK solution or no plan). Printed: per
-planner, the median wall time of a candidate, the feasible candidates, and the ratio of the medians (issue: at most
-1.5). Each candidate gets the same generator seed under both planners.
+planner, the median wall time of a candidate, the feasible candidates, the wall time per feasible candidate, and the
+ratio of the medians. Each candidate gets the same generator seed under both planners. Where the arm alone fails,
+its candidates fail fast (an IK that gives up), so the whole-body planner's extra time buys feasible grasps: the
+time per feasible candidate says what a usable grasp change costs.
 """
 
 from __future__ import annotations
@@ -85,7 +87,9 @@ def measure(task: str, seed: int) -> dict:
         out["planners"][name] = {
             "median_s": statistics.median(times),
             "mean_s": statistics.fmean(times),
+            "total_s": sum(times),
             "feasible": feasible,
+            "per_feasible_s": sum(times) / feasible if feasible else None,
             "outcomes": reasons,
         }
         world.restore(start)
@@ -107,7 +111,11 @@ def main() -> None:
         results.append(r)
         print(f"{task} seed {args.seed}: {r['candidates']} candidates of the first PlanGrasp call")
         for name, p in r["planners"].items():
-            print(f"  {name:10s} median {p['median_s']:.2f} s, mean {p['mean_s']:.2f} s, feasible {p['feasible']}")
+            per = "-" if p["per_feasible_s"] is None else f"{p['per_feasible_s']:.2f} s"
+            print(
+                f"  {name:10s} median {p['median_s']:.2f} s, mean {p['mean_s']:.2f} s, "
+                f"feasible {p['feasible']}/{r['candidates']}, per feasible candidate {per}"
+            )
             print(f"  {'':10s} outcomes {p['outcomes']}")
         print(f"  whole-body / one-arm, medians: {r['ratio_of_medians']:.2f}")
     if args.json is not None:

@@ -14,6 +14,12 @@ from typing import Any
 from ropeplan import __version__
 from ropeplan.bench.runner import NO_TRIAL_EXIT
 
+# A seed reaches OMPL, whose seed is an unsigned 64-bit integer other than 0, as seed + 1 in a trial's process and as
+# seed * 1000 + k + 1 in candidate-simulation worker k (ropeplan.planning.candidate_pool): this bound keeps all of
+# them in range for up to 1000 workers. NumPy's generators, the others a seed reaches, take any non-negative integer.
+MAX_SEED = (2**64 - 1) // 1000 - 1
+_SEED_RANGE = f"[0, {MAX_SEED}] (OMPL's 64-bit seed is made from a seed)"
+
 
 def _signature(args: argparse.Namespace) -> int:
     from ropeplan.topology import grasp_loop_signature
@@ -21,26 +27,20 @@ def _signature(args: argparse.Namespace) -> int:
     from ropeplan.topology.linking import current_kernel
 
     if args.input is not None:
+        from ropeplan.topology.state import state_from_json
+
         try:
-            data = json.loads(Path(args.input).read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            print(f"error: cannot read {args.input}: {exc}", file=sys.stderr)
-            return 2
+            text = Path(args.input).read_bytes().decode("utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise _Fail(2, f"cannot read {args.input}: {exc}") from None
         try:
-            sig = grasp_loop_signature(
-                rope=data["rope"],
-                grasps=data.get("grasps", {}),
-                arm_paths=data.get("arm_paths", {}),
-                skeletons=data.get("skeletons", {}),
-                attachments=data.get("attachments", ()),
-                base=data.get("base"),
-            )
-        except KeyError as exc:
-            print(f"error: {args.input} has no key {exc}", file=sys.stderr)
-            return 2
+            state = state_from_json(text)
         except ValueError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
+            raise _Fail(2, f"{args.input}: {exc}") from None
+        try:
+            sig = grasp_loop_signature(**state)
+        except ValueError as exc:
+            raise _Fail(2, f"{args.input}: {exc}") from None
         print(sig.to_json() if args.json else f"{sig}\n  {sig.describe()}")
         return 0
 
@@ -71,12 +71,17 @@ class _Fail(Exception):
 
 def _scene(name: str, settings: Sequence[tuple[str, Any]] = ()) -> Any:
     """The named scene with ``settings`` changed, turning a missing simulator or a bad setting into an exit status."""
+    given: dict[str, Any] = {}
+    for key, value in settings:
+        if key in given and given[key] != value:
+            raise _Fail(2, f"--scene: {key} is given twice, as {given[key]!r} and {value!r}")
+        given[key] = value
     try:
         from ropeplan.sim import configure_scene, scene_by_name
     except ImportError as exc:
         raise _Fail(2, f"the simulator is not installed ({exc}): pip install 'ropeplan[sim]'") from exc
     try:
-        return configure_scene(scene_by_name(name), dict(settings))
+        return configure_scene(scene_by_name(name), given)
     except ValueError as exc:
         raise _Fail(2, f"--scene: {exc}" if settings else str(exc)) from None
 
@@ -215,6 +220,7 @@ def _run(args: argparse.Namespace) -> int:
         check_method(args.task, args.method)
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
+    _scene(args.task, args.scene_setting)  # a bad setting stops here, before OMPL's one-time seeding
     seed_ompl(args.seed)
     trial = _trial(args.task, args.seed, settings=args.scene_setting)
     world = trial.world
@@ -275,7 +281,7 @@ def _bench(args: argparse.Namespace) -> int:
     from ropeplan.tasks.registry import check_method
 
     if args.trials is not None:
-        seeds = range(args.trials)
+        seeds, option = range(args.trials), f"--trials {args.trials}"
     else:
         try:
             lo, _, hi = args.seeds.partition("-")
@@ -284,6 +290,9 @@ def _bench(args: argparse.Namespace) -> int:
             raise _Fail(2, f"--seeds: expected N or N-M, got {args.seeds!r}") from None
         if not seeds:
             raise _Fail(2, f"--seeds: {args.seeds!r} is an empty range (expected N-M with N <= M)")
+        option = f"--seeds {args.seeds}"
+    if seeds[-1] > MAX_SEED:
+        raise _Fail(2, f"{option}: expected seeds in {_SEED_RANGE}, got up to {seeds[-1]}")
     methods = [m for arg in args.methods for m in arg.split(",") if m]
     for m in methods:
         try:
@@ -519,7 +528,7 @@ def _grasp(text: str) -> tuple[str, float]:
 
 
 def _positive(text: str) -> int:
-    value = _seed(text)
+    value = _count(text)
     if value == 0:
         raise argparse.ArgumentTypeError("expected a positive integer, got 0")
     return value
@@ -558,13 +567,20 @@ def _scene_setting(text: str) -> tuple[str, Any]:
         return key.strip(), value  # a plain string, e.g. grasp_type=weld
 
 
-def _seed(text: str) -> int:
+def _count(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    value = _count(text)
+    if value > MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected a seed in {_SEED_RANGE}, got {value}")
     return value
 
 

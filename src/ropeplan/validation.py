@@ -7,6 +7,8 @@ names the argument and says what was expected. Internals then trust their inputs
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -21,7 +23,7 @@ def as_points(value: ArrayLike, name: str, *, min_points: int = 1) -> NDArray[np
     """
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name}: expected an (N, 3) array of numbers, got {type(value).__name__}") from exc
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"{name}: expected shape (N, 3), got {arr.shape}")
@@ -37,7 +39,7 @@ def as_point(value: ArrayLike, name: str) -> NDArray[np.float64]:
     """Return ``value`` as a finite ``(3,)`` float64 array."""
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name}: expected a 3-vector of numbers, got {type(value).__name__}") from exc
     if arr.shape != (3,):
         raise ValueError(f"{name}: expected shape (3,), got {arr.shape}")
@@ -82,7 +84,7 @@ def as_loc(value: float, name: str) -> float:
     """Return a rope location ``loc`` in [0, 1] as a float."""
     try:
         loc = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name}: expected a rope location in [0, 1], got {value!r}") from exc
     if not math.isfinite(loc) or not 0.0 <= loc <= 1.0:
         raise ValueError(f"{name}: expected a rope location in [0, 1], got {value!r}")
@@ -93,8 +95,31 @@ def as_positive(value: float, name: str) -> float:
     """Return a finite, strictly positive float."""
     try:
         out = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name}: expected a positive number, got {value!r}") from exc
     if not math.isfinite(out) or out <= 0.0:
         raise ValueError(f"{name}: expected a positive number, got {value!r}")
     return out
+
+
+def as_sequence(value: Any, name: str, what: str) -> list[Any]:
+    """Return the items of a sequence ``value`` as a list.
+
+    Raises:
+        ValueError: naming ``name`` and saying ``what`` was expected, for a value that cannot be iterated (a number,
+            None, a 0-d array), a string or a mapping.
+    """
+    if not isinstance(value, (str, bytes, Mapping)):
+        try:
+            return list(value)
+        except TypeError:
+            pass
+    raise ValueError(f"{name}: expected {what}, got {type(value).__name__}")
+
+
+def as_int(value: Any, name: str) -> int:
+    """Return ``int(value)``, or a ``ValueError`` naming ``name`` where that fails (None, a list, a word)."""
+    try:
+        return int(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name}: expected an integer, got {value!r}") from None

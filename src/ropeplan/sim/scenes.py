@@ -22,6 +22,7 @@ from ropeplan.topology import GLSignature, Skeleton, frame
 from ropeplan.topology.examples import RACK_LEVELS_Z, RACK_Y, untangle_skeleton
 
 FLOOR_Z = -0.445
+FLOOR_HALF_SIZE = 5.0  # m: the floor spans x, y in [-5, 5]; every point of a scene lies above it
 OBSTACLE_RGBA = (0.55, 0.57, 0.62, 0.55)  # see-through, so the rope inside the rack shows
 WALL_RGBA = (0.8, 0.8, 0.78, 1.0)
 
@@ -48,7 +49,7 @@ def _floor(spec: mujoco.MjSpec) -> None:
         name="floor",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         pos=[0, 0, FLOOR_Z],
-        size=[5, 5, 0.1],
+        size=[FLOOR_HALF_SIZE, FLOOR_HALF_SIZE, 0.1],
         rgba=[0.92, 0.92, 0.9, 1],
         contype=contype,
         conaffinity=conaffinity,
@@ -57,23 +58,60 @@ def _floor(spec: mujoco.MjSpec) -> None:
     spec.worldbody.add_light(name="sun", pos=[0, -1, 3], dir=[0, 0.3, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
 
 
+# The ranges of the settings (each checked with its name when a scene is made, so also for `--scene NAME=VALUE`).
+GRASP_TYPES = ("connect", "weld")
+MAX_GOAL_RADIUS = 0.5  # m: a larger goal region holds much of the robot's workspace, a trial could succeed unmoved
+MAX_WELD_TORQUESCALE = 10.0  # 100 times the paper's 0.1; 0 makes a weld hold the position only
+MAX_ITERATIONS = 100_000  # the paper's limits are 300 and 325
+
+
+def _number(value: Any, name: str, low: float, high: float, *, open_low: bool = False, unit: str = "") -> None:
+    """Raise unless ``value`` is a finite number in ``[low, high]`` (``(low, high]`` with ``open_low``)."""
+    bracket = "(" if open_low else "["
+    where = f"{bracket}{low:g}, {high:g}]{' ' + unit if unit else ''}"
+    numeric = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if not numeric or not np.isfinite(value) or not (low < value if open_low else low <= value) or value > high:
+        raise ValueError(f"{name}: expected a number in {where}, got {value!r}")
+
+
+def _integer(value: Any, name: str, low: int, high: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+        raise ValueError(f"{name}: expected an integer in [{low}, {high}], got {value!r}")
+
+
+def _in_world(point: Any, name: str) -> None:
+    """Raise unless ``point`` is 3 finite numbers above the floor and within its extent."""
+    box = f"|x|, |y| <= {FLOOR_HALF_SIZE:g} m and {FLOOR_Z:g} <= z <= {FLOOR_HALF_SIZE:g} m"
+    try:
+        x, y, z = (float(v) for v in point)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a point (3 numbers) with {box}, got {point!r}") from None
+    inside = abs(x) <= FLOOR_HALF_SIZE and abs(y) <= FLOOR_HALF_SIZE and FLOOR_Z <= z <= FLOOR_HALF_SIZE
+    if not inside:  # also False for NaN
+        raise ValueError(f"{name}: expected a point with {box}, got {tuple(point)!r}")
+
+
 @dataclass(frozen=True)
 class Scene:
     """What every scene has. Subclasses add their geometry parameters and build it.
 
+    Every setting is checked against its range when a scene is made (a ``ValueError`` naming it).
+
     Attributes:
         name: ``"pulling"``, ``"untangle"`` or ``"threading"``.
         rope: the rope's parameters.
-        rope_root: (3,) where the rope's first body hangs on its ball joint (the attach point).
-        keypoint_loc: the loc that must reach the goal.
+        rope_root: (3,) where the rope's first body hangs on its ball joint (the attach point); within the floor's
+            extent and above it, as is every point of a scene.
+        keypoint_loc: the loc that must reach the goal, in [0, 1].
         goal_point: (3,) the goal region's centre.
-        goal_radius: m.
+        goal_radius: m, in (0, :data:`MAX_GOAL_RADIUS`].
         grasp_type: ``"connect"`` (hold a point) or ``"weld"`` (hold the pose, for threading).
-        weld_torquescale: how strongly a weld holds orientation relative to position (the paper's 0.1).
-        attachments: locs fixed to the environment.
-        max_iterations: the paper's iteration limit for a trial.
+        weld_torquescale: how strongly a weld holds orientation relative to position (the paper's 0.1), in
+            [0, :data:`MAX_WELD_TORQUESCALE`].
+        attachments: locs fixed to the environment, each in [0, 1].
+        max_iterations: the paper's iteration limit for a trial, in [1, :data:`MAX_ITERATIONS`].
         obstacle_body: the body whose subtree holds the scene's obstacles (with the floor, what robot contacts
-            are counted against).
+            are counted against); the one the scene's environment builds.
     """
 
     name: str = "scene"
@@ -87,6 +125,27 @@ class Scene:
     attachments: tuple[float, ...] = (0.0,)
     max_iterations: int = 300
     obstacle_body: str = "obstacles"
+
+    def __post_init__(self) -> None:
+        """Check every setting against its range (see the module's constants), naming the setting."""
+        _in_world(self.rope_root, "rope_root")
+        _in_world(self.goal_point, "goal_point")
+        _number(self.keypoint_loc, "keypoint_loc", 0.0, 1.0)
+        if not isinstance(self.attachments, (tuple, list)):
+            raise ValueError(f"attachments: expected a tuple of locs in [0, 1], got {self.attachments!r}")
+        for i, loc in enumerate(self.attachments):
+            _number(loc, f"attachments[{i}]", 0.0, 1.0)
+        _number(self.goal_radius, "goal_radius", 0.0, MAX_GOAL_RADIUS, open_low=True, unit="m")
+        if self.grasp_type not in GRASP_TYPES:
+            raise ValueError(f"grasp_type: expected one of {list(GRASP_TYPES)}, got {self.grasp_type!r}")
+        _number(self.weld_torquescale, "weld_torquescale", 0.0, MAX_WELD_TORQUESCALE)
+        _integer(self.max_iterations, "max_iterations", 1, MAX_ITERATIONS)
+        built = type(self).__dataclass_fields__["obstacle_body"].default
+        if self.obstacle_body != built:
+            raise ValueError(
+                f"obstacle_body: expected {built!r}, the body {self.name}'s environment builds, "
+                f"got {self.obstacle_body!r}"
+            )
 
     def build_environment(self, spec: mujoco.MjSpec) -> None:
         _floor(spec)
@@ -116,6 +175,11 @@ class PullingScene(Scene):
     goal_radius: float = 0.07
     wall_x: float = -1.0
     attach_point: tuple[float, float, float] = (-0.95, 0.5, -0.25)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _number(self.wall_x, "wall_x", -FLOOR_HALF_SIZE, FLOOR_HALF_SIZE, unit="m")
+        _in_world(self.attach_point, "attach_point")
 
     def build_environment(self, spec: mujoco.MjSpec) -> None:
         _floor(spec)
@@ -167,6 +231,10 @@ class UntangleScene(Scene):
     route_levels: tuple[int, ...] = (1, 2)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
+        # the computer (0.2 m wide) stands on the rack's top, so the rack is wider than it
+        _number(self.half_width, "half_width", 0.1, FLOOR_HALF_SIZE, open_low=True, unit="m")
+        _number(self.computer_x, "computer_x", -self.half_width + 0.1, self.half_width - 0.1, unit="m")
         if self.route_level not in (0, 1, 2):
             raise ValueError(f"route_level: expected 0 (untangled), 1 (lower) or 2 (upper), got {self.route_level!r}")
         if not self.route_levels or any(level not in (0, 1, 2) for level in self.route_levels):
@@ -250,6 +318,16 @@ class ThreadingScene(Scene):
     wall_y: float = 0.65
     fixtures: tuple[Fixture, ...] = (Fixture(0.248, 0.34), Fixture(-0.021, 0.54), Fixture(-0.281, 0.44))
     threading_order: tuple[str, ...] = ("loop1", "loop2", "loop3")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        # the rope hangs from the wall's front (its root 3 cm in front by default): the wall is behind the root
+        low = self.rope_root[1]
+        if not (isinstance(self.wall_y, (int, float)) and low < self.wall_y <= FLOOR_HALF_SIZE):
+            raise ValueError(
+                f"wall_y: expected a number in ({low:g}, {FLOOR_HALF_SIZE:g}] m (behind the rope's root, within the "
+                f"floor), got {self.wall_y!r}"
+            )
 
     def subgoals(self) -> tuple[GLSignature, ...]:
         """The goal signatures in order: through fixture 1; 1 and 2; 1, 2 and 3 (the paper's Alg. 2)."""

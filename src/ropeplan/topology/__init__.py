@@ -15,13 +15,14 @@ from ropeplan.topology.grasp_loops import (
     rope_point,
 )
 from ropeplan.topology.h_signature import h_signature, h_signatures
-from ropeplan.topology.linking import linking_number, linking_numbers
+from ropeplan.topology.linking import CurvesTouch, linking_number, linking_numbers
 from ropeplan.topology.signature import GLSignature
 from ropeplan.topology.skeleton import Skeleton, box_opening, frame, rectangle, ring
 
 __all__ = [
     "ATTACH_PREFIX",
     "BASE",
+    "CurvesTouch",
     "GLSignature",
     "GraspVertex",
     "Skeleton",

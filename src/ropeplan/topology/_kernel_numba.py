@@ -1,7 +1,8 @@
 """The segment-pair linking kernel compiled with numba (the optional ``ropeplan[fast]`` extra).
 
-Same formula as :func:`ropeplan.topology.linking._pair_terms`, written so that it needs no ``(P, V)`` temporaries
-and almost no transcendental calls:
+Same formulas as :func:`ropeplan.topology.linking._pair_half_angles` and
+:func:`ropeplan.topology.linking._fan_half_angles`, written so that it needs no ``(P, V)`` temporaries and almost no
+transcendental calls:
 
 - the column loops are stored as separate coordinate arrays, so the inner loop over column segments has only
   contiguous loads and LLVM vectorises it (the distances from each path vertex to every column vertex are computed
@@ -11,9 +12,12 @@ and almost no transcendental calls:
   the number of times the product's argument wraps across the negative real axis is counted from signs alone. The
   sum of the arguments is then ``atan2`` of the product plus :math:`2\\pi` times the wrap count: one ``atan2`` per
   (path, loop) instead of one per pair, about 3x faster here. The product is rescaled at every step, so it neither
-  overflows nor underflows.
+  overflows nor underflows;
+- a pair whose direct value is in doubt (segments close compared with their lengths, or a solid angle near
+  :math:`\\pm 2\\pi`) takes its :math:`z` from the fan of triangles from the segments' closest point instead, as the
+  numpy kernel does.
 
-The tests compare it against the numpy kernel on random, near-miss and degenerate inputs.
+The tests compare it against the numpy kernel on random, near-miss, touching and degenerate inputs.
 """
 
 from __future__ import annotations
@@ -26,20 +30,102 @@ from numpy.typing import NDArray
 
 
 @numba.njit(cache=True, nogil=True)
+def _clip01(x: float) -> float:  # pragma: no cover - compiled
+    return min(max(x, 0.0), 1.0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _fan(
+    p0x: float,
+    p0y: float,
+    p0z: float,
+    p1x: float,
+    p1y: float,
+    p1z: float,
+    q0x: float,
+    q0y: float,
+    q0z: float,
+    q1x: float,
+    q1y: float,
+    q1z: float,
+) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """``z`` of the pair ``p0 -> p1``, ``q0 -> q1`` from the fan of the closest point, and the closest approach."""
+    ux, uy, uz = p1x - p0x, p1y - p0y, p1z - p0z
+    vx, vy, vz = q1x - q0x, q1y - q0y, q1z - q0z
+    ax, ay, az = p0x - q0x, p0y - q0y, p0z - q0z
+    uu = ux * ux + uy * uy + uz * uz
+    vv = vx * vx + vy * vy + vz * vz
+    uv = ux * vx + uy * vy + uz * vz
+    ua = ux * ax + uy * ay + uz * az
+    va = vx * ax + vy * ay + vz * az
+    # the closest point: the best of the clamped free minimum and the exact minimum along each edge of [0, 1]^2
+    det = uu * vv - uv * uv
+    best = math.inf
+    gx = gy = gz = 0.0
+    for k in range(5):
+        if k == 0:
+            s = _clip01((uv * va - ua * vv) / det) if det > 0.0 else 0.0
+            t = _clip01((uv * s + va) / vv) if vv > 0.0 else 0.0
+        elif k < 3:
+            s = float(k - 1)
+            t = _clip01((uv * s + va) / vv) if vv > 0.0 else 0.0
+        else:
+            t = float(k - 3)
+            s = _clip01((uv * t - ua) / uu) if uu > 0.0 else 0.0
+        ox = ax + s * ux - t * vx
+        oy = ay + s * uy - t * vy
+        oz = az + s * uz - t * vz
+        length2 = ox * ox + oy * oy + oz * oz
+        if length2 < best:
+            best = length2
+            gx, gy, gz = ox, oy, oz
+    gap = math.sqrt(best)
+    if gap > 0.0:
+        gx, gy, gz = gx / gap, gy / gap, gz / gap
+    # corners a, b, c, d and the exact edges between them: a -> b is -v, b -> c is u, c -> d is v, d -> a is -u
+    xs = (ax, p0x - q1x, p1x - q1x, p1x - q0x)
+    ys = (ay, p0y - q1y, p1y - q1y, p1y - q0y)
+    zs = (az, p0z - q1z, p1z - q1z, p1z - q0z)
+    wx = (-vx, ux, vx, -ux)
+    wy = (-vy, uy, vy, -uy)
+    wz = (-vz, uz, vz, -uz)
+    zr, zi = 1.0, 0.0
+    for k in range(4):
+        n = (k + 1) % 4
+        x0, y0, z0 = xs[k], ys[k], zs[k]
+        x1, y1, z1 = xs[n], ys[n], zs[n]
+        l0 = math.sqrt(x0 * x0 + y0 * y0 + z0 * z0)
+        l1 = math.sqrt(x1 * x1 + y1 * y1 + z1 * z1)
+        den = (
+            l0 * l1
+            + (gx * x0 + gy * y0 + gz * z0) * l1
+            + (gx * x1 + gy * y1 + gz * z1) * l0
+            + (x0 * x1 + y0 * y1 + z0 * z1)
+        )
+        num = gx * (y0 * wz[k] - z0 * wy[k]) + gy * (z0 * wx[k] - x0 * wz[k]) + gz * (x0 * wy[k] - y0 * wx[k])
+        zr, zi = zr * den - zi * num, zr * num + zi * den
+    return zr, zi, gap
+
+
+@numba.njit(cache=True, nogil=True)
 def path_sums_numba(
     points: NDArray[np.float64],
     row_starts: NDArray[np.intp],
     row_ends: NDArray[np.intp],
     q0: NDArray[np.float64],
     q1: NDArray[np.float64],
-    origin: NDArray[np.float64],
     owner: NDArray[np.intp],
     n_loops: int,
-) -> NDArray[np.float64]:  # pragma: no cover - compiled
+    touch: float,
+    cond_floor: float,
+    branch_floor: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:  # pragma: no cover - compiled
     """For each path k, the sum of its segments' terms (``points[i] -> points[i+1]`` for ``i`` in
     ``[row_starts[k], row_ends[k])``) against every column segment ``q0[:, j] -> q1[:, j]``, per ``owner[j]``.
 
-    ``q0`` and ``q1`` are ``(3, V)``: coordinates relative to ``origin`` of each column segment's two ends.
+    ``points``, ``q0`` and ``q1`` are normalised coordinates (:func:`ropeplan.topology.linking.path_sums`);
+    ``q0`` and ``q1`` are ``(3, V)``: each column segment's two ends. Returns the sums and
+    ``[closest approach below touch (or inf), its path, its column segment]``.
     """
     n_paths = row_starts.shape[0]
     n = q0.shape[1]
@@ -49,6 +135,7 @@ def path_sums_numba(
     vy = q1y - q0y
     vz = q1z - q0z
     out = np.zeros((n_paths, n_loops))
+    nearest = np.array([math.inf, -1.0, -1.0])
     scale = 2.0 / (4.0 * math.pi)
     # Distances of the previous path point (la to q0, lb to q1) and of the current one (ld to q0, lc to q1).
     la = np.empty(n)
@@ -57,6 +144,7 @@ def path_sums_numba(
     ld = np.empty(n)
     re = np.empty(n)
     im = np.empty(n)
+    size = np.empty(n)
     acc_re = np.empty(n_loops)
     acc_im = np.empty(n_loops)
     wraps = np.empty(n_loops, dtype=np.int64)
@@ -65,9 +153,9 @@ def path_sums_numba(
         acc_im[:] = 0.0
         wraps[:] = 0
         for i in range(row_starts[k], row_ends[k] + 1):
-            px = points[i, 0] - origin[0]
-            py = points[i, 1] - origin[1]
-            pz = points[i, 2] - origin[2]
+            px = points[i, 0]
+            py = points[i, 1]
+            pz = points[i, 2]
             for j in range(n):
                 ex = px - q0x[j]
                 ey = py - q0y[j]
@@ -78,9 +166,9 @@ def path_sums_numba(
                 fz = pz - q1z[j]
                 lc[j] = math.sqrt(fx * fx + fy * fy + fz * fz)
             if i > row_starts[k]:
-                p0x = points[i - 1, 0] - origin[0]
-                p0y = points[i - 1, 1] - origin[1]
-                p0z = points[i - 1, 2] - origin[2]
+                p0x = points[i - 1, 0]
+                p0y = points[i - 1, 1]
+                p0z = points[i - 1, 2]
                 ux = px - p0x
                 uy = py - p0y
                 uz = pz - p0z
@@ -115,9 +203,16 @@ def path_sums_numba(
                     # (den_abc + i num)(den_acd + i num): its argument is the pair's half solid angle.
                     re[j] = den_abc * den_acd - num * num
                     im[j] = num * (den_abc + den_acd)
+                    size[j] = cond_floor * (a_ * c_) * (a_ * c_) * b_ * d_
                 for j in range(n):
                     x = re[j]
                     y = im[j]
+                    if x * x + y * y <= size[j] * size[j] or (x < 0.0 and abs(y) < -branch_floor * x):
+                        x, y, gap = _fan(p0x, p0y, p0z, px, py, pz, q0x[j], q0y[j], q0z[j], q1x[j], q1y[j], q1z[j])
+                        if gap < touch and gap < nearest[0]:
+                            nearest[0] = gap
+                            nearest[1] = k
+                            nearest[2] = j
                     if x == 0.0 and y == 0.0:
                         continue  # a degenerate pair contributes nothing (atan2(0, 0) = 0)
                     loop = owner[j]
@@ -138,4 +233,4 @@ def path_sums_numba(
             lb, lc = lc, lb
         for loop in range(n_loops):
             out[k, loop] = (math.atan2(acc_im[loop], acc_re[loop]) + 2.0 * math.pi * wraps[loop]) * scale
-    return out
+    return out, nearest

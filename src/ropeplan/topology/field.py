@@ -26,17 +26,29 @@ left Riemann sum), kept as the reference the tests and the benchmark compare aga
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ropeplan.topology.linking import LoopPack, open_path, path_sums
-from ropeplan.validation import as_loop, as_points
+from ropeplan.topology.linking import CurvesTouch, LoopPack, open_path, path_sums
+from ropeplan.validation import as_int, as_loop, as_points
 
 _FOUR_PI = 4.0 * np.pi
 
 
+# Coordinates whose largest magnitude lies outside [2**-_SAFE_BITS, 2**_SAFE_BITS] are rescaled first: the
+# denominator is a fourth power of lengths, which overflows beyond about 1e77 and underflows below 1e-77.
+_SAFE_BITS = 64
+
+
 def _field(loop: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.float64]:
     """Field of a validated closed loop ``(M, 3)`` at validated ``points`` ``(P, 3)``; returns ``(P, 3)``."""
+    magnitude = max(float(np.abs(loop).max()), float(np.abs(points).max()) if len(points) else 0.0)
+    exponent = -math.frexp(magnitude)[1]
+    if abs(exponent) > _SAFE_BITS:
+        # B has units of 1 / length, and a power of two scales exactly: B(x) = B(x 2^e) 2^e.
+        return np.ldexp(_field(np.ldexp(loop, exponent), np.ldexp(points, exponent)), exponent)
     a = loop[None, :, :] - points[:, None, :]  # (P, M, 3)
     b = np.roll(a, -1, axis=1)
     la = np.sqrt(np.einsum("ijk,ijk->ij", a, a))
@@ -74,10 +86,18 @@ def h_integral(path: ArrayLike, skeleton: ArrayLike) -> float:
     Returns:
         The real-valued integral. For a closed path it is the signed linking number (an integer up to
         floating-point error).
+
+    Raises:
+        CurvesTouch: (a ValueError) when the path passes through the obstacle loop, or within
+            :data:`~ropeplan.topology.linking.TOUCH_TOLERANCE` times the largest coordinate of it: the field is
+            singular there and the integral jumps.
     """
     pts = open_path(path)
     loop = as_loop(skeleton, "skeleton")
-    return float(path_sums([pts], LoopPack.from_loops([loop]))[0, 0])
+    try:
+        return float(path_sums([pts], LoopPack.from_loops([loop]))[0, 0])
+    except CurvesTouch as exc:
+        raise exc.named("path", "skeleton") from None
 
 
 def h_integral_grad(path: ArrayLike, skeleton: ArrayLike) -> NDArray[np.float64]:
@@ -117,10 +137,11 @@ def h_integral_quadrature(path: ArrayLike, skeleton: ArrayLike, *, n: int = 1000
     """
     pts = open_path(path)
     loop = as_loop(skeleton, "skeleton")
-    if int(n) < 2:
+    count = as_int(n, "n")
+    if count < 2:
         raise ValueError(f"n: expected at least 2 resampled points, got {n}")
     t = np.linspace(0.0, 1.0, len(pts))
-    t_new = np.linspace(0.0, 1.0, int(n))
+    t_new = np.linspace(0.0, 1.0, count)
     dense = np.stack([np.interp(t_new, t, pts[:, i]) for i in range(3)], axis=1)
     field = _field(loop, dense[:-1])
     return float(np.einsum("ij,ij->", field, np.diff(dense, axis=0)))

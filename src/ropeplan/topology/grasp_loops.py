@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.topology.h_signature import h_from_linking, signed_linking
 from ropeplan.topology.signature import GLSignature
 from ropeplan.topology.skeleton import Skeleton, as_skeleton
-from ropeplan.validation import as_loc, as_point, as_points, as_positive
+from ropeplan.validation import as_loc, as_point, as_points, as_positive, as_sequence
 
 BASE = "base"
 ATTACH_PREFIX = "attach"
@@ -158,8 +158,10 @@ def grasp_loop_signature(
         The signature; with no grasp at all, the empty signature.
 
     Raises:
-        ValueError: on NaN/inf, a bad shape, a loc outside [0, 1], a grasping gripper without an arm path, or a
-            gripper name that collides with ``"base"`` or an attach-point name.
+        ValueError: on NaN/inf, a bad shape or type, a loc outside [0, 1], a grasping gripper without an arm path, a
+            gripper name that collides with ``"base"`` or an attach-point name, or (as
+            :class:`~ropeplan.topology.linking.CurvesTouch`) a grasp loop that touches an obstacle loop, where the
+            signature is undefined.
     """
     rope_pts = as_points(rope, "rope", min_points=2)
     skeleton = as_skeleton(skeletons)
@@ -167,6 +169,7 @@ def grasp_loop_signature(
         raise ValueError(f"grasps: expected a mapping gripper name -> loc, got {type(grasps).__name__}")
     if not isinstance(arm_paths, Mapping):
         raise ValueError(f"arm_paths: expected a mapping gripper name -> (K, 3) path, got {type(arm_paths).__name__}")
+    attachments = as_sequence(attachments, "attachments", "a sequence of locs in [0, 1]")
     attach_names = [f"{ATTACH_PREFIX}{i}" for i in range(len(attachments))]
     vertices: list[GraspVertex] = []
     for name in sorted(grasps):
@@ -214,7 +217,8 @@ def _signature(state: _State, vertices: list[GraspVertex], skeleton: Skeleton, *
         graph = grasp_loop_graph(vertices)
         cycles = grasp_cycles(graph)
         loops = [_loop(state, graph, c) for c in cycles]
-        hs = h_from_linking(signed_linking(loops, skeleton))
+        names = [f"grasp loop {'-'.join(c)}" for c in cycles]
+        hs = h_from_linking(signed_linking(loops, skeleton, names=names))
         if collapse:
             dropped = _gripper_to_drop(graph, cycles, hs)
             if dropped is not None:

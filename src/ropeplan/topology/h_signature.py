@@ -12,16 +12,48 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ropeplan.topology.linking import closed_path, path_sums
+from ropeplan.topology.linking import CurvesTouch, closed_path, path_sums
 from ropeplan.topology.skeleton import Skeleton, as_skeleton
-from ropeplan.validation import as_loop
+from ropeplan.validation import as_loop, as_sequence
+
+# A closed loop's linking number is an integer up to ~1e-6 even at the touch tolerance; further off, the kernel has
+# not resolved the configuration, and rounding would hide that.
+_INTEGER_SLACK = 1e-2
 
 
-def signed_linking(loops: Sequence[NDArray[np.float64]], skeleton: Skeleton) -> NDArray[np.float64]:
-    """Signed linking numbers ``(L, S)`` of already validated loops (closure implied) with each obstacle loop."""
+def signed_linking(
+    loops: Sequence[NDArray[np.float64]], skeleton: Skeleton, *, names: Sequence[str] | None = None
+) -> NDArray[np.float64]:
+    """Signed linking numbers ``(L, S)`` of already validated loops (closure implied) with each obstacle loop.
+
+    Args:
+        loops: the closed loops ``(N_k, 3)``.
+        skeleton: the obstacle loops.
+        names: how error messages name the loops (default ``loops[k]``).
+
+    Raises:
+        CurvesTouch: (a ValueError) when a loop passes within the touch tolerance of an obstacle loop (see
+            :data:`ropeplan.topology.linking.TOUCH_TOLERANCE`), where the linking number is undefined.
+        ValueError: when a sum is not an integer, so that rounding it would give an arbitrary h-signature.
+    """
     if len(skeleton) == 0 or not loops:
         return np.zeros((len(loops), len(skeleton)))
-    return path_sums([closed_path(loop) for loop in loops], skeleton.pack)
+
+    def name(k: int) -> str:
+        return names[k] if names is not None else f"loops[{k}]"
+
+    try:
+        linking = path_sums([closed_path(loop) for loop in loops], skeleton.pack)
+    except CurvesTouch as exc:
+        raise exc.named(name(exc.path), f"obstacle loop {skeleton.names[exc.loop]!r}") from None
+    off = np.abs(linking - np.rint(linking))
+    if not np.all(off <= _INTEGER_SLACK):
+        k, s = np.unravel_index(int(np.argmax(np.where(np.isnan(off), np.inf, off))), off.shape)
+        raise ValueError(
+            f"{name(int(k))}: its linking number with obstacle loop {skeleton.names[s]!r} came out as "
+            f"{linking[k, s]:.6g}, not an integer: the curves are too close for double precision"
+        )
+    return linking
 
 
 def h_signature(loop: ArrayLike, skeletons: Mapping[str, ArrayLike] | Skeleton) -> tuple[int, ...]:
@@ -34,10 +66,14 @@ def h_signature(loop: ArrayLike, skeletons: Mapping[str, ArrayLike] | Skeleton) 
 
     Returns:
         ``(|Lk(loop, S_1)|, ..., |Lk(loop, S_n)|)`` in the mapping's order; ``()`` for an empty skeleton.
+
+    Raises:
+        ValueError: on a bad loop or skeleton, or (:class:`~ropeplan.topology.linking.CurvesTouch`) when the loop
+            touches an obstacle loop, where the h-signature is undefined.
     """
     checked = as_loop(loop, "loop")
     skeleton = as_skeleton(skeletons)
-    return tuple(int(v) for v in h_from_linking(signed_linking([checked], skeleton))[0])
+    return tuple(int(v) for v in h_from_linking(signed_linking([checked], skeleton, names=["loop"]))[0])
 
 
 def h_signatures(loops: Sequence[ArrayLike], skeletons: Mapping[str, ArrayLike] | Skeleton) -> NDArray[np.int64]:
@@ -53,7 +89,8 @@ def h_signatures(loops: Sequence[ArrayLike], skeletons: Mapping[str, ArrayLike] 
     Returns:
         (L, S) int64 array.
     """
-    checked = [as_loop(loop, f"loops[{k}]") for k, loop in enumerate(loops)]
+    items = as_sequence(loops, "loops", "a sequence of (N, 3) loops")
+    checked = [as_loop(loop, f"loops[{k}]") for k, loop in enumerate(items)]
     return h_from_linking(signed_linking(checked, as_skeleton(skeletons)))
 
 

@@ -10,7 +10,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ropeplan.validation import as_sequence
+
 HSig = tuple[int, ...]
+_HSIGS = "a sequence of h-signatures (sequences of non-negative integers)"
 
 
 def _as_element(value: Iterable[Any], where: str) -> HSig:
@@ -51,7 +54,13 @@ class GLSignature:
         cycles: Sequence[Sequence[str]] = (),
         skeleton_names: Sequence[str] = (),
     ) -> None:
-        hs = tuple(_as_element(h, f"loop_h[{k}]") for k, h in enumerate(loop_h))
+        hs = tuple(_as_element(h, f"loop_h[{k}]") for k, h in enumerate(as_sequence(loop_h, "loop_h", _HSIGS)))
+        loops = as_sequence(loops, "loops", "a sequence of (N, 3) loops")
+        cycles = [
+            as_sequence(c, f"cycles[{k}]", "vertex names")
+            for k, c in enumerate(as_sequence(cycles, "cycles", "cycles"))
+        ]
+        skeleton_names = as_sequence(skeleton_names, "skeleton_names", "a sequence of obstacle loop names")
         widths = {len(h) for h in hs}
         if len(widths) > 1:
             raise ValueError(f"loop_h: all h-signatures must have the same length, got lengths {sorted(widths)}")
@@ -76,7 +85,7 @@ class GLSignature:
     @classmethod
     def from_elements(cls, elements: Iterable[Sequence[int]], *, skeleton_names: Sequence[str] = ()) -> GLSignature:
         """Build a signature from its elements alone, e.g. a goal: ``GLSignature.from_elements([(1, 0, 0)])``."""
-        return cls(list(elements), skeleton_names=skeleton_names)
+        return cls(as_sequence(elements, "elements", _HSIGS), skeleton_names=skeleton_names)
 
     @classmethod
     def through(cls, skeleton_names: Sequence[str], linked: Iterable[str]) -> GLSignature:
@@ -84,8 +93,8 @@ class GLSignature:
 
         ``GLSignature.through(["f1", "f2", "f3"], ["f1"])`` is ``{(1, 0, 0)}``.
         """
-        names = list(skeleton_names)
-        wanted = list(linked)
+        names = as_sequence(skeleton_names, "skeleton_names", "a sequence of obstacle loop names")
+        wanted = as_sequence(linked, "linked", "a sequence of obstacle loop names")
         unknown = [n for n in wanted if n not in names]
         if unknown:
             raise ValueError(f"linked: unknown obstacle loops {unknown}; known are {names}")
@@ -150,8 +159,13 @@ class GLSignature:
     def from_dict(cls, data: dict[str, Any]) -> GLSignature:
         if not isinstance(data, dict) or "elements" not in data:
             raise ValueError('signature: expected an object with an "elements" list')
-        loop_h = data.get("loop_h") or data["elements"]
-        if sorted(tuple(h) for h in loop_h) != sorted(tuple(e) for e in data["elements"]):
+
+        def hsigs(key: str) -> list[HSig]:
+            return [_as_element(h, f"{key}[{k}]") for k, h in enumerate(as_sequence(data[key], key, _HSIGS))]
+
+        elements = hsigs("elements")
+        loop_h = hsigs("loop_h") if data.get("loop_h") else elements
+        if sorted(loop_h) != sorted(elements):
             raise ValueError("signature: loop_h and elements disagree")
         return cls(
             loop_h,

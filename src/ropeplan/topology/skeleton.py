@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ropeplan.topology.linking import LoopPack
-from ropeplan.validation import as_loop, as_point, as_points, as_positive
+from ropeplan.validation import as_int, as_loop, as_point, as_points, as_positive
 
 
 class Skeleton(Mapping[str, NDArray[np.float64]]):
@@ -136,10 +136,11 @@ def ring(*, center: ArrayLike, normal: ArrayLike, radius: float, n: int = 16) ->
     if np.linalg.norm(nrm) == 0.0:
         raise ValueError("normal: must not be the zero vector")
     r = as_positive(radius, "radius")
-    if int(n) < 3:
+    count = as_int(n, "n")
+    if count < 3:
         raise ValueError(f"n: a ring needs at least 3 vertices, got {n}")
     x, y = _plane_axes(nrm)
-    angles = np.linspace(0.0, 2.0 * np.pi, int(n), endpoint=False)
+    angles = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
     return c + r * (np.cos(angles)[:, None] * x + np.sin(angles)[:, None] * y)
 
 
