@@ -51,8 +51,12 @@ def test_threading_trial_10_succeeds_with_whole_body_handovers(tmp_path):
     record = _run(tmp_path, "threading", 10)
     assert record["success"], record["reason"]
     assert record["config"]["method"]["whole_body"]
-    assert [m["fixture"] for m in record["milestones"]] == ["loop1", "loop2", "loop3"]
-    assert [m["signature"] for m in record["milestones"]] == [[[1, 0, 0]], [[1, 1, 0]], [[1, 1, 1]]]
+    # each fixture is reached in order, with its subgoal's signature; a fixture whose signature an arm's motion
+    # took away for 10 iterations is threaded again (on this trial: loop3 at iteration 177, lost at 180, again at 197)
+    subgoal = {"loop1": [[1, 0, 0]], "loop2": [[1, 1, 0]], "loop3": [[1, 1, 1]]}
+    fixtures = [m["fixture"] for m in record["milestones"]]
+    assert list(dict.fromkeys(fixtures)) == ["loop1", "loop2", "loop3"]
+    assert all(m["signature"] == subgoal[m["fixture"]] for m in record["milestones"])
     assert record["signatures"][-1] == [[1, 1, 1]]
     assert record["distances"][-1] < record["config"]["scene"]["goal_radius"]
 
