@@ -196,20 +196,11 @@ class CollisionChecker:
 
     def closest(self, q: NDArray[np.float64]) -> tuple[float, tuple[int, int] | None]:
         """The smallest distance (m) of a checked pair within reach, and that pair (``inf, None`` if none)."""
-        d = self.data
-        d.qpos[self.qadr] = q
-        mujoco.mj_kinematics(self.model, d)
-        mujoco.mj_collision(self.model, d)
-        if not d.ncon:
+        contacts = self._contacts(q)
+        if not contacts:
             return float("inf"), None
-        geoms = d.contact.geom[: d.ncon]
-        checked = self.mask[geoms[:, 0], geoms[:, 1]]
-        if not checked.any():
-            return float("inf"), None
-        dist = d.contact.dist[: d.ncon][checked]
-        k = int(np.argmin(dist))
-        pair = geoms[checked][k]
-        return float(dist[k]), (int(pair[0]), int(pair[1]))
+        dist, a, b = min(contacts)
+        return dist, (a, b)
 
     def valid(self, q: NDArray[np.float64]) -> bool:
         """Within the joint ranges, every checked pair at least ``clearance`` apart (a self pair that started
