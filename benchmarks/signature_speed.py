@@ -7,7 +7,8 @@ What it measures, on the Untangle example states (8 rack obstacle loops of 4 seg
 
 1. one h-signature of a realistic grasp loop (13 arm points, 25 rope points, the fixed path back to the base):
    the peer ``h_signature.h_signature_np.get_h_signature`` against ``ropeplan.topology.h_signature`` with each
-   linking kernel (numpy always; numba with the ``fast`` extra);
+   linking kernel (numpy always; numba with the ``fast`` extra), the skeleton given as a prebuilt ``Skeleton`` and
+   as a plain dict of arrays (validated once per distinct content, then cached);
 2. a case where the peer rounds wrongly: a loop through a frame twice, 0.2 mm under its edge;
 3. the batched form, ``h_signatures`` of 1,000 loops at once (signatures per second);
 4. the full ``grasp_loop_signature`` per state (graph, cycles, loops, signatures).
@@ -82,14 +83,18 @@ def main() -> None:
     print(f"{'h-signature of one loop':<34}{'time':>12}{'vs peer':>10}   value")
     print(f"{'peer h-signature 0.0.5 (numpy)':<34}{t_peer * 1e6:>10.0f}us{1:>9.0f}x   {peer_value}")
     one = {"peer_us": t_peer * 1e6}
+    # the skeleton as a prebuilt Skeleton, and as the plain dict of arrays the peer is called with
+    as_dict = {name: np.array(points) for name, points in skeleton.items()}
     for kernel in kernels:
-        with use_kernel(kernel):
-            value = h_signature(loop, skeleton)
-            t = median_time(lambda: h_signature(loop, skeleton), number=500, repeat=repeat)
-        assert value == peer_value, (value, peer_value)
-        one[f"{kernel}_us"] = t * 1e6
-        one[f"{kernel}_speedup"] = t_peer / t
-        print(f"{'ropeplan, ' + kernel + ' kernel':<34}{t * 1e6:>10.1f}us{t_peer / t:>9.0f}x   {value}")
+        for form, sk in (("", skeleton), ("dict_", as_dict)):
+            with use_kernel(kernel):
+                value = h_signature(loop, sk)
+                t = median_time(lambda sk=sk: h_signature(loop, sk), number=500, repeat=repeat)
+            assert value == peer_value, (value, peer_value)
+            one[f"{form}{kernel}_us"] = t * 1e6
+            one[f"{form}{kernel}_speedup"] = t_peer / t
+            label = f"ropeplan, {kernel} kernel" + (", dict" if form else "")
+            print(f"{label:<34}{t * 1e6:>10.1f}us{t_peer / t:>9.0f}x   {value}")
     results["one_loop"] = one
 
     # 2. exactness where the peer rounds wrongly

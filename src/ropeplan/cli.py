@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -12,12 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from ropeplan import __version__
-from ropeplan.bench.runner import NO_TRIAL_EXIT
+from ropeplan.bench.runner import NO_TRIAL_EXIT, PARENT_ENV, Interrupted
+from ropeplan.process import die_with_parent
+from ropeplan.validation import MAX_SEED, writable_dir, writable_file
 
 # A seed reaches OMPL, whose seed is an unsigned 64-bit integer other than 0, as seed + 1 in a trial's process and as
 # seed * 1000 + k + 1 in candidate-simulation worker k (ropeplan.planning.candidate_pool): this bound keeps all of
 # them in range for up to 1000 workers. NumPy's generators, the others a seed reaches, take any non-negative integer.
-MAX_SEED = (2**64 - 1) // 1000 - 1
 _SEED_RANGE = f"[0, {MAX_SEED}] (OMPL's 64-bit seed is made from a seed)"
 
 
@@ -134,6 +136,7 @@ def _show(args: argparse.Namespace) -> int:
         from ropeplan.sim.openarm import OpenArmRobot
 
         robot = OpenArmRobot()
+    _writable_file(args.out, "--out")
     trial = _trial(args.scene, args.seed, robot, args.scene_setting)
     from ropeplan.sim.render import RenderingUnavailable, WorldRenderer, save_png
 
@@ -156,6 +159,8 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _reach(args: argparse.Namespace) -> int:
+    if args.video:
+        _writable_file(args.video, "--video")
     trial = _trial(args.scene, args.seed, settings=args.scene_setting)
     from ropeplan.control import MPPIConfig
     from ropeplan.tasks.reach import ReachConfig, StepReport, reach
@@ -216,10 +221,15 @@ def _run(args: argparse.Namespace) -> int:
     from ropeplan.tasks.point_reaching import TrialRecord
     from ropeplan.tasks.registry import check_method, run_task
 
+    if parent := os.environ.get(PARENT_ENV):
+        die_with_parent(int(parent))  # a benchmark's trial: it ends with the benchmark, however that ends
     try:
         check_method(args.task, args.method)
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
+    for option, path in (("--out", args.out), ("--video", args.video)):
+        if path:
+            _writable_file(path, option)  # before the trial: a finished trial is never lost to a bad path
     _scene(args.task, args.scene_setting)  # a bad setting stops here, before OMPL's one-time seeding
     seed_ompl(args.seed)
     trial = _trial(args.task, args.seed, settings=args.scene_setting)
@@ -270,13 +280,54 @@ def _run(args: argparse.Namespace) -> int:
         f"wall ({sum(record.planning_times_s):.1f} s planning)"
     )
     if args.out:
-        Path(args.out).write_text(json.dumps(record.to_dict(), indent=2, default=str))
+        _save_record(json.dumps(record.to_dict(), indent=2, default=str), args.out, f"{args.task}-{args.method}")
         print(f"wrote {args.out}")
     return 0 if record.success else 1
 
 
+def _save_record(text: str, out: str, stem: str) -> None:
+    """Write a finished trial's record to ``out``, or, when that fails (the directory went away, the disk is full),
+    to a fallback file, and end with :data:`RECORD_NOT_WRITTEN_EXIT` naming it: a record is never lost."""
+    try:
+        Path(out).write_text(text)
+    except OSError as exc:
+        fallback = _fallback_file(stem)
+        fallback.write_text(text)
+        raise _Fail(
+            RECORD_NOT_WRITTEN_EXIT, f"could not write {out} ({exc.strerror or exc}); the record is in {fallback}"
+        ) from None
+
+
+RECORD_NOT_WRITTEN_EXIT = 4
+"""The exit status of ``ropeplan run`` when the trial ran but its record could not be written to ``--out`` (it was
+written to a fallback file instead, named on stderr)."""
+
+
+def _fallback_file(stem: str) -> Path:
+    """A new file for a record that could not be written where asked: in the system's temporary directory."""
+    import tempfile
+
+    fd, name = tempfile.mkstemp(prefix=f"ropeplan-unsaved-{stem}-", suffix=".json")
+    os.close(fd)
+    return Path(name)
+
+
+def _writable_file(path: str, option: str) -> None:
+    try:
+        writable_file(path, option)
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
+
+
+def _writable_dir(path: str, option: str) -> None:
+    try:
+        writable_dir(path, option)
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
+
+
 def _bench(args: argparse.Namespace) -> int:
-    from ropeplan.bench import Progress, TrialSpec, run_trials, summarize, table
+    from ropeplan.bench import Progress, TrialSpec, run_trials
     from ropeplan.bench.runner import records_software
     from ropeplan.tasks.registry import check_method
 
@@ -304,6 +355,7 @@ def _bench(args: argparse.Namespace) -> int:
     settings = dict(args.scene_setting)
     if settings:
         _scene(args.task, args.scene_setting)  # checked here, before any trial runs
+    _writable_dir(args.out, "--out")
     specs = [TrialSpec.with_settings(args.task, m, s, settings) for m in methods for s in seeds]
     progress = Progress(len(specs))
     try:
@@ -318,27 +370,51 @@ def _bench(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
-    print(table(summarize(args.out)))
+    except Interrupted as exc:
+        raise _Fail(exc.exit_code, str(exc)) from None
+    print(_table_of(args.out))
     # a directory that mixes MuJoCo or OMPL versions says so (a trial's course changes between releases)
     print(f"software of the records: {records_software(args.out)}")
     return 0
 
 
-def _table(args: argparse.Namespace) -> int:
+def _table_of(results: str, by: str | None = None) -> str:
+    """The table of a result directory; each file in it that is not a valid record is named on stderr."""
     from ropeplan.bench import summarize, table
+    from ropeplan.bench.store import RecordError
 
+    skipped: list[RecordError] = []
     try:
-        print(table(summarize(args.results, by=args.by)))
+        text = table(summarize(results, by=by, skipped=skipped))
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
+    _warn_skipped(skipped)
+    return text
+
+
+def _warn_skipped(skipped: Sequence[Any]) -> None:
+    for exc in skipped:
+        print(f"warning: left out {exc}", file=sys.stderr)
+    if skipped:
+        print(f"warning: {len(skipped)} file(s) left out of the table", file=sys.stderr)
+
+
+def _table(args: argparse.Namespace) -> int:
+    print(_table_of(args.results, args.by))
     return 0
 
 
 def _report(args: argparse.Namespace) -> int:
     from ropeplan.bench.runner import filled_document, report, stages, summarize, table
+    from ropeplan.bench.store import RecordError
 
+    if args.out:
+        _writable_dir(args.out, "--out")
+    for doc in args.into:
+        _writable_file(doc, "--into")
+    skipped: list[RecordError] = []
     try:
-        rows = summarize(args.results)
+        rows = summarize(args.results, skipped=skipped)
         stage_rows = stages(args.results)
         # every document is checked (markers, block name) before anything is written
         docs = {
@@ -350,6 +426,7 @@ def _report(args: argparse.Namespace) -> int:
             written.append(doc)
     except (ValueError, OSError) as exc:
         raise _Fail(2, str(exc)) from None
+    _warn_skipped(skipped)
     print(table(rows))
     for path in written:
         print(f"wrote {path}")
@@ -436,7 +513,9 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="run a task with a method (the paper's Algorithm 1 or, for threading, 2)",
         description="Run a generated trial of a task with a planning method and write its record. Exit status 0 on "
-        "success, 1 on task failure, 2 for bad arguments, 3 when no valid trial can be generated for the seed.",
+        "success, 1 on task failure, 2 for bad arguments (an output path that cannot be written included, checked "
+        "before the trial), 3 when no valid trial can be generated for the seed, 4 when the record could not be "
+        "written to --out at the end (it is then in the fallback file named on stderr).",
     )
     run.add_argument("task", choices=["pulling", "untangle", "threading"])
     run.add_argument(
@@ -457,7 +536,10 @@ def build_parser() -> argparse.ArgumentParser:
         "bench",
         help="run trials of a task with several methods (resumable) and print the table",
         description="Run TASK for each method and seed in its own process, writing <out>/<task>/<method>/"
-        "seed_<S>.json as each trial ends; existing records are kept, so an interrupted run resumes.",
+        "seed_<S>.json as each trial ends; existing records are kept, so an interrupted run resumes (a file that is "
+        "not a valid record is moved aside and its trial runs again; records made with other settings, iterations, "
+        "method configuration or MuJoCo/OMPL/mink versions are refused). SIGINT or SIGTERM stops the benchmark: "
+        "running trials are ended with their processes, finished ones are recorded, exit status 130 or 143.",
     )
     bench.add_argument("task", choices=["pulling", "untangle", "threading"])
     bench.add_argument(

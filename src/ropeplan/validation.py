@@ -7,7 +7,10 @@ names the argument and says what was expected. Internals then trust their inputs
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -72,6 +75,10 @@ def _n_distinct_up_to_3(arr: NDArray[np.float64]) -> int:
     """The number of distinct rows of ``arr``, counted up to 3 (cheaper than ``np.unique``)."""
     if arr.shape[0] == 0:
         return 0
+    if arr.shape[0] >= 3:  # the usual case, decided on the first three rows without a pass over the array
+        a, b, c = arr[0].tolist(), arr[1].tolist(), arr[2].tolist()
+        if a != b and b != c and a != c:
+            return 3
     differs0 = np.any(arr != arr[0], axis=1)
     if not differs0.any():
         return 1
@@ -123,3 +130,92 @@ def as_int(value: Any, name: str) -> int:
         return int(value)
     except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name}: expected an integer, got {value!r}") from None
+
+
+MAX_SEED = (2**64 - 1) // 1000 - 1
+"""The largest seed a trial accepts: every random stream of a trial is made from its seed, and the largest of them,
+OMPL's seed of candidate worker k, ``seed * 1000 + k + 1``, must fit OMPL's unsigned 64 bits."""
+
+
+def as_seed(value: Any, name: str = "seed") -> int:
+    """Return a seed in ``[0, MAX_SEED]`` as an int (only an integer is a seed: not a bool, a float or a string)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name}: expected an integer seed in [0, {MAX_SEED}], got {value!r}")
+    seed = int(value)
+    if not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"{name}: expected an integer seed in [0, {MAX_SEED}], got {value!r}")
+    return seed
+
+
+def writable_file(path: str | Path, name: str) -> Path:
+    """Check, before any long work, that a file can be written at ``path``: its directory exists and is writable,
+    and ``path`` is not a directory (nor an existing file that cannot be written). Nothing is created.
+
+    Raises:
+        ValueError: naming ``name``, the path and the reason.
+    """
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ValueError(f"{name}: {p} is a directory, expected a file name")
+    if not parent.is_dir():
+        reason = "is a file" if parent.exists() else "does not exist"
+        raise ValueError(f"{name}: cannot write {p}: the directory {parent} {reason}")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise ValueError(f"{name}: cannot write {p}: the file is not writable")
+    if not p.exists() and not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{name}: cannot write {p}: the directory {parent} is not writable")
+    return p
+
+
+def writable_dir(path: str | Path, name: str) -> Path:
+    """Make the directory ``path`` if it is missing and check that files can be created in it (by creating and
+    removing one): what a result directory needs before a benchmark starts.
+
+    Raises:
+        ValueError: naming ``name``, the path and the reason.
+    """
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=p, prefix=".ropeplan-write-check-")
+        os.close(fd)
+        os.unlink(probe)
+    except FileExistsError:
+        raise ValueError(f"{name}: {p} is a file, expected a directory") from None
+    except OSError as exc:
+        raise ValueError(f"{name}: cannot write in {p}: {exc.strerror or exc}") from None
+    return p
+
+
+def check_fields(
+    config: Any,
+    *,
+    positive: tuple[str, ...] = (),
+    non_negative: tuple[str, ...] = (),
+    counts: tuple[str, ...] = (),
+    non_negative_counts: tuple[str, ...] = (),
+) -> None:
+    """Range-check the named fields of a config dataclass: ``positive`` and ``non_negative`` finite numbers,
+    ``counts`` integers of at least 1 and ``non_negative_counts`` of at least 0.
+
+    Raises:
+        ValueError: naming the config's class and the field, the range and the value.
+    """
+    owner = type(config).__name__
+
+    def fail(name: str, what: str) -> None:
+        raise ValueError(f"{owner}.{name}: expected {what}, got {getattr(config, name)!r}")
+
+    for name in positive + non_negative:
+        value = getattr(config, name)
+        what = "a positive number" if name in positive else "a non-negative number"
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            fail(name, what)
+        if not math.isfinite(value) or value < 0 or (name in positive and value == 0):
+            fail(name, what)
+    for name in counts + non_negative_counts:
+        value = getattr(config, name)
+        low = 1 if name in counts else 0
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            fail(name, f"an integer of at least {low}")

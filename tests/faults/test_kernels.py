@@ -185,3 +185,41 @@ def test_the_field_does_not_depend_on_units(scale):
     points = np.array([[0.2, 0.1, 0.3], [1.5, 0.0, -0.2]])
     expected = biot_savart_field(loop, points)
     np.testing.assert_allclose(biot_savart_field(loop * scale, points * scale) * scale, expected, rtol=1e-9, atol=1e-12)
+
+
+_LONG_LOOPS_CHILD = """
+import resource, sys
+import numpy as np
+from ropeplan.topology.linking import current_kernel, linking_number
+n = int(sys.argv[1])
+t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+a = np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=1)
+b = np.stack([1 + np.cos(t), np.zeros(n), np.sin(t)], axis=1)
+print(current_kernel(), repr(linking_number(a, b)), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+
+
+@pytest.mark.slow
+def test_two_long_loops_stay_far_under_a_gigabyte_and_both_kernels_agree():
+    # 20,000 points each: 4 * 10^8 segment pairs (the unblocked kernel asked for 3 GiB of pairs here; ~35 s of numpy);
+    # benchmarks/kernel_memory.py runs the issue's 100,000 points (29 MiB traced, 124 MiB resident, about 15 min)
+    import os
+    import subprocess
+    import sys
+
+    n = 20_000
+    results = {}
+    for kernel in ("numpy", "numba"):
+        if kernel == "numba" and importlib.util.find_spec("numba") is None:
+            continue
+        env = {**os.environ, "ROPEPLAN_KERNEL": kernel, "OPENBLAS_NUM_THREADS": "1"}
+        out = subprocess.run(
+            [sys.executable, "-c", _LONG_LOOPS_CHILD, str(n)], capture_output=True, text=True, check=True, env=env
+        ).stdout.split()
+        assert out[0] == kernel
+        results[kernel] = (float(out[1]), int(out[2]))
+    lk, resident = results["numpy"]
+    assert lk == pytest.approx(-1.0, abs=1e-9)  # two circles through each other's centres link once
+    assert resident < 2**30  # the whole process, interpreter and numpy included
+    if "numba" in results:
+        assert results["numba"][0] == pytest.approx(lk, abs=1e-9)

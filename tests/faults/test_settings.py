@@ -81,7 +81,7 @@ def test_the_cli_rejects_bad_settings_before_a_trial(tmp_path, capsys, nothing_r
 
 
 def test_seeds_that_some_generator_refuses_are_rejected(tmp_path, capsys, nothing_runs):
-    from ropeplan.cli import MAX_SEED
+    from ropeplan.validation import MAX_SEED
 
     for command in (["run", "untangle"], ["show", "untangle"], ["reach", "pulling"]):
         with pytest.raises(SystemExit) as exc:
@@ -98,7 +98,7 @@ def test_seeds_that_some_generator_refuses_are_rejected(tmp_path, capsys, nothin
 def test_the_largest_seed_reaches_ompl_in_range():
     # OMPL gets seed + 1 in a trial and seed * 1000 + k + 1 in candidate worker k (k < 1000); 2**64 overflows
     pytest.importorskip("ompl")
-    from ropeplan.cli import MAX_SEED
+    from ropeplan.validation import MAX_SEED
 
     script = (
         "import sys\nfrom ompl import util as ou\n"
@@ -109,3 +109,55 @@ def test_the_largest_seed_reaches_ompl_in_range():
     seeds = [MAX_SEED + 1, MAX_SEED * 1000 + 999 + 1, 2**64]
     done = subprocess.run([sys.executable, "-c", script, *map(str, seeds)], capture_output=True, text=True, check=True)
     assert done.stdout.split() == ["ok", "ok", "refused"]
+
+
+def _configs():
+    from ropeplan.control import MPPIConfig, TrapConfig
+    from ropeplan.planning.execution import ExecutionConfig
+    from ropeplan.planning.ik import IKConfig
+    from ropeplan.planning.plan_grasp import GraspCostWeights, PlanGraspConfig
+    from ropeplan.tasks.point_reaching import PointReachingConfig
+
+    return [
+        (MPPIConfig, "noise_variance", 0.0, "a positive number"),
+        (MPPIConfig, "duration_std", -0.1, "a non-negative number"),
+        (MPPIConfig, "seed", -1, "an integer seed in"),
+        (MPPIConfig, "seed", 2**64 - 1, "an integer seed in"),
+        (TrapConfig, "max_reference", float("nan"), "a positive number"),
+        (ExecutionConfig, "kp", -6.0, "a positive number"),
+        (ExecutionConfig, "settle_time", float("inf"), "a non-negative number"),
+        (ExecutionConfig, "max_steps_per_waypoint", 0, "an integer of at least 1"),
+        (ExecutionConfig, "whole_body_speed", 1.5, "a fraction in (0, 1]"),
+        (IKConfig, "restarts", -1, "an integer of at least 0"),
+        (IKConfig, "n_solutions", 2.5, "an integer of at least 1"),
+        (IKConfig, "max_step", 0.0, "a positive number"),
+        (IKConfig, "min_distance", "5 mm", "a non-negative number"),
+        (GraspCostWeights, "blocklisted", -100.0, "a non-negative number"),
+        (PlanGraspConfig, "per_strategy", 0, "an integer of at least 1"),
+        (PlanGraspConfig, "tamp_horizon", -5, "an integer of at least 0"),
+        (PointReachingConfig, "max_iterations", 0, "an integer of at least 1"),
+        (PointReachingConfig, "planning_workers", True, "an integer of at least 1"),
+        (PointReachingConfig, "improvement", -0.025, "a non-negative number"),
+    ]
+
+
+@pytest.mark.parametrize("case", range(19))
+def test_every_config_field_is_range_checked_with_its_name(case):
+    cls, name, value, expected = _configs()[case]
+    with pytest.raises(ValueError) as exc:
+        cls(**{name: value})
+    assert str(exc.value).startswith(f"{cls.__name__}.{name}: expected ")
+    assert expected in str(exc.value)
+    cls()  # the defaults are in range
+
+
+def test_library_entry_points_reject_seeds_no_generator_takes():
+    from ropeplan.planning.motion import seed_ompl
+    from ropeplan.sim import make_trial
+    from ropeplan.validation import MAX_SEED
+
+    for bad in (-1, MAX_SEED + 1, 2**64 - 1, 1.5, True, "7"):
+        with pytest.raises(ValueError, match=r"^seed: expected an integer seed in \[0, "):
+            make_trial("untangle", bad)
+    with pytest.raises(ValueError, match=r"^seed: expected an integer in \[0, 2\*\*64 - 2\]"):
+        seed_ompl(2**64 - 1)

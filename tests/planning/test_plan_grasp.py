@@ -138,14 +138,20 @@ UNTANGLED = GLSignature.from_elements([(0,) * 8])
 TANGLED = GLSignature.from_elements([(0, 0, 0, 0, 1, 0, 1, 0)])
 
 
-@pytest.mark.parametrize(("per_grasp", "kept"), [(False, False), (True, True)])
-def test_the_per_grasp_rule_keeps_the_untangled_class_that_the_papers_rule_drops(per_grasp, kept):
+@pytest.mark.parametrize(
+    ("per_grasp", "goal_in_reach", "kept"),
+    [(False, None, False), (True, None, True), (True, False, True), (True, True, False)],
+)
+def test_the_per_grasp_rule_keeps_the_untangled_class_that_the_papers_rule_drops(per_grasp, goal_in_reach, kept):
     # Untangle seed 9 (docs/results-mujoco41): the start grasp (right at the tip, tangled) was blocklisted at the
     # first trap; after two regrasps the left gripper holds the untangled cable at loc 0.93 and is trapped short of
     # the goal. Hand-computed costs: a right grasp at 0.94 keeps the untangled class with both grippers (geodesic
     # 0.06, cost 30 x 0.06 = 1.8); a right grasp at the tip after the left lets go goes back into the blocklisted
     # tangled class (geodesic 0, cost 100); a left move to 0.90 keeps the failed grasp (0.10, 3.0). The best, at
     # 0.06, is not 0.025 closer than 0.07, so the rule blocklists the current (untangled) signature.
+    # The reach rule (goal_in_reach not None) asks whether the goal was within reach: if not (the left arm could
+    # not get there), only the failed grasp is blocklisted, as by the per-grasp rule; if it was, the rope is what
+    # stopped it, and the whole class is blocklisted, as by the paper's rule.
     both = _result({"left": 0.93, "right": 0.94}, UNTANGLED, strategy={"left": S.STAY, "right": S.GRASP})
     back = _result({"left": None, "right": 1.0}, TANGLED, strategy={"left": S.RELEASE, "right": S.GRASP})
     same = _result({"left": 0.90, "right": None}, UNTANGLED, strategy={"left": S.MOVE, "right": S.STAY})
@@ -161,6 +167,7 @@ def test_the_per_grasp_rule_keeps_the_untangled_class_that_the_papers_rule_drops
         keypoint_loc=1.0,
         blocklist=blocklist,
         weights=GraspCostWeights(),
+        whole_class=None if goal_in_reach is None else lambda: goal_in_reach,
     )
     assert UNTANGLED in blocklist
     # the failed grasp is penalised by both rules
@@ -171,7 +178,8 @@ def test_the_per_grasp_rule_keeps_the_untangled_class_that_the_papers_rule_drops
         assert plan.best.signature == UNTANGLED
     else:  # the paper's rule forbids the untangled class for every grasp and sends the planner back
         assert plan.results[0].terms["blocklisted"] == 100.0
-        assert set(blocklist.entries()) == {(TANGLED, None), (UNTANGLED, None)}
+        tangled = (TANGLED, None) if not per_grasp else (TANGLED, ("right",))
+        assert set(blocklist.entries()) == {tangled, (UNTANGLED, None)}
         assert plan.best.signature == TANGLED
 
 

@@ -160,3 +160,20 @@ def test_failed_grasp_is_reported_not_raised(untangle_trial):
     assert not out.success
     assert out.reason.startswith(("IK failed", "no motion plan"))
     assert w.grasp_locs()["left"] is None
+
+
+def test_goal_reach_tells_a_trap_of_reach_from_a_trap_of_the_rope(untangle_trial):
+    from ropeplan.planning.ik import goal_reach
+
+    world = untangle_trial.world
+    scene = world.scene
+    assert world.grasp_locs() == {"left": None, "right": 1.0}
+    # Untangle's goal (by the port on the rack's top) is within the right arm's and torso's reach from the start
+    here = goal_reach(world, scene.goal_point, keypoint_loc=scene.keypoint_loc, radius=scene.goal_radius)
+    assert here.reachable and set(here.closest) == {"right"} and here.closest["right"] < 0.005
+    assert here.slack == {"right": pytest.approx(scene.goal_radius)}  # the right gripper holds the keypoint itself
+    # 3 m behind the robot (its base is at the origin, the rack at y = 0.76) nothing can reach, by at least 1 m
+    before = world.data.qpos.copy()
+    away = goal_reach(world, (0.0, -3.0, 0.5), keypoint_loc=scene.keypoint_loc, radius=scene.goal_radius)
+    assert not away.reachable and away.closest["right"] > 1.0
+    assert np.array_equal(world.data.qpos, before)  # the check moves nothing

@@ -58,7 +58,7 @@ def test_randomisation_ranges():
 
 
 def test_bad_seed():
-    with pytest.raises(ValueError, match="seed: expected a non-negative integer"):
+    with pytest.raises(ValueError, match=r"seed: expected an integer seed in \[0, "):
         make_trial("untangle", -3)
 
 

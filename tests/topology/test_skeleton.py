@@ -84,3 +84,23 @@ def test_unknown_name_lists_the_known_ones():
     sk = Skeleton({"hoop": ring(center=(0, 0, 0), normal=(1, 0, 0), radius=0.3)})
     with pytest.raises(KeyError, match="no obstacle loop named 'loop'; loops are \\['hoop'\\]"):
         sk["loop"]
+
+
+def test_a_plain_dict_is_validated_once_per_content_and_never_answers_for_stale_loops():
+    from ropeplan.topology import h_signature
+    from ropeplan.topology.skeleton import as_skeleton
+
+    frame = np.array([[0.0, -0.5, -0.5], [0.0, 0.5, -0.5], [0.0, 0.5, 0.5], [0.0, -0.5, 0.5]])
+    loops = {"frame": frame.copy()}
+    through = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 2.0], [-1.0, 0.0, 2.0]])
+    first = as_skeleton(loops)
+    assert as_skeleton(loops) is first  # the same content: the cached Skeleton
+    assert as_skeleton({"frame": frame.tolist()}) is first  # the same loops as lists
+    assert h_signature(through, loops) == (1,)
+    loops["frame"] += [0.0, 0.0, 3.0]  # moved in place, above the loop: the cache must not answer for the old one
+    moved = as_skeleton(loops)
+    assert moved is not first and np.array_equal(moved["frame"], frame + [0.0, 0.0, 3.0])
+    assert h_signature(through, loops) == (0,)
+    assert as_skeleton({"other": frame}) is not first  # names are part of the content
+    with pytest.raises(ValueError, match="NaN"):
+        as_skeleton({"frame": np.full((4, 3), np.nan)})

@@ -18,19 +18,32 @@ once and then recorded as a failure.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
+import signal
 import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from ropeplan.bench.store import (
+    TRIAL_DIR_PREFIX,
+    RecordError,
+    load_records,
+    move_aside,
+    read_record,
+    remove_stale,
+    write_record,
+)
 
 NO_TRIAL_EXIT = 3
 """The exit status of ``ropeplan run`` when its seed gives no valid trial (every randomised attempt failed its
@@ -119,39 +132,158 @@ def trial_command(spec: TrialSpec, out_file: str | Path, iterations: int | None 
     return cmd
 
 
-def run_trial(spec: TrialSpec, *, iterations: int | None = None, timeout: float = 3600.0) -> dict[str, Any]:
-    """Run one trial in its own process and return its record (a failure record if it crashed or timed out)."""
-    with tempfile.TemporaryDirectory(prefix="ropeplan-trial-") as tmpdir:
-        out_file = Path(tmpdir) / "trial.json"
-        t0 = time.perf_counter()
-        try:
-            proc = subprocess.run(
-                trial_command(spec, out_file, iterations), capture_output=True, text=True, timeout=timeout, check=False
+PARENT_ENV = "ROPEPLAN_PARENT_PID"
+"""Set in a trial process's environment to the benchmark's pid: the trial then dies with the benchmark
+(:func:`ropeplan.process.die_with_parent`), even when the benchmark is killed outright."""
+
+
+class TrialProcesses:
+    """The process groups of the trials running now, so that all of them can be ended at once (:meth:`stop`).
+
+    Each trial runs in a session (and so a process group) of its own; ending a trial ends its whole group, its
+    candidate-simulation workers included. After :meth:`stop`, no new trial starts.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._running: set[subprocess.Popen[str]] = set()
+        self.stopped = False
+
+    def start(self, cmd: list[str], env: dict[str, str]) -> subprocess.Popen[str] | None:
+        """Start ``cmd`` in a new session (None once stopped)."""
+        with self._lock:
+            if self.stopped:
+                return None
+            proc = subprocess.Popen(
+                cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True
             )
-        except subprocess.TimeoutExpired:
-            return failed_record(spec, f"timed out after {timeout:.0f} s", time.perf_counter() - t0)
+            self._running.add(proc)
+            return proc
+
+    def end(self, proc: subprocess.Popen[str]) -> None:
+        """Kill what is left of ``proc``'s process group (workers the trial left behind) and forget it."""
+        _kill_group(proc)
+        with self._lock:
+            self._running.discard(proc)
+
+    def stop(self) -> None:
+        """Start no more trials and kill every running one's process group."""
+        with self._lock:
+            self.stopped = True
+            running = list(self._running)
+        for proc in running:
+            _kill_group(proc)
+
+
+def _kill_group(proc: subprocess.Popen[str]) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def run_trial(
+    spec: TrialSpec,
+    *,
+    iterations: int | None = None,
+    timeout: float = 3600.0,
+    processes: TrialProcesses | None = None,
+) -> dict[str, Any] | None:
+    """Run one trial in its own process group and return its record (a failure record if it crashed or timed out).
+
+    The trial's temporary files (its record before it is stored, and those of its worker processes, through
+    ``TMPDIR``) live in one directory, ``ropeplan-trial-<pid>-*``, removed when the trial ends; when the trial ends,
+    by itself or by its time-out, whatever is left of its process group is killed. Returns None when ``processes``
+    was stopped (the trial was killed by the stop, or never started): such a trial has no record.
+    """
+    processes = processes or TrialProcesses()
+    with tempfile.TemporaryDirectory(prefix=f"{TRIAL_DIR_PREFIX}{os.getpid()}-") as tmpdir:
+        out_file = Path(tmpdir) / "trial.json"
+        scratch = Path(tmpdir) / "tmp"
+        scratch.mkdir()
+        env = {**os.environ, "TMPDIR": str(scratch), PARENT_ENV: str(os.getpid())}
+        t0 = time.perf_counter()
+        proc = processes.start(trial_command(spec, out_file, iterations), env)
+        if proc is None:
+            return None
+        try:
+            try:
+                stdout, stderr = proc.communicate(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                _kill_group(proc)
+                proc.communicate()
+                if processes.stopped:
+                    return None
+                return failed_record(spec, f"timed out after {timeout:.0f} s", time.perf_counter() - t0)
+        finally:
+            processes.end(proc)
         if out_file.exists():
             return json.loads(out_file.read_text())
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
+        if processes.stopped:
+            return None
+        tail = (stderr or stdout).strip().splitlines()[-1:] or [""]
         if proc.returncode == NO_TRIAL_EXIT:
             return no_trial_record(spec, tail[0].removeprefix("error: "))
         how = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
         return failed_record(spec, f"crashed ({how}): {tail[0]}", time.perf_counter() - t0)
 
 
-def write_record(path: Path, record: dict[str, Any]) -> None:
-    """Write a record atomically: a reader (or a resumed run) sees the whole record or none."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+class Interrupted(Exception):
+    """A benchmark stopped by SIGINT or SIGTERM: the trials that had finished are recorded, the running ones were
+    ended and have no record (a resume runs them). ``exit_code`` is the shell's 128 + signal number."""
+
+    def __init__(self, signum: int, recorded: int) -> None:
+        name = signal.Signals(signum).name
+        super().__init__(f"stopped by {name}: {recorded} trial(s) recorded by this run; the same command resumes")
+        self.signum, self.recorded = signum, recorded
+        self.exit_code = 128 + signum
+
+
+def method_config(task: str, method: str) -> dict[str, Any] | None:
+    """The configuration of ``method`` as a record stores it (``config["method"]``), or None for a name this
+    installation does not know."""
+    from ropeplan.tasks.registry import methods_for
+
     try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(record, f, indent=2)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        m = methods_for(task).get(method)
+    except ValueError:
+        return None
+    return None if m is None else json.loads(json.dumps(dataclasses.asdict(m)))
+
+
+COMPARED_SOFTWARE = ("mujoco", "ompl", "mink")
+"""The software whose versions must match for a resumed benchmark to add to a directory's records: a trial's course
+changes between their releases."""
+
+
+def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | None) -> str | None:
+    """Why the kept ``record`` cannot stand beside new trials of ``spec`` run with ``iterations`` (None: it can).
+
+    A record made with other scene settings, another iteration limit, another configuration of its method, or other
+    versions of :data:`COMPARED_SOFTWARE` than this run would use describes a different experiment. A failure
+    record without a configuration (a crash before its trial started) is compared on its scene settings only.
+    """
+    config = record.get("config") or {}
+    if (made := record_settings(record)) != spec.settings:
+        return f"scene settings {made}, not {spec.settings}"
+    loop = config.get("threading") or config.get("point_reaching")
+    if isinstance(loop, dict) and loop.get("max_iterations") != iterations:
+        return f"{_limit(loop.get('max_iterations'))}, not {_limit(iterations)}"
+    method = config.get("method")
+    if isinstance(method, dict) and (now := method_config(spec.task, spec.method)) is not None and method != now:
+        changed = sorted(k for k in set(now) | set(method) if now.get(k) != method.get(k))
+        return f"another configuration of {spec.method} (differing in {', '.join(changed)})"
+    if isinstance(sw := config.get("software"), dict):
+        here = software_versions()
+        diff = [f"{k} {sw.get(k)}" for k in COMPARED_SOFTWARE if sw.get(k) != here.get(k)]
+        if diff:
+            installed = ", ".join(f"{k} {here.get(k)}" for k in COMPARED_SOFTWARE)
+            return f"{', '.join(diff)} (installed here: {installed})"
+    return None
+
+
+def _limit(n: Any) -> str:
+    return "the paper's iteration limit" if n is None else f"--iterations {n}"
 
 
 def run_trials(
@@ -163,56 +295,116 @@ def run_trials(
     workers: int = 1,
     ray_address: str | None = None,
     on_result: ResultCallback | None = None,
+    on_warning: Callable[[str], None] | None = None,
+    handle_signals: bool = True,
 ) -> list[dict[str, Any]]:
     """Run each trial that has no record yet; return all records (old and new) in ``specs`` order.
 
     ``on_result(spec, record, reused)`` is called for each kept record first, then as each new trial ends
-    (``reused`` is True for a record that was already there).
+    (``reused`` is True for a record that was already there). A file in a trial's place that is not a valid record
+    is moved aside (``<name>.corrupt``) and its trial runs again; ``on_warning`` (default: stderr) hears of it.
+    Leftovers of killed runs (:func:`~ropeplan.bench.store.remove_stale`) are removed first.
+
+    With ``handle_signals`` (when called from the main thread), SIGINT and SIGTERM stop the benchmark: no new trial
+    starts, the running trials are ended (their process groups killed; they get no record), and
+    :class:`Interrupted` is raised once every finished trial is recorded.
+
+    Raises:
+        ValueError: for bad arguments, or a kept record made with other settings (:func:`resume_conflict`).
+        Interrupted: on SIGINT or SIGTERM.
     """
     out = Path(out)
     specs = list(specs)
+    warn = on_warning or (lambda message: print(f"warning: {message}", file=sys.stderr))
     if workers < 1:
         raise ValueError(f"workers: expected at least 1, got {workers}")
     if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
         raise ValueError(f"timeout: expected a positive number of seconds, got {timeout!r}")
     if iterations is not None and (not isinstance(iterations, int) or iterations < 1):
         raise ValueError(f"iterations: expected a positive integer or None, got {iterations!r}")
+    remove_stale(out)
     records: dict[TrialSpec, dict[str, Any]] = {}
+    kept: list[tuple[TrialSpec, dict[str, Any]]] = []
+    corrupt: list[Path] = []
     todo = []
     for spec in specs:
         path = spec.path(out)
-        if path.exists():
-            records[spec] = json.loads(path.read_text())
-            if (made := record_settings(records[spec])) != spec.settings:
-                raise ValueError(
-                    f"{path}: this record was made with scene settings {made}, not {spec.settings}; "
-                    "give each set of scene settings its own result directory"
-                )
-            if on_result is not None:
-                on_result(spec, records[spec], True)
-        else:
+        if not path.exists():
             todo.append(spec)
+            continue
+        try:
+            record = read_record(path, task=spec.task, method=spec.method)
+        except RecordError as exc:
+            corrupt.append(path)
+            warn(f"{exc}; it is moved aside and its trial runs again")
+            todo.append(spec)
+            continue
+        if (why := resume_conflict(record, spec, iterations)) is not None:
+            raise ValueError(f"{path}: this record was made with {why}; give each experiment its own result directory")
+        kept.append((spec, record))
+    for path in corrupt:  # only once every kept record is known to fit: a refused resume changes nothing
+        warn(f"moved {path} to {move_aside(path)}")
+    for spec, record in kept:
+        records[spec] = record
+        if on_result is not None:
+            on_result(spec, record, True)
+    recorded = 0
 
-    def done(spec: TrialSpec, record: dict[str, Any]) -> None:
+    def done(spec: TrialSpec, record: dict[str, Any] | None) -> None:
+        nonlocal recorded
+        if record is None:
+            return
         write_record(spec.path(out), record)
         records[spec] = record
+        recorded += 1
         if on_result is not None:
             on_result(spec, record, False)
 
-    if ray_address is not None:
-        _run_on_ray(todo, ray_address, iterations, timeout, done)
-    else:
-        with ThreadPoolExecutor(workers) as pool:  # threads that each wait on one trial process
-            futures: dict[Future[dict[str, Any]], TrialSpec] = {}
-            queue = list(todo)
-            while queue or futures:
-                while queue and len(futures) < workers:
-                    spec = queue.pop(0)
-                    futures[pool.submit(run_trial, spec, iterations=iterations, timeout=timeout)] = spec
-                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    done(futures.pop(f), f.result())
+    processes = TrialProcesses()
+    caught: list[int] = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        caught.append(signum)
+        processes.stop()
+
+    previous = {}
+    if handle_signals and threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        if ray_address is not None:
+            _run_on_ray(todo, ray_address, iterations, timeout, done, processes)
+        else:
+            _run_locally(todo, workers, iterations, timeout, done, processes)
+    finally:
+        processes.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if caught:
+        raise Interrupted(caught[0], recorded)
     return [records[s] for s in specs]
+
+
+def _run_locally(
+    todo: Sequence[TrialSpec],
+    workers: int,
+    iterations: int | None,
+    timeout: float,
+    done: Callable[[TrialSpec, dict[str, Any] | None], None],
+    processes: TrialProcesses,
+) -> None:
+    with ThreadPoolExecutor(workers) as pool:  # threads that each wait on one trial process
+        futures: dict[Future[dict[str, Any] | None], TrialSpec] = {}
+        queue = list(todo)
+        while queue or futures:
+            while queue and len(futures) < workers and not processes.stopped:
+                spec = queue.pop(0)
+                job = pool.submit(run_trial, spec, iterations=iterations, timeout=timeout, processes=processes)
+                futures[job] = spec
+            if not futures:
+                return
+            finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+            for f in finished:
+                done(futures.pop(f), f.result())
 
 
 def _run_on_ray(
@@ -220,7 +412,8 @@ def _run_on_ray(
     address: str,
     iterations: int | None,
     timeout: float,
-    done: Callable[[TrialSpec, dict[str, Any]], None],
+    done: Callable[[TrialSpec, dict[str, Any] | None], None],
+    processes: TrialProcesses,
 ) -> None:
     try:
         import ray
@@ -230,15 +423,19 @@ def _run_on_ray(
         ray.init(address=None if address == "local" else address, log_to_driver=False)
     remote = ray.remote(num_cpus=1, max_retries=1)(run_trial)
     pending = {remote.remote(spec, iterations=iterations, timeout=timeout): spec for spec in todo}
-    while pending:
-        ready, _ = ray.wait(list(pending), num_returns=1)
-        for ref in ready:
-            spec = pending.pop(ref)
-            try:
-                record = ray.get(ref)
-            except ray.exceptions.RayError as exc:  # the worker died (twice) or the task could not run
-                record = failed_record(spec, f"crashed (Ray worker lost): {type(exc).__name__}")
-            done(spec, record)
+    try:
+        while pending and not processes.stopped:
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
+            for ref in ready:
+                spec = pending.pop(ref)
+                try:
+                    record = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # the worker died (twice) or the task could not run
+                    record = failed_record(spec, f"crashed (Ray worker lost): {type(exc).__name__}")
+                done(spec, record)
+    finally:
+        for ref in pending:  # stopped: the remaining tasks are cancelled, their trials killed with their workers
+            ray.cancel(ref, force=True)
 
 
 def failed_record(spec: TrialSpec, reason: str, wall_time: float = 0.0) -> dict[str, Any]:
@@ -296,22 +493,6 @@ def _minutes(seconds: float) -> str:
     return f"{seconds / 60:.1f} min"
 
 
-def load_records(out: str | Path, *, invalid: bool = False) -> dict[tuple[str, str], list[dict[str, Any]]]:
-    """(task, method) -> the records under ``out`` (``<task>/<method>/seed_*.json``), in seed order: the records
-    of real trials, or with ``invalid`` those of seeds that gave no valid trial (:func:`no_trial_record`)."""
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    root = Path(out)
-    if not root.is_dir():
-        raise ValueError(f"{out}: not a directory of results")
-    for task_dir in sorted(p for p in root.iterdir() if p.is_dir()):
-        for method_dir in sorted(p for p in task_dir.iterdir() if p.is_dir()):
-            files = sorted(method_dir.glob("seed_*.json"), key=lambda f: int(f.stem.split("_")[1]))
-            recs = [r for f in files if ((r := json.loads(f.read_text())).get("valid") is False) == invalid]
-            if recs:
-                groups[(task_dir.name, method_dir.name)] = recs
-    return groups
-
-
 def invalid_seeds(out: str | Path) -> dict[str, list[int]]:
     """Per task, the seeds whose records say they gave no valid trial (:func:`no_trial_record`), for any method."""
     seeds: dict[str, set[int]] = {}
@@ -341,7 +522,9 @@ def _mean_std(values: Sequence[float]) -> tuple[float, float]:
     return mean, math.sqrt(var)
 
 
-def summarize(out: str | Path, by: str | None = None) -> list[dict[str, Any]]:
+def summarize(
+    out: str | Path, by: str | None = None, *, skipped: list[RecordError] | None = None
+) -> list[dict[str, Any]]:
     """One row per (task, method) over the records under ``out``, as in the paper's tables: successes out of
     trials with the 95 % Wilson interval of the rate, and mean and std of wall time and simulated time (minutes)
     and of grasp changes; also the median wall time.
@@ -349,9 +532,11 @@ def summarize(out: str | Path, by: str | None = None) -> list[dict[str, Any]]:
     With ``by`` (a scene setting of the records, e.g. ``"route_level"``), one row per (task, method, value), the
     value in ``row["group"]`` and the setting's name in ``row["by"]``; a record without it (a trial that crashed
     before its scene was made) is grouped under ``None``.
+
+    Files that are not valid records are left out (and appended to ``skipped`` when it is given).
     """
     rows = []
-    for (task, method), all_recs in load_records(out).items():
+    for (task, method), all_recs in load_records(out, skipped=skipped).items():
         for group, recs in _grouped(all_recs, by):
             row = {"task": task, "method": method, **({} if by is None else {"by": by, "group": group})}
             rows.append({**row, **_summary(recs)})
@@ -580,7 +765,9 @@ def filled_document(
 def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool = True) -> list[Path]:
     """Write ``report.md``, ``report.csv`` and (with matplotlib) the plots for the results under ``out`` into
     ``dest`` (default: ``out``); returns the written paths."""
-    rows = summarize(out)  # before anything is written: a wrong directory raises and leaves no trace
+    not_records: list[RecordError] = []
+    # before anything is written: a wrong directory raises and leaves no trace
+    rows = summarize(out, skipped=not_records)
     if not rows:
         raise ValueError(f"{out}: no records (<task>/<method>/seed_<S>.json) to report")
     dest = Path(dest or out)
@@ -594,6 +781,9 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     if skipped:
         listed = "; ".join(f"{task}: {', '.join(map(str, seeds))}" for task, seeds in skipped.items())
         text += f"\nSeeds that gave no valid trial, left out of the table (the same for every method): {listed}.\n"
+    if not_records:
+        listed = "; ".join(f"{e.path} ({e.reason})" for e in not_records)
+        text += f"\n{len(not_records)} file(s) in the directory are not valid records and are left out: {listed}.\n"
     text += f"\nSoftware of the records: {records_software(out)}.\n"
     stage_rows = stages(out)
     if stage_rows:

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.control.costs import Cost
 from ropeplan.control.rollout import RolloutBackend, RolloutResult
 from ropeplan.sim.world import World
+from ropeplan.validation import as_seed, check_fields
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,8 @@ class MPPIConfig:
             raise ValueError(f"horizon and samples must be positive, got {self.horizon} and {self.samples}")
         if not self.temperature > 0:
             raise ValueError(f"temperature: expected a positive number, got {self.temperature}")
+        check_fields(self, positive=("temperature", "noise_variance", "min_variance"), non_negative=("duration_std",))
+        as_seed(self.seed, "MPPIConfig.seed")
         lo, hi = self.duration_range
         if not 0 < lo <= self.duration <= hi:
             raise ValueError(f"duration: {self.duration} must lie in duration_range {self.duration_range}")

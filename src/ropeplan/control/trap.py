@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ropeplan.validation import check_fields
+
 
 @dataclass(frozen=True)
 class TrapConfig:
@@ -29,6 +31,7 @@ class TrapConfig:
             raise ValueError(f"window: needs at least 2 states, got {self.window}")
         if not 0 < self.threshold < 1:
             raise ValueError(f"threshold: expected a value in (0, 1), got {self.threshold}")
+        check_fields(self, positive=("max_reference",), counts=("window",))
 
 
 class TrapDetector:

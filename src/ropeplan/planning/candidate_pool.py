@@ -43,10 +43,12 @@ class SimulatedCandidate:
     lookahead: float | None = None
 
 
-def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int) -> None:
+def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent: int) -> None:
     global _WORLD
     from ropeplan.planning.motion import seed_ompl
+    from ropeplan.process import die_with_parent
 
+    die_with_parent(parent)  # a trial killed outright takes its workers with it
     seed_ompl(ompl_seed)
     _WORLD = World(scene, robot=robot, sim=sim)
 
@@ -88,7 +90,7 @@ class CandidatePool:
         ctx = multiprocessing.get_context("spawn")  # no fork of a process that runs MuJoCo threads
         self._executors = [
             ProcessPoolExecutor(
-                1, mp_context=ctx, initializer=_init_worker, initargs=(scene, robot, sim, seed * 1000 + k)
+                1, mp_context=ctx, initializer=_init_worker, initargs=(scene, robot, sim, seed * 1000 + k, os.getpid())
             )
             for k in range(self.workers)
         ]

@@ -21,7 +21,7 @@ from ropeplan.planning.hold import HoldTolerance, ToolPose
 from ropeplan.planning.ik import ArmIK, IKConfig, IKResult, WholeBodyIK, planning_joints
 from ropeplan.planning.motion import MotionConfig, MotionPlan, plan_motion
 from ropeplan.sim.world import World
-from ropeplan.validation import as_loc
+from ropeplan.validation import as_loc, check_fields
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,28 @@ class ExecutionConfig:
     whole_body_speed: float = 0.2
     ik: IKConfig = field(default_factory=IKConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
+
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            positive=(
+                "finger_speed",
+                "finger_time",
+                "finger_tolerance",
+                "kp",
+                "waypoint_tolerance",
+                "final_tolerance",
+                "control_duration",
+                "hold_tolerance",
+                "whole_body_speed",
+            ),
+            non_negative=("finger_margin", "settle_time"),
+            counts=("max_steps_per_waypoint",),
+        )
+        if self.whole_body_speed > 1:
+            raise ValueError(
+                f"ExecutionConfig.whole_body_speed: expected a fraction in (0, 1], got {self.whole_body_speed}"
+            )
 
 
 @dataclass(frozen=True)

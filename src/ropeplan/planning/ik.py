@@ -14,6 +14,7 @@ equality constraint, and self-collision among the limits (for a hand-over the fr
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 from dataclasses import dataclass
 
@@ -25,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.planning.collision import env_geoms, moved_geoms, planning_model, self_collision_pairs, subtree_bodies
 from ropeplan.planning.hold import ToolPose
 from ropeplan.sim.world import World
-from ropeplan.validation import as_point
+from ropeplan.validation import as_point, check_fields
 
 
 @dataclass(frozen=True)
@@ -63,16 +64,27 @@ class IKConfig:
     give_up_distance: float = 0.02
     whole_body_solutions: int = 2
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            positive=("tolerance", "damping", "max_step", "give_up_distance", "hold_accuracy", "hold_angle"),
+            non_negative=("seed_noise", "min_separation", "min_distance", "self_distance", "posture_cost"),
+            counts=("max_iterations", "n_solutions", "whole_body_solutions"),
+            non_negative_counts=("restarts", "give_up_after"),
+        )
+
 
 @dataclass(frozen=True)
 class IKResult:
     """Attributes: solutions (joint vectors over the solver's joints, nearest to the start first), errors (m, per
-    solution), success, reason."""
+    solution), success, reason, closest (m: the nearest any restart brought the tool to the target; for a target
+    beyond the chain's reach sphere, the distance by which it lies outside, a lower bound)."""
 
     solutions: tuple[NDArray[np.float64], ...]
     errors: tuple[float, ...]
     success: bool
     reason: str
+    closest: float = 0.0
 
 
 def planning_joints(world: World, gripper: str, *, with_torso: bool) -> tuple[str, ...]:
@@ -156,7 +168,8 @@ class ArmIK:
         goal = as_point(target, "target")
         beyond = self.beyond_reach(world, goal)
         if beyond > 0.0:
-            return IKResult((), (), False, f"no IK solution: the target is {beyond:.3f} m beyond the arm's reach")
+            reason = f"no IK solution: the target is {beyond:.3f} m beyond the arm's reach"
+            return IKResult((), (), False, reason, beyond + c.tolerance)
         q_full = world.data.qpos.copy()
         start = q_full[self.qadr].copy()
         self._prepare(world, start)
@@ -179,10 +192,10 @@ class ArmIK:
                 if len(sols) >= self.n_solutions:
                     break
         if not sols:
-            return IKResult((), (), False, f"no IK solution within {c.tolerance} m (closest {best:.3f} m)")
+            return IKResult((), (), False, f"no IK solution within {c.tolerance} m (closest {best:.3f} m)", best)
         # nearest to the current configuration first: the shortest motions
         order = np.argsort([np.abs(s - start).sum() for s in sols])
-        return IKResult(tuple(sols[i] for i in order), tuple(errs[i] for i in order), True, "ok")
+        return IKResult(tuple(sols[i] for i in order), tuple(errs[i] for i in order), True, "ok", min(errs))
 
     def beyond_reach(self, world: World, target: NDArray[np.float64]) -> float:
         """How far (m) ``target`` lies outside the sphere the tool can reach with the planned joints (0 inside).
@@ -287,3 +300,48 @@ class WholeBodyIK(ArmIK):
             if position > self.config.hold_accuracy or angle > self.config.hold_angle:
                 return False
         return True
+
+
+@dataclass(frozen=True)
+class GoalReach:
+    """Whether the robot could bring the rope's keypoint to a goal with the grasps it holds (:func:`goal_reach`).
+
+    Attributes: reachable; closest (per grasping gripper: m between its tool and the goal at best, by IK with the
+    torso and its arm); slack (per grasping gripper: m of rope between its grasp and the keypoint, plus the goal's
+    radius: how far from the goal its tool may stay with the keypoint still at the goal)."""
+
+    reachable: bool
+    closest: dict[str, float]
+    slack: dict[str, float]
+
+
+def goal_reach(
+    world: World,
+    goal: ArrayLike,
+    *,
+    keypoint_loc: float,
+    radius: float,
+    config: IKConfig | None = None,
+    seed: int = 0,
+) -> GoalReach:
+    """Whether some grasping gripper can bring its tool near enough to ``goal`` for the keypoint to be there.
+
+    For each gripper that holds the rope at loc ``l``, IK (torso and its arm, obstacles avoided, the rope ignored)
+    brings its tool as near to ``goal`` as it can from the current state; the keypoint can be at the goal only if
+    that is within ``|l - keypoint_loc|`` rope lengths plus ``radius`` (the goal's). A robot that fails this for
+    every grasp cannot reach the goal with these grasps whatever the rope does: its trap comes from reach, not from
+    the rope's topology. (The converse does not hold: a reachable goal may still be blocked by the rope.) The IK's
+    restarts draw from a generator of their own (``seed``), so the check does not change the caller's random stream.
+    """
+    target = as_point(goal, "goal")
+    config = dataclasses.replace(config or IKConfig(), n_solutions=1)  # one solution answers the question
+    length = world.scene.rope.length
+    rng = np.random.default_rng(seed)
+    closest, slack = {}, {}
+    for name, loc in world.grasp_locs().items():
+        if loc is None:
+            continue
+        solver = ArmIK(world, name, config, joints=planning_joints(world, name, with_torso=True))
+        closest[name] = solver.solve(world, target, rng).closest
+        slack[name] = abs(loc - keypoint_loc) * length + radius
+    return GoalReach(any(closest[g] <= slack[g] for g in closest), closest, slack)

@@ -43,6 +43,9 @@ def seed_ompl(seed: int) -> bool:
     global _seeded
     from ompl import util as ou
 
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2**64 - 2:
+        raise ValueError(f"seed: expected an integer in [0, 2**64 - 2] (OMPL's seed is seed + 1), got {seed!r}")
+
     if _seeded is not None:
         return _seeded == seed
     ou.setLogLevel(ou.LOG_WARN)

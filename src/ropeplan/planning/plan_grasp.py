@@ -18,8 +18,8 @@ executing the change again in the deterministic simulator, so nothing is simulat
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
 from enum import Enum
 
 import numpy as np
@@ -30,6 +30,7 @@ from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
 from ropeplan.sim.world import Snapshot, World
 from ropeplan.topology import GLSignature
+from ropeplan.validation import check_fields
 
 
 class Strategy(Enum):
@@ -167,10 +168,15 @@ class Blocklist:
             raise ValueError("locs: a per-grasp blocklist needs the grasps of the signature")
         return signature, frozenset(g for g, loc in locs.items() if loc is not None)
 
-    def add(self, signature: GLSignature, locs: Mapping[str, float | None] | None = None) -> bool:
-        """Add a signature (with the grasps ``locs`` it was failed with, for a per-grasp blocklist); returns False
-        when it was already there."""
-        key = self._key(signature, locs)
+    def add(
+        self, signature: GLSignature, locs: Mapping[str, float | None] | None = None, *, any_grasp: bool = False
+    ) -> bool:
+        """Add a signature (with the grasps ``locs`` it was failed with, for a per-grasp blocklist, unless
+        ``any_grasp``: then the signature is blocklisted whatever grasps it); returns False when it was already
+        blocklisted for those grasps."""
+        key = (signature, None) if any_grasp else self._key(signature, locs)
+        if (signature, None) in self._set:
+            return False
         if key in self._set:
             return False
         self._set.add(key)
@@ -209,6 +215,9 @@ class GraspCostWeights:
     joint_motion: float = 0.01
     rope_motion: float = 6.0
     loc_tolerance: float = 0.025
+
+    def __post_init__(self) -> None:
+        check_fields(self, non_negative=tuple(f.name for f in fields(self)))
 
 
 def geodesic(locs: Mapping[str, float | None], keypoint_loc: float) -> float:
@@ -332,6 +341,11 @@ class PlanGraspConfig:
     tamp_weight: float = 20.0
     tamp_mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(seed=0))
     tamp_fixture: str | None = None
+
+    def __post_init__(self) -> None:
+        check_fields(
+            self, non_negative=("tamp_weight",), counts=("per_strategy",), non_negative_counts=("tamp_horizon",)
+        )
 
 
 def lookahead(
@@ -489,14 +503,19 @@ def apply_blocklist_rule(
     blocklist: Blocklist,
     weights: GraspCostWeights,
     improvement: float = 0.025,
+    whole_class: Callable[[], bool] | None = None,
 ) -> GraspPlan:
     """Alg. 1 lines 8-12: when the best candidate cannot get meaningfully closer to the keypoint than the current
     grasps (its geodesic distance is not below the current one minus ``improvement``), blocklist the current
-    signature (with the current grasps, for a per-grasp blocklist) and re-score the same candidates. Returns the
-    (possibly re-scored) plan."""
+    signature and re-score the same candidates. Returns the (possibly re-scored) plan.
+
+    For a per-grasp blocklist the entry holds the current grasps, unless ``whole_class()`` (asked only when the rule
+    fires) says the signature itself failed: then it is blocklisted whatever grasps it, as by the paper's rule.
+    """
     d0 = geodesic(current_locs, keypoint_loc)
     best = plan.best
     if best is None or not geodesic(best.candidate.locs, keypoint_loc) < d0 - improvement:
-        if blocklist.add(current, current_locs):
+        every = blocklist.per_grasp and whole_class is not None and whole_class()
+        if blocklist.add(current, current_locs, any_grasp=every):
             return plan.rescore(blocklist, weights)
     return plan

@@ -30,6 +30,7 @@ from ropeplan.sim.scenes import (
 )
 from ropeplan.sim.world import SimConfig, Snapshot, World
 from ropeplan.topology import GLSignature
+from ropeplan.validation import as_seed
 
 PENETRATION_TOL = 0.01  # m: deeper contacts mean the initial state is invalid
 GRASP_TOL = 0.03  # m: a settled grasp must hold the rope point this close to the tool point
@@ -81,12 +82,11 @@ def make_trial(
     """Randomise, set up, settle and check an initial state of ``scene`` from ``seed``.
 
     Raises:
-        ValueError: for an unknown scene name or a negative seed.
+        ValueError: for an unknown scene name or a seed outside ``[0, MAX_SEED]`` (:func:`ropeplan.validation.as_seed`).
         TrialGenerationError: when no attempt passed the checks (the message lists each attempt's problems).
     """
     base = scene_by_name(scene) if isinstance(scene, str) else scene
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    seed = as_seed(seed)
     setup = _SETUPS.get(type(base))
     if setup is None:
         raise ValueError(f"scene: no trial set-up for {type(base).__name__}")

@@ -20,9 +20,11 @@ import numpy as np
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
 from ropeplan.planning.candidate_pool import CandidatePool
+from ropeplan.planning.ik import goal_reach
 from ropeplan.planning.plan_grasp import Blocklist, GraspPlan, PlanGraspConfig, apply_blocklist_rule, plan_grasp
 from ropeplan.sim.world import World
 from ropeplan.topology import GLSignature
+from ropeplan.validation import check_fields
 
 
 @dataclass(frozen=True)
@@ -40,8 +42,11 @@ class PointReachingMethod:
         whole_body: grasp changes that one arm cannot make while the other holds the rope are planned with the torso
             and both arms (:class:`~ropeplan.planning.execution.ExecutionConfig`); False: one arm at a time, as the
             paper's planner.
-        blocklist_rule: ``"per-grasp"`` (a signature is blocklisted together with the grippers that failed in it)
-            or ``"paper"`` (the signature whatever grasps it); see :class:`~ropeplan.planning.plan_grasp.Blocklist`.
+        blocklist_rule: ``"paper"`` (the signature whatever grasps it), ``"per-grasp"`` (the signature together
+            with the grippers that failed in it) or ``"reach"`` (the paper's, unless no grasping gripper can bring
+            the keypoint to the goal: a trap that comes from the robot's reach, not from the rope, blocklists the
+            signature only with the grippers that failed; :func:`~ropeplan.planning.ik.goal_reach`); see
+            :class:`~ropeplan.planning.plan_grasp.Blocklist` and docs/tasks.md.
     """
 
     name: str = "signature"
@@ -57,10 +62,10 @@ class PointReachingMethod:
 
     def blocklist(self) -> Blocklist:
         """An empty blocklist with this method's rule."""
-        return Blocklist(per_grasp=self.blocklist_rule == "per-grasp")
+        return Blocklist(per_grasp=self.blocklist_rule != "paper")
 
 
-BLOCKLIST_RULES = ("per-grasp", "paper")
+BLOCKLIST_RULES = ("paper", "per-grasp", "reach")
 PAPER = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
     "signature": PointReachingMethod(),
@@ -87,6 +92,11 @@ class PointReachingConfig:
     trap: TrapConfig = field(default_factory=TrapConfig)
     plan_grasp: PlanGraspConfig = field(default_factory=PlanGraspConfig)
 
+    def __post_init__(self) -> None:
+        if self.max_iterations is not None:
+            check_fields(self, counts=("max_iterations",))
+        check_fields(self, non_negative=("improvement",), counts=("planning_workers",))
+
 
 def elements_of(signature: GLSignature) -> list[list[int]]:
     """A signature's elements as JSON-ready lists (how trial records store signatures)."""
@@ -98,7 +108,8 @@ class TrialRecord:
     """What happened in a trial (JSON-ready with :meth:`to_dict`).
 
     ``grasps`` and ``signatures`` hold the start and each executed grasp change; ``blocklist`` the blocklisted
-    signatures and, for a per-grasp blocklist, ``blocklist_grasps`` each entry with the grippers it holds for;
+    signatures and, for a per-grasp blocklist, ``blocklist_grasps`` each entry with the grippers it holds for (None:
+    whatever grasps it);
     ``distances`` the keypoint's distance to the target at each iteration; ``regrasps`` a summary of each PlanGrasp
     call; ``milestones`` the threading subgoals reached (iteration, fixture, how); ``events`` what else changed the
     course of a trial (a signature change without a grasp change, a subgoal lost).
@@ -192,7 +203,8 @@ def point_reaching(
                 record.blocklist = [elements_of(s) for s in blocklist]
                 if blocklist.per_grasp:
                     record.blocklist_grasps = [
-                        {"signature": elements_of(s), "grippers": list(g or ())} for s, g in blocklist.entries()
+                        {"signature": elements_of(s), "grippers": None if g is None else list(g)}
+                        for s, g in blocklist.entries()
                     ]
                 record.regrasps.append(regrasp_summary(itr, plan))
                 if plan.best is not None and plan.best.end is not None:
@@ -268,6 +280,12 @@ def _regrasp(
         plan_cfg = replace(plan_cfg, execution=replace(plan_cfg.execution, whole_body=method.whole_body))
     plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=plan_cfg, pool=pool)
     if method.use_signature and not method.always_blocklist:
+
+        def whole_class() -> bool:
+            """The reach rule: the signature failed (not only these grasps) when the goal was within reach."""
+            goal = np.asarray(scene.goal_point, dtype=float)
+            return goal_reach(world, goal, keypoint_loc=scene.keypoint_loc, radius=scene.goal_radius).reachable
+
         plan = apply_blocklist_rule(
             plan,
             current=current,
@@ -276,5 +294,6 @@ def _regrasp(
             blocklist=blocklist,
             weights=cfg.plan_grasp.weights,
             improvement=cfg.improvement,
+            whole_class=whole_class if method.blocklist_rule == "reach" else None,
         )
     return plan

@@ -8,6 +8,8 @@ the order of the entries of every h-signature computed against it.
 from __future__ import annotations
 
 import json
+import threading
+from collections import OrderedDict
 from collections.abc import Iterator, Mapping
 from functools import cached_property
 from pathlib import Path
@@ -104,8 +106,45 @@ class Skeleton(Mapping[str, NDArray[np.float64]]):
 
 
 def as_skeleton(skeletons: Mapping[str, ArrayLike] | Skeleton) -> Skeleton:
-    """Return ``skeletons`` as a :class:`Skeleton` (no copy when it already is one)."""
-    return skeletons if isinstance(skeletons, Skeleton) else Skeleton(skeletons)
+    """Return ``skeletons`` as a :class:`Skeleton` (no copy when it already is one).
+
+    A plain mapping of loops is validated and packed once per distinct content: the Skeleton made from it is kept
+    in a small cache keyed by the names and the exact bytes of the loops, so calling ``h_signature(loop, dict)``
+    again and again with the same dict (as the authors' ``h-signature`` is called) costs a lookup, not a
+    validation. A mapping whose contents change gives a new key, so the cache never answers for stale loops.
+    """
+    if isinstance(skeletons, Skeleton):
+        return skeletons
+    key = _content_key(skeletons)
+    if key is None:
+        return Skeleton(skeletons)  # not plain numeric loops: Skeleton says what is wrong
+    with _CACHE_LOCK:
+        hit = _CACHE.get(key)
+        if hit is not None:
+            _CACHE.move_to_end(key)
+            return hit
+    made = Skeleton(skeletons)
+    with _CACHE_LOCK:
+        _CACHE[key] = made
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return made
+
+
+_CACHE: OrderedDict[tuple[object, ...], Skeleton] = OrderedDict()
+_CACHE_SIZE = 32
+_CACHE_LOCK = threading.Lock()
+
+
+def _content_key(skeletons: object) -> tuple[object, ...] | None:
+    """Names, shapes and float64 bytes of a mapping's loops, or None where it is not a mapping of numeric arrays."""
+    if not isinstance(skeletons, Mapping) or not all(isinstance(name, str) for name in skeletons):
+        return None
+    try:
+        arrays = [np.asarray(loop, dtype=np.float64) for loop in skeletons.values()]
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return (tuple(skeletons), tuple([a.shape for a in arrays]), tuple([a.tobytes() for a in arrays]))
 
 
 def _plane_axes(normal: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

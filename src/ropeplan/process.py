@@ -1,0 +1,39 @@
+"""Process lifetimes: a child process that must not outlive the process that started it.
+
+A benchmark runs each trial in a process of its own, and a trial runs its candidate simulations in worker processes.
+When a parent dies without cleaning up (``kill -9``, an out-of-memory kill), its children would keep running and
+holding memory. On Linux the kernel can send a child a signal when its parent dies (``PR_SET_PDEATHSIG``); that is
+what :func:`die_with_parent` asks for. Elsewhere it does nothing (the benchmark still ends each trial's process
+group itself when it can: :func:`ropeplan.bench.runner.run_trial`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int | None = None) -> bool:
+    """Ask the kernel to kill this process (SIGKILL) when its parent dies; returns whether that is in place.
+
+    ``parent`` is the pid the caller expects as its parent: if the parent already died before the request took
+    effect (so this process has been re-parented), the process exits at once rather than run orphaned.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) != 0:
+            return False
+    except (OSError, AttributeError):
+        return False
+    if parent is not None and os.getppid() != parent:
+        os._exit(1)
+    return True
+
+
+__all__ = ["die_with_parent"]
