@@ -11,9 +11,10 @@ command, and lets the last run finish. Then it checks and prints:
   benchmark, ``ROPEPLAN_PARENT_PID``, or whose command line names the result directory);
 - no temporary directory of any run is left (``ropeplan-trial-<pid>-*``).
 
-    python benchmarks/kill_resume.py --kills 10 --seeds 0-4
+    python benchmarks/kill_resume.py --kills 10 --seeds 0-19
 
-Exit status 0 when all three hold. The draw of the kill moments comes from ``--seed``.
+Exit status 0 when all three hold and every kill landed (a run that finishes before its kill ends the test early:
+give more seeds). The draw of the kill moments comes from ``--seed``.
 """
 
 from __future__ import annotations
@@ -57,9 +58,9 @@ def processes_of(pids: set[int], out: Path) -> list[int]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kills", type=int, default=10)
-    parser.add_argument("--seeds", default="0-4")
+    parser.add_argument("--seeds", default="0-19")
     parser.add_argument("--iterations", type=int, default=2)
-    parser.add_argument("--window", type=float, nargs=2, default=(3.0, 45.0), metavar=("FROM", "TO"))
+    parser.add_argument("--window", type=float, nargs=2, default=(3.0, 25.0), metavar=("FROM", "TO"))
     parser.add_argument("--seed", type=int, default=0, help="seed of the kill moments")
     parser.add_argument("--out", default=None, help="result directory (default: a new temporary one)")
     args = parser.parse_args()
@@ -72,27 +73,31 @@ def main() -> int:
     runs: set[int] = set()
     t0 = time.perf_counter()
     codes = []
-    for k in range(args.kills + 1):
+    landed = 0
+    while True:
         bench = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         runs.add(bench.pid)
-        if k == args.kills:
+        if landed == args.kills:
             _, err = bench.communicate()
             codes.append(bench.returncode)
-            print(f"run {k + 1}: to the end, exit {bench.returncode}")
+            print(f"run {len(runs)}: to the end, exit {bench.returncode}", flush=True)
             break
         wait = rng.uniform(*args.window)
-        sig = SIGNALS[k % len(SIGNALS)]
+        sig = SIGNALS[landed % len(SIGNALS)]
         try:
             bench.wait(timeout=wait)
-            print(f"run {k + 1}: finished before its kill at {wait:.1f} s")
+            codes.append(bench.returncode)
+            print(f"run {len(runs)}: every trial finished before the kill at {wait:.1f} s (use more seeds)", flush=True)
+            break
         except subprocess.TimeoutExpired:
             bench.send_signal(sig)
             _, err = bench.communicate()
+            landed += 1
             tail = err.strip().splitlines()[-1:] if err else []
-            print(f"run {k + 1}: {sig.name} after {wait:.1f} s -> exit {bench.returncode} {tail}")
+            print(f"run {len(runs)}: {sig.name} after {wait:.1f} s -> exit {bench.returncode} {tail}", flush=True)
         codes.append(bench.returncode)
         done = len(list((out / "pulling" / "signature").glob("seed_*.json")))
-        print(f"    records so far: {done}/{len(seeds)}")
+        print(f"    records so far: {done}/{len(seeds)}", flush=True)
     elapsed = time.perf_counter() - t0
     time.sleep(1.0)  # processes killed by their parent's death are reaped by now
 
@@ -104,8 +109,9 @@ def main() -> int:
     stray = processes_of(runs, out)
     temp = sorted(str(d) for pid in runs for d in Path(tempfile.gettempdir()).glob(f"{TRIAL_DIR_PREFIX}{pid}-*"))
     ok = files == expected and len(records) == len(seeds) and not others and not stray and not temp
+    ok = ok and landed == args.kills
     summary = {
-        "kills": args.kills,
+        "kills": landed,
         "seeds": len(seeds),
         "records": len(records),
         "successes": sum(r["success"] for r in records),

@@ -521,7 +521,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--method",
         default="signature",
-        help="signature (ropeplan's: the paper's method with whole-body grasp changes and the per-grasp blocklist; "
+        help="signature (ropeplan's: the paper's method with whole-body grasp changes and the reach blocklist rule; "
         "default), signature-paper (the paper's rules exactly); pulling/untangle: always-blocklist, no-signature, "
         "tamp5, tamp50; threading: wang, tamp5, tamp50",
     )

@@ -181,3 +181,30 @@ def test_a_constrained_plan_stops_at_its_budget_of_constraint_evaluations(handov
     assert 300 <= starved.evaluations < 300 + 5_000
     assert starved.checks < MotionConfig().max_checks
     world.restore(start)
+
+
+class _Grasps:
+    """A stand-in world that only answers grasp_locs() (what the whole-body restriction reads)."""
+
+    def __init__(self, locs):
+        self.locs = locs
+
+    def grasp_locs(self):
+        return self.locs
+
+
+@pytest.mark.parametrize(
+    ("loc", "held", "target", "allowed"),
+    [
+        (0.0, {"right": 1.0}, 1.0, False),  # a grasp at the anchor while the other gripper keeps the tip: no
+        (0.9, {"right": 1.0}, 1.0, False),  # not nearer the tip than the grasp already at it
+        (0.9, {"right": 0.5}, 1.0, True),  # the grasp brings the keypoint within closer reach
+        (0.2, {"right": 0.5}, None, True),  # no target (threading hand-overs): always
+    ],
+)
+def test_point_reaching_tries_the_whole_body_only_for_a_grasp_nearer_the_keypoint(loc, held, target, allowed):
+    from ropeplan.planning.execution import _nearer
+
+    assert _nearer(loc, _Grasps({"left": None, **held}), ("right",), target) is allowed
+    with pytest.raises(ValueError, match="whole_body_closer_to: expected a rope location"):
+        ExecutionConfig(whole_body_closer_to=1.5)

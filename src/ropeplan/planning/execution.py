@@ -46,6 +46,12 @@ class ExecutionConfig:
             servos lag by their velocity times their time constants, which differ from joint to joint, so a held
             tool strays from its pose with the speed (measured on eight hand-overs of Threading seed 10: up to 1.6 cm
             and 5.7 degrees at full speed, 0.4 cm and 4.1 degrees at 0.3, 0.24 cm and 1.0 degree at 0.2).
+        whole_body_closer_to: None (a whole-body motion may make any grasp), or a loc (point reaching: the
+            keypoint's): a whole-body motion is tried only for a grasp nearer that loc than every grasp the other
+            grippers hold, that is a grasp that brings the rope's keypoint within closer reach. Measured on Untangle
+            (docs/tasks.md): unrestricted, whole-body motions let PlanGrasp add a grasp near the cable's anchor while
+            the other gripper keeps the tip; that gives a new multiset signature, which the blocklist does not
+            hold, without changing the trap, and such regrasps cost the trial.
         ik: IK settings. motion: motion-planning settings (``motion.hold``: how far a held tool may stray).
     """
 
@@ -62,6 +68,7 @@ class ExecutionConfig:
     hold_tolerance: float = 0.02
     whole_body: bool = False
     whole_body_speed: float = 0.2
+    whole_body_closer_to: float | None = None
     ik: IKConfig = field(default_factory=IKConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
 
@@ -82,6 +89,8 @@ class ExecutionConfig:
             non_negative=("finger_margin", "settle_time"),
             counts=("max_steps_per_waypoint",),
         )
+        if self.whole_body_closer_to is not None:
+            as_loc(self.whole_body_closer_to, "ExecutionConfig.whole_body_closer_to")
         if self.whole_body_speed > 1:
             raise ValueError(
                 f"ExecutionConfig.whole_body_speed: expected a fraction in (0, 1], got {self.whole_body_speed}"
@@ -269,7 +278,7 @@ def execute_grasp(
     else:
         failures.append(f"IK failed: {result.reason}")
     held: tuple[str, ...] = ()
-    if plan is None and cfg.whole_body and holding:
+    if plan is None and cfg.whole_body and holding and _nearer(loc, world, holding, cfg.whole_body_closer_to):
         whole = WholeBodyIK(world, gripper, holding, cfg.ik)
         wresult = whole.solve(world, target, rng)
         if wresult.success:
@@ -298,6 +307,15 @@ def execute_grasp(
     if err is None or err > cfg.hold_tolerance:
         return outcome(False, f"grasp slipped ({err:.3f} m from the tool)" if err is not None else "grasp lost")
     return outcome(True, "ok", held, drift)
+
+
+def _nearer(loc: float, world: World, holding: tuple[str, ...], target: float | None) -> bool:
+    """Whether a grasp at ``loc`` is nearer ``target`` than every grasp of the ``holding`` grippers (True without a
+    target)."""
+    if target is None:
+        return True
+    held = world.grasp_locs()
+    return all(abs(loc - target) < abs(float(held[g]) - target) for g in holding if held[g] is not None)
 
 
 def _first_plan(

@@ -32,9 +32,9 @@ class PointReachingMethod:
     """A method of the paper's Untangle/Pulling table.
 
     Attributes:
-        name: ``"signature"`` (ropeplan's: the paper's method with whole-body grasp changes and the per-grasp
-            blocklist), ``"signature-paper"`` (the paper's rules exactly), ``"always-blocklist"``, ``"no-signature"``,
-            ``"tamp5"``, ``"tamp50"``.
+        name: ``"signature"`` (ropeplan's: the paper's method with whole-body grasp changes that bring a gripper
+            nearer the keypoint, and the reach blocklist rule), ``"signature-paper"`` (the paper's rules exactly),
+            ``"always-blocklist"``, ``"no-signature"``, ``"tamp5"``, ``"tamp50"``.
         use_signature: whether blocklisted signatures are penalised in the grasp cost.
         always_blocklist: blocklist the current signature at every regrasp, not only when no closer grasp exists.
         tamp_horizon: 0, or the TAMP baseline's look-ahead (TAMP5, TAMP50): each candidate is also run H MPPI steps
@@ -54,7 +54,7 @@ class PointReachingMethod:
     always_blocklist: bool = False
     tamp_horizon: int = 0
     whole_body: bool = True
-    blocklist_rule: str = "per-grasp"
+    blocklist_rule: str = "reach"
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
@@ -276,8 +276,8 @@ def _regrasp(
     plan_cfg = cfg.plan_grasp
     if method.tamp_horizon:
         plan_cfg = replace(plan_cfg, tamp_horizon=method.tamp_horizon)
-    if method.whole_body != plan_cfg.execution.whole_body:
-        plan_cfg = replace(plan_cfg, execution=replace(plan_cfg.execution, whole_body=method.whole_body))
+    execution = replace(plan_cfg.execution, whole_body=method.whole_body, whole_body_closer_to=scene.keypoint_loc)
+    plan_cfg = replace(plan_cfg, execution=execution)
     plan = plan_grasp(world, keypoint_loc=scene.keypoint_loc, blocklist=used, rng=rng, config=plan_cfg, pool=pool)
     if method.use_signature and not method.always_blocklist:
 
