@@ -113,10 +113,12 @@ def test_the_largest_seed_reaches_ompl_in_range():
 
 def _configs():
     from ropeplan.control import MPPIConfig, TrapConfig
+    from ropeplan.control.costs import PointReachingWeights
     from ropeplan.planning.execution import ExecutionConfig
     from ropeplan.planning.ik import IKConfig
     from ropeplan.planning.plan_grasp import GraspCostWeights, PlanGraspConfig
     from ropeplan.tasks.point_reaching import PointReachingConfig
+    from ropeplan.tasks.reach import ReachConfig
 
     return [
         (MPPIConfig, "noise_variance", 0.0, "a positive number"),
@@ -138,10 +140,13 @@ def _configs():
         (PointReachingConfig, "max_iterations", 0, "an integer of at least 1"),
         (PointReachingConfig, "planning_workers", True, "an integer of at least 1"),
         (PointReachingConfig, "improvement", -0.025, "a non-negative number"),
+        (PointReachingWeights, "contact", -3.0, "a non-negative number"),
+        (PointReachingWeights, "max_expected_contacts", 0.0, "a positive number"),
+        (ReachConfig, "max_steps", 0, "an integer of at least 1"),
     ]
 
 
-@pytest.mark.parametrize("case", range(19))
+@pytest.mark.parametrize("case", range(len(_configs())))
 def test_every_config_field_is_range_checked_with_its_name(case):
     cls, name, value, expected = _configs()[case]
     with pytest.raises(ValueError) as exc:

@@ -12,7 +12,7 @@ is the threading planner's test that the tip has passed through the current fixt
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.control.rollout import RolloutResult
 from ropeplan.topology import Skeleton, biot_savart_field
 from ropeplan.topology.grasp_loops import rope_point
-from ropeplan.validation import as_loc, as_point
+from ropeplan.validation import as_loc, as_point, check_fields
 
 TermFn = Callable[[RolloutResult], NDArray[np.float64]]
 
@@ -70,6 +70,10 @@ class PointReachingWeights:
     max_expected_contacts: float = 6.0
     contact_exponent: float = 0.5
     idle_squared_distance: float = 0.10  # m^2: an idle gripper keeps about 0.32 m from the rope
+
+    def __post_init__(self) -> None:
+        check_fields(self, non_negative=tuple(f.name for f in fields(self) if f.name != "max_expected_contacts"))
+        check_fields(self, positive=("max_expected_contacts",))
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import numpy as np
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
 from ropeplan.sim.world import World
+from ropeplan.validation import check_fields
 
 
 @dataclass(frozen=True)
@@ -23,6 +24,10 @@ class ReachConfig:
     stop_when_trapped: bool = True
     mppi: MPPIConfig = field(default_factory=MPPIConfig)
     trap: TrapConfig = field(default_factory=TrapConfig)
+
+    def __post_init__(self) -> None:
+        if self.max_steps is not None:
+            check_fields(self, counts=("max_steps",))
 
 
 @dataclass(frozen=True)
