@@ -45,8 +45,10 @@ class PointReachingMethod:
         blocklist_rule: ``"paper"`` (the signature whatever grasps it), ``"per-grasp"`` (the signature together
             with the grippers that failed in it) or ``"reach"`` (the paper's, unless no grasping gripper can bring
             the keypoint to the goal: a trap that comes from the robot's reach, not from the rope, blocklists the
-            signature only with the grippers that failed; :func:`~ropeplan.planning.ik.goal_reach`); see
+            signature only with the grippers that failed; :func:`~ropeplan.planning.ik.goal_reach`; so does a
+            trap with the keypoint within ``near_goal`` goal radii of the goal); see
             :class:`~ropeplan.planning.plan_grasp.Blocklist` and docs/tasks.md.
+        near_goal: for the reach rule, in goal radii (3: 12 cm on Untangle).
     """
 
     name: str = "signature"
@@ -55,10 +57,12 @@ class PointReachingMethod:
     tamp_horizon: int = 0
     whole_body: bool = True
     blocklist_rule: str = "reach"
+    near_goal: float = 3.0
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
             raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
+        check_fields(self, non_negative=("near_goal",))
 
     def blocklist(self) -> Blocklist:
         """An empty blocklist with this method's rule."""
@@ -282,8 +286,11 @@ def _regrasp(
     if method.use_signature and not method.always_blocklist:
 
         def whole_class() -> bool:
-            """The reach rule: the signature failed (not only these grasps) when the goal was within reach."""
+            """The reach rule: the signature failed (not only these grasps) when the keypoint was held back short of
+            the goal while the goal was within the robot's reach."""
             goal = np.asarray(scene.goal_point, dtype=float)
+            if float(np.linalg.norm(world.keypoint() - goal)) <= method.near_goal * scene.goal_radius:
+                return False  # the class brought the keypoint to the goal's doorstep: the last cm are the grasp's
             return goal_reach(world, goal, keypoint_loc=scene.keypoint_loc, radius=scene.goal_radius).reachable
 
         plan = apply_blocklist_rule(
