@@ -34,3 +34,23 @@ def test_signature_avoids_the_grasp_around_the_rack_that_no_signature_takes():
     nosig, nosig_blocked = chosen["no-signature"]
     assert len(nosig_blocked) == 0
     assert nosig == start  # the nearest grasp keeps the loop through the rack
+
+
+def test_the_reach_rule_blocklists_a_class_only_when_the_rope_held_the_keypoint_back():
+    from ropeplan.sim import make_trial
+    from ropeplan.tasks.point_reaching import class_failed
+
+    world = make_trial("untangle", 0).world
+    scene = world.scene
+    tip = world.keypoint()
+
+    def failed(goal):
+        return class_failed(world, goal=goal, radius=scene.goal_radius, keypoint_loc=1.0, near_goal=3.0)
+
+    # the start: the tip 0.56 m from the goal, which the right arm can reach: the class is what failed
+    assert float(np.linalg.norm(tip - np.asarray(scene.goal_point))) > 0.5
+    assert failed(scene.goal_point)
+    # the tip 10 cm from a goal (under 3 goal radii): the class got the keypoint there; the grasp is what failed
+    assert not failed(tip + [0.0, 0.0, 0.10])
+    # a goal no arm can reach (3 m behind the robot): the trap is the robot's reach, not the class
+    assert not failed((0.0, -3.0, 0.5))

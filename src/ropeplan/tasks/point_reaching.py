@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
@@ -262,6 +263,20 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
     }
 
 
+def class_failed(world: World, *, goal: ArrayLike, radius: float, keypoint_loc: float, near_goal: float) -> bool:
+    """The reach rule's question at a trap: did the signature class fail, or only the grasps in it?
+
+    The class failed when the keypoint was held back short of the goal although the robot could reach it: the
+    keypoint is further than ``near_goal`` goal radii from the goal, and some grasping gripper could bring it there
+    (:func:`~ropeplan.planning.ik.goal_reach`). A trap within ``near_goal`` radii, or one where no grasp can reach the
+    goal, is the grasps' failure: the class stays open to other grasps.
+    """
+    target = np.asarray(goal, dtype=float)
+    if float(np.linalg.norm(world.keypoint() - target)) <= near_goal * radius:
+        return False
+    return goal_reach(world, target, keypoint_loc=keypoint_loc, radius=radius).reachable
+
+
 def _regrasp(
     world: World,
     method: PointReachingMethod,
@@ -286,12 +301,13 @@ def _regrasp(
     if method.use_signature and not method.always_blocklist:
 
         def whole_class() -> bool:
-            """The reach rule: the signature failed (not only these grasps) when the keypoint was held back short of
-            the goal while the goal was within the robot's reach."""
-            goal = np.asarray(scene.goal_point, dtype=float)
-            if float(np.linalg.norm(world.keypoint() - goal)) <= method.near_goal * scene.goal_radius:
-                return False  # the class brought the keypoint to the goal's doorstep: the last cm are the grasp's
-            return goal_reach(world, goal, keypoint_loc=scene.keypoint_loc, radius=scene.goal_radius).reachable
+            return class_failed(
+                world,
+                goal=scene.goal_point,
+                radius=scene.goal_radius,
+                keypoint_loc=scene.keypoint_loc,
+                near_goal=method.near_goal,
+            )
 
         plan = apply_blocklist_rule(
             plan,
