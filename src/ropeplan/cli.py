@@ -13,8 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ropeplan import __version__
-from ropeplan.bench.runner import NO_TRIAL_EXIT, PARENT_ENV, Interrupted
-from ropeplan.process import die_with_parent
+from ropeplan.process import NO_TRIAL_EXIT
 from ropeplan.validation import MAX_SEED, writable_dir, writable_file
 
 # A seed reaches OMPL, whose seed is an unsigned 64-bit integer other than 0, as seed + 1 in a trial's process and as
@@ -214,25 +213,24 @@ def _reach(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import dataclasses
-
-    from ropeplan.bench import software_versions
-    from ropeplan.planning import seed_ompl
+    from ropeplan.sim import TrialGenerationError
+    from ropeplan.tasks.experiment import ExperimentSpec, prepare, run_experiment
     from ropeplan.tasks.point_reaching import TrialRecord
-    from ropeplan.tasks.registry import check_method, run_task
 
-    if parent := os.environ.get(PARENT_ENV):
-        die_with_parent(int(parent))  # a benchmark's trial: it ends with the benchmark, however that ends
     try:
-        check_method(args.task, args.method)
+        spec = ExperimentSpec(
+            args.task, args.method, args.seed, scene_settings=dict(args.scene_setting), iterations=args.iterations
+        )
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
     for option, path in (("--out", args.out), ("--video", args.video)):
         if path:
             _writable_file(path, option)  # before the trial: a finished trial is never lost to a bad path
     _scene(args.task, args.scene_setting)  # a bad setting stops here, before OMPL's one-time seeding
-    seed_ompl(args.seed)
-    trial = _trial(args.task, args.seed, settings=args.scene_setting)
+    try:
+        trial = prepare(spec)
+    except TrialGenerationError as exc:
+        raise _Fail(NO_TRIAL_EXIT, str(exc)) from exc
     world = trial.world
     video = _Video(world, args.video)
     print(f"{args.task} trial {args.seed}, method {args.method}: start signature {trial.signature}")
@@ -262,18 +260,9 @@ def _run(args: argparse.Namespace) -> int:
         video.frame()
 
     try:
-        record = run_task(
-            world, args.task, args.method, seed=args.seed, max_iterations=args.iterations, on_iteration=progress
-        )
+        record = run_experiment(spec, trial=trial, on_iteration=progress)
     finally:
         video.close()
-    record.config = {
-        "version": __version__,
-        "software": software_versions(),
-        "scene": dataclasses.asdict(trial.scene),
-        "scene_settings": dict(args.scene_setting),
-        **record.config,
-    }
     print(
         f"{'success' if record.success else 'failure'} ({record.reason}) after {record.iterations} iterations and "
         f"{len(record.grasps) - 1} grasp changes: {record.sim_time_s:.1f} s simulated, {record.wall_time_s:.1f} s "
@@ -328,7 +317,7 @@ def _writable_dir(path: str, option: str) -> None:
 
 def _bench(args: argparse.Namespace) -> int:
     from ropeplan.bench import Progress, TrialSpec, run_trials
-    from ropeplan.bench.runner import records_software
+    from ropeplan.bench.runner import Interrupted, records_software
     from ropeplan.tasks.registry import check_method
 
     if args.trials is not None:
@@ -437,7 +426,7 @@ class _VersionAction(argparse.Action):
     """``--version``: ropeplan's and the software's versions, looked up only when asked for."""
 
     def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
-        from ropeplan.bench.runner import software_versions
+        from ropeplan.provenance import software_versions
 
         software = ", ".join(f"{name} {v}" for name, v in software_versions().items())
         print(f"ropeplan {__version__} ({software})")

@@ -16,6 +16,14 @@ import sys
 
 _PR_SET_PDEATHSIG = 1
 
+NO_TRIAL_EXIT = 3
+"""The exit status of a trial process (``ropeplan run``, ``python -m ropeplan.bench.worker``) whose seed gives no
+valid trial (every randomised attempt failed its checks)."""
+
+PARENT_ENV = "ROPEPLAN_PARENT_PID"
+"""Set in a trial process's environment to the benchmark's pid: the trial then dies with the benchmark
+(:func:`die_with_parent`), even when the benchmark is killed outright."""
+
 
 def die_with_parent(parent: int | None = None) -> bool:
     """Ask the kernel to kill this process (SIGKILL) when its parent dies; returns whether that is in place.
@@ -36,4 +44,4 @@ def die_with_parent(parent: int | None = None) -> bool:
     return True
 
 
-__all__ = ["die_with_parent"]
+__all__ = ["NO_TRIAL_EXIT", "PARENT_ENV", "die_with_parent"]

@@ -299,7 +299,14 @@ def test_scene_settings_travel_with_the_trial_and_a_directory_keeps_one_set(tmp_
         tmp_path
     )
     cmd = trial_command(spec, tmp_path / "t.json")
-    assert cmd[cmd.index("--scene") + 1] == "route_levels=[1]"
+    assert cmd[1:3] == ["-m", "ropeplan.bench.worker"] and cmd[-1] == str(tmp_path / "t.json")
+    assert json.loads(cmd[3]) == {
+        "task": "untangle",
+        "method": "signature",
+        "seed": 4,
+        "scene_settings": {"route_levels": [1]},
+        "iterations": None,
+    }
     crashed = failed_record(spec, "crashed (exit 1): boom")
     assert record_settings(crashed) == {"route_levels": [1]}
     assert record_settings({"task": "untangle"}) == {}

@@ -1,6 +1,7 @@
 """Run many trials (task x method x seed), one process each, writing each record as soon as it is done.
 
-Each trial runs as ``python -m ropeplan run TASK --method M --seed S --out FILE`` in a fresh process: OMPL's random
+Each trial runs as ``python -m ropeplan.bench.worker SPEC FILE`` (:mod:`ropeplan.bench.worker`, which calls
+:func:`ropeplan.tasks.experiment.run_experiment`, as ``ropeplan run`` does) in a fresh process: OMPL's random
 generator can only be seeded once per process, so this is what makes every trial reproducible from its seed, and a
 crash, a killed worker or a hung trial (it is killed after ``timeout`` seconds) ends that trial alone, with the
 reason recorded. Each record is written atomically (a temporary file renamed into place) to
@@ -44,10 +45,8 @@ from ropeplan.bench.store import (
     remove_stale,
     write_record,
 )
-
-NO_TRIAL_EXIT = 3
-"""The exit status of ``ropeplan run`` when its seed gives no valid trial (every randomised attempt failed its
-checks)."""
+from ropeplan.process import NO_TRIAL_EXIT, PARENT_ENV
+from ropeplan.provenance import software_versions
 
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
@@ -82,24 +81,6 @@ class TrialSpec:
         return Path(out) / self.task / self.method / f"seed_{self.seed}.json"
 
 
-SOFTWARE = ("mujoco", "ompl", "mink", "numpy", "networkx")
-"""The distributions whose versions a trial record keeps (``config["software"]``): physics and planning results
-change between their releases (MuJoCo 4.1 changed which of a fixed seed's MPPI runs get trapped)."""
-
-
-def software_versions() -> dict[str, str]:
-    """The versions of Python and :data:`SOFTWARE` installed here (``"not installed"`` where absent)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    found = {"python": ".".join(map(str, sys.version_info[:3]))}
-    for name in SOFTWARE:
-        try:
-            found[name] = version(name)
-        except PackageNotFoundError:
-            found[name] = "not installed"
-    return found
-
-
 def software_summary(records: Iterable[dict[str, Any]]) -> str:
     """One line on which MuJoCo and OMPL versions made ``records``, with counts, e.g. ``"mujoco 4.1.0, ompl
     2.0.1: 25 records"``; records from before versions were recorded count as ``"not recorded"``."""
@@ -122,19 +103,15 @@ def record_settings(record: dict[str, Any]) -> dict[str, Any]:
 
 
 def trial_command(spec: TrialSpec, out_file: str | Path, iterations: int | None = None) -> list[str]:
-    """The command line that runs one trial and writes its record to ``out_file``."""
-    cmd = [sys.executable, "-m", "ropeplan", "run", spec.task, "--method", spec.method, "--seed", str(spec.seed)]
-    cmd += ["--out", str(out_file)]
-    for key, value in spec.scene:
-        cmd += ["--scene", f"{key}={value}"]
-    if iterations is not None:
-        cmd += ["--iterations", str(iterations)]
-    return cmd
-
-
-PARENT_ENV = "ROPEPLAN_PARENT_PID"
-"""Set in a trial process's environment to the benchmark's pid: the trial then dies with the benchmark
-(:func:`ropeplan.process.die_with_parent`), even when the benchmark is killed outright."""
+    """The command line that runs one trial (:mod:`ropeplan.bench.worker`) and writes its record to ``out_file``."""
+    trial = {
+        "task": spec.task,
+        "method": spec.method,
+        "seed": spec.seed,
+        "scene_settings": spec.settings,
+        "iterations": iterations,
+    }
+    return [sys.executable, "-m", "ropeplan.bench.worker", json.dumps(trial), str(out_file)]
 
 
 class TrialProcesses:

@@ -1,0 +1,101 @@
+"""One trial as a library call: from a spec (task, method, seed, scene settings, iteration limit) to a record that
+says what made it.
+
+:func:`run_experiment` is what ``ropeplan run`` and every benchmark trial (``ropeplan.bench.worker``) call: it
+checks the spec, seeds OMPL (once per process: run each trial in a fresh process for reproducible results), generates
+the trial from its seed, runs the method, and adds the provenance to the record's ``config``: the package version,
+the software versions (:func:`software_versions`), the scene as run and the settings that changed it.
+
+Example:
+    >>> spec = ExperimentSpec("untangle", "signature", seed=7)  # doctest: +SKIP
+    >>> record = run_experiment(spec)  # doctest: +SKIP
+    >>> record.success, record.config["software"]["mujoco"]  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ropeplan.provenance import SOFTWARE, software_versions
+from ropeplan.tasks.point_reaching import TrialRecord
+from ropeplan.tasks.registry import TASKS, check_method, run_task
+from ropeplan.validation import as_seed
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """One trial to run: ``task`` with ``method`` on the trial generated from ``seed``, the task's scene changed by
+    ``scene_settings`` (name -> value, :func:`ropeplan.sim.configure_scene`), at most ``iterations`` iterations
+    (None: the scene's limit, the paper's)."""
+
+    task: str
+    method: str
+    seed: int
+    scene_settings: Mapping[str, Any] = field(default_factory=dict)
+    iterations: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise ValueError(f"task: expected one of {sorted(TASKS)}, got {self.task!r}")
+        check_method(self.task, self.method)
+        as_seed(self.seed)
+        if self.iterations is not None and (
+            isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1
+        ):
+            raise ValueError(f"iterations: expected a positive integer or None, got {self.iterations!r}")
+        if not isinstance(self.scene_settings, Mapping):
+            raise ValueError(f"scene_settings: expected a mapping name -> value, got {self.scene_settings!r}")
+
+    def scene(self) -> Any:
+        """The task's scene with the settings applied (raises ValueError for a bad setting)."""
+        from ropeplan.sim import configure_scene, scene_by_name
+
+        return configure_scene(scene_by_name(self.task), dict(self.scene_settings))
+
+
+def prepare(spec: ExperimentSpec) -> Any:
+    """Seed OMPL with the spec's seed and generate its trial (a :class:`ropeplan.sim.Trial`).
+
+    The scene settings are checked first, so a bad one fails before OMPL's one-time seeding.
+
+    Raises:
+        ValueError: for a bad scene setting.
+        ropeplan.sim.TrialGenerationError: when no randomised attempt of the seed passes the trial checks.
+    """
+    from ropeplan.planning import seed_ompl
+    from ropeplan.sim import make_trial
+
+    scene = spec.scene()
+    seed_ompl(spec.seed)
+    return make_trial(scene, spec.seed)
+
+
+def run_experiment(
+    spec: ExperimentSpec,
+    *,
+    trial: Any = None,
+    on_iteration: Callable[[TrialRecord], None] | None = None,
+) -> TrialRecord:
+    """Run ``spec`` (on ``trial``, from :func:`prepare`, or on a trial prepared here) and return its record with
+    the provenance in ``config``: ``version``, ``software``, ``scene`` (the randomised scene as run) and
+    ``scene_settings``, before the method's and the loop's configuration."""
+    from ropeplan import __version__
+
+    trial = trial if trial is not None else prepare(spec)
+    record = run_task(
+        trial.world, spec.task, spec.method, seed=spec.seed, max_iterations=spec.iterations, on_iteration=on_iteration
+    )
+    record.config = {
+        "version": __version__,
+        "software": software_versions(),
+        "scene": dataclasses.asdict(trial.scene),
+        "scene_settings": dict(spec.scene_settings),
+        **record.config,
+    }
+    return record
+
+
+__all__ = ["SOFTWARE", "ExperimentSpec", "prepare", "run_experiment", "software_versions"]
