@@ -120,7 +120,10 @@ class _Video:
 
     def frame(self) -> None:
         if self._renderer is not None and self._recorder is not None:
-            self._recorder.add(self._renderer.render())
+            from ropeplan.timing import phase
+
+            with phase("rendering"):
+                self._recorder.add(self._renderer.render())
 
     def close(self) -> None:
         if self._renderer is not None and self._recorder is not None:
@@ -214,7 +217,7 @@ def _reach(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from ropeplan.sim import TrialGenerationError
-    from ropeplan.tasks.experiment import ExperimentSpec, prepare, run_experiment
+    from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
     from ropeplan.tasks.point_reaching import TrialRecord
 
     try:
@@ -228,7 +231,7 @@ def _run(args: argparse.Namespace) -> int:
             _writable_file(path, option)  # before the trial: a finished trial is never lost to a bad path
     _scene(args.task, args.scene_setting)  # a bad setting stops here, before OMPL's one-time seeding
     try:
-        trial = prepare(spec)
+        trial = timed_prepare(spec)
     except TrialGenerationError as exc:
         raise _Fail(NO_TRIAL_EXIT, str(exc)) from exc
     world = trial.world

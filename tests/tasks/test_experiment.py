@@ -35,3 +35,39 @@ def test_a_library_caller_gets_the_record_with_its_provenance():
     assert config["version"] == __version__ and config["software"] == software_versions()
     assert config["scene_settings"] == {"goal_radius": 0.05} and config["scene"]["goal_radius"] == 0.05
     assert config["point_reaching"]["max_iterations"] == 2 and config["method"]["name"] == "signature"
+
+
+def test_the_phase_clock_counts_each_second_once_under_the_innermost_phase(monkeypatch):
+    import ropeplan.timing as timing
+
+    now = [0.0]
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: now[0])
+    clock = timing.PhaseClock()
+    with clock.phase("candidate_execution"):
+        now[0] += 1.0
+        with clock.phase("ik"):
+            now[0] += 2.0
+        now[0] += 0.5
+        with clock.phase("motion_planning"):
+            now[0] += 3.0
+    now[0] += 10.0  # outside every phase: not counted
+    clock.add({"ik": 1.0, "signature": 0.25})  # a worker's totals
+    assert clock.totals() == {"signature": 0.25, "ik": 3.0, "motion_planning": 3.0, "candidate_execution": 1.5}
+
+
+def test_a_record_says_where_its_time_went(tmp_path):
+    import json
+
+    from ropeplan.bench.runner import phase_table, phases
+
+    spec = ExperimentSpec("untangle", "signature", 0, iterations=2)
+    record = run_experiment(spec)
+    times = record.phase_times_s
+    assert {"generation", "mppi", "physics", "signature"} <= set(times) and all(t >= 0 for t in times.values())
+    assert times["mppi"] <= record.wall_time_s  # no candidate was planned in two iterations: no worker seconds
+    path = tmp_path / "untangle" / "signature" / "seed_0.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps(record.to_dict()))
+    (row,) = phases(tmp_path)
+    assert row["trials"] == row["of"] == 1 and row["mppi"] == pytest.approx(times["mppi"])
+    assert phase_table([row]).splitlines()[0].startswith("| task | method | trials | wall (s) | generation | mppi |")

@@ -587,6 +587,38 @@ def stages(out: str | Path) -> list[dict[str, Any]]:
     return rows
 
 
+def phases(out: str | Path) -> list[dict[str, Any]]:
+    """Per (task, method), over the records under ``out`` that keep them (``phase_times_s``, since 2026-12-16): the
+    mean seconds of work per phase (:mod:`ropeplan.timing`) and the mean wall time of a trial."""
+    from ropeplan.timing import PHASES
+
+    rows = []
+    for (task, method), recs in load_records(out).items():
+        timed = [r for r in recs if isinstance(r.get("phase_times_s"), dict) and r["phase_times_s"]]
+        if not timed:
+            continue
+        names = [p for p in PHASES if any(p in r["phase_times_s"] for r in timed)]
+        mean = {p: sum(float(r["phase_times_s"].get(p, 0.0)) for r in timed) / len(timed) for p in names}
+        wall = sum(float(r["wall_time_s"]) for r in timed) / len(timed)
+        rows.append({"task": task, "method": method, "trials": len(timed), "of": len(recs), "wall": wall, **mean})
+    return rows
+
+
+def phase_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`phases` rows (seconds per trial, means)."""
+    from ropeplan.timing import PHASES
+
+    names = [p for p in PHASES if any(p in r for r in rows)]
+    lines = [
+        "| task | method | trials | wall (s) | " + " | ".join(n.replace("_", " ") for n in names) + " |",
+        "|---|---|---|---|" + "---|" * len(names),
+    ]
+    for r in rows:
+        cells = " | ".join(f"{r[n]:.1f}" if n in r else "-" for n in names)
+        lines.append(f"| {r['task']} | {r['method']} | {r['trials']}/{r['of']} | {r['wall']:.1f} | {cells} |")
+    return "\n".join(lines)
+
+
 def stage_table(rows: Sequence[dict[str, Any]]) -> str:
     """A Markdown table of :func:`stages` rows."""
     lines = [
@@ -762,6 +794,13 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
         listed = "; ".join(f"{e.path} ({e.reason})" for e in not_records)
         text += f"\n{len(not_records)} file(s) in the directory are not valid records and are left out: {listed}.\n"
     text += f"\nSoftware of the records: {records_software(out)}.\n"
+    phase_rows = phases(out)
+    if phase_rows:
+        text += (
+            "\n## Where the time goes\n\nSeconds of work per trial and phase, means over the records that keep them "
+            "(the candidate workers' seconds included, so phases can add up to more than the wall time; each second "
+            "counted under the innermost phase: docs of ropeplan.timing).\n\n" + phase_table(phase_rows) + "\n"
+        )
     stage_rows = stages(out)
     if stage_rows:
         text += (

@@ -29,11 +29,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if parent := os.environ.get(PARENT_ENV):
         die_with_parent(int(parent))
     from ropeplan.sim import TrialGenerationError
-    from ropeplan.tasks.experiment import ExperimentSpec, prepare, run_experiment
+    from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
 
     try:
         spec = ExperimentSpec(**json.loads(args[0]))
-        trial = prepare(spec)
+        trial = timed_prepare(spec)
     except TrialGenerationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return NO_TRIAL_EXIT

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.control.costs import Cost
 from ropeplan.control.rollout import RolloutBackend, RolloutResult
 from ropeplan.sim.world import World
+from ropeplan.timing import phase
 from ropeplan.validation import as_seed, check_fields
 
 
@@ -149,6 +150,10 @@ class MPPI:
     def command(self, world: World, cost: Cost, backend: RolloutBackend) -> MPPICommand:
         """Sample, simulate from the world's current state (which is not changed), score, update; return the
         command to execute now."""
+        with phase("mppi"):
+            return self._command(world, cost, backend)
+
+    def _command(self, world: World, cost: Cost, backend: RolloutBackend) -> MPPICommand:
         controls, durations = self.sample()
         result = backend.rollout(world, controls, durations)
         total, per_term = cost.evaluate(result)

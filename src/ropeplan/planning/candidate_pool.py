@@ -17,13 +17,14 @@ import multiprocessing
 import os
 from collections.abc import Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ropeplan.sim.world import SimConfig, Snapshot, World
+from ropeplan.timing import CLOCK
 
 _WORLD: World | None = None
 _BACKEND: Any = None
@@ -41,6 +42,7 @@ class SimulatedCandidate:
     end_qpos: NDArray[np.float64] | None
     end_rope: NDArray[np.float64] | None
     lookahead: float | None = None
+    phase_times: dict[str, float] = field(default_factory=dict)
 
 
 def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent: int) -> None:
@@ -61,9 +63,10 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
     global _BACKEND
     world = _WORLD
     assert world is not None, "worker not initialised"
+    CLOCK.reset()
     r = simulate_candidate(world, start, candidate, rng=np.random.default_rng(seed), config=config.execution)
     if not r.feasible:
-        return SimulatedCandidate(False, r.reason, None, None, r.sim_time, None, None)
+        return SimulatedCandidate(False, r.reason, None, None, r.sim_time, None, None, phase_times=CLOCK.totals())
     end_qpos = world.data.qpos[world.robot_qpos_index].copy()
     end_rope = world.rope_points()
     ahead = None
@@ -73,7 +76,9 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
         ahead = lookahead(
             world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND, fixture=config.tamp_fixture
         )
-    return SimulatedCandidate(True, r.reason, r.end, r.signature, r.sim_time, end_qpos, end_rope, ahead)
+    return SimulatedCandidate(
+        True, r.reason, r.end, r.signature, r.sim_time, end_qpos, end_rope, ahead, phase_times=CLOCK.totals()
+    )
 
 
 class CandidatePool:

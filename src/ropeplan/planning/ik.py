@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.planning.collision import env_geoms, moved_geoms, planning_model, self_collision_pairs, subtree_bodies
 from ropeplan.planning.hold import ToolPose
 from ropeplan.sim.world import World
+from ropeplan.timing import phase
 from ropeplan.validation import as_point, check_fields
 
 
@@ -164,6 +165,10 @@ class ArmIK:
 
     def solve(self, world: World, target: ArrayLike, rng: np.random.Generator) -> IKResult:
         """Distinct arm configurations that put the tool point at ``target`` (3,), from the world's current state."""
+        with phase("ik"):
+            return self._solve_all(world, target, rng)
+
+    def _solve_all(self, world: World, target: ArrayLike, rng: np.random.Generator) -> IKResult:
         c = self.config
         goal = as_point(target, "target")
         beyond = self.beyond_reach(world, goal)

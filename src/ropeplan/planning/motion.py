@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.planning.collision import CollisionChecker
 from ropeplan.planning.hold import HoldKinematics, HoldTolerance, hold_constraint
 from ropeplan.sim.world import World
+from ropeplan.timing import phase
 
 _seeded: int | None = None
 
@@ -146,6 +147,18 @@ def plan_motion(
     Failures (invalid start or goal, no path in time, a path that fails the finer check) are reported in the
     result, not raised.
     """
+    with phase("motion_planning"):
+        return _plan_motion(world, joints, goal, config=config, hold=hold)
+
+
+def _plan_motion(
+    world: World,
+    joints: tuple[str, ...],
+    goal: ArrayLike,
+    *,
+    config: MotionConfig | None = None,
+    hold: tuple[str, ...] = (),
+) -> MotionPlan:
     from ompl import base as ob
     from ompl import geometric as og
 

@@ -29,6 +29,7 @@ from ropeplan.control.costs import point_reaching_cost, threading_cost
 from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
 from ropeplan.sim.world import Snapshot, World
+from ropeplan.timing import CLOCK, phase
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
 
@@ -247,6 +248,13 @@ def simulate_candidate(
     world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
 ) -> CandidateResult:
     """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state)."""
+    with phase("candidate_execution"):
+        return _simulate_candidate(world, start, candidate, rng=rng, config=config)
+
+
+def _simulate_candidate(
+    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
+) -> CandidateResult:
     world.restore(start)
     t0 = world.data.time
 
@@ -446,6 +454,7 @@ def plan_grasp(
     if pool is not None:
         outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg)
         for i, o in zip(todo, outs, strict=True):
+            CLOCK.add(o.phase_times)  # the workers' seconds, per phase
             r = CandidateResult(candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time)
             simulated[i] = (r, o.end_qpos, o.end_rope)
             if o.lookahead is not None:

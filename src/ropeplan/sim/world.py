@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ropeplan.sim.robot import RobotDescription, RobotModel, ValRobot
 from ropeplan.sim.rope import build_rope, loc_to_body
+from ropeplan.timing import phase
 from ropeplan.topology import GLSignature, grasp_loop_signature, rope_point
 from ropeplan.validation import as_loc
 
@@ -513,6 +514,10 @@ class World:
         """The G_L-signature of the current state (grasps, attachments, arm skeletons, the scene's skeleton)."""
         if self.instability is not None:
             raise SimulationUnstable(f"no signature of an unstable state: {self.instability}")
+        with phase("signature"):
+            return self._signature()
+
+    def _signature(self) -> GLSignature:
         grasps = {g: loc for g, loc in self.grasp_locs().items() if loc is not None}
         return grasp_loop_signature(
             rope=self.rope_points(),

@@ -22,6 +22,7 @@ from typing import Any
 from ropeplan.provenance import SOFTWARE, software_versions
 from ropeplan.tasks.point_reaching import TrialRecord
 from ropeplan.tasks.registry import TASKS, check_method, run_task
+from ropeplan.timing import CLOCK, phase
 from ropeplan.validation import as_seed
 
 
@@ -73,21 +74,32 @@ def prepare(spec: ExperimentSpec) -> Any:
     return make_trial(scene, spec.seed)
 
 
+def timed_prepare(spec: ExperimentSpec) -> Any:
+    """:func:`prepare`, with this process's phase clock restarted and the generation timed (what
+    :func:`run_experiment` does when it is not given a trial)."""
+    CLOCK.reset()
+    with phase("generation"):
+        return prepare(spec)
+
+
 def run_experiment(
     spec: ExperimentSpec,
     *,
     trial: Any = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
 ) -> TrialRecord:
-    """Run ``spec`` (on ``trial``, from :func:`prepare`, or on a trial prepared here) and return its record with
-    the provenance in ``config``: ``version``, ``software``, ``scene`` (the randomised scene as run) and
-    ``scene_settings``, before the method's and the loop's configuration."""
+    """Run ``spec`` (on ``trial``, from :func:`timed_prepare`, or on a trial prepared here) and return its record
+    with the provenance in ``config``: ``version``, ``software``, ``scene`` (the randomised scene as run) and
+    ``scene_settings``, before the method's and the loop's configuration; and the seconds per phase since the
+    trial's generation began (:mod:`ropeplan.timing`) in ``phase_times_s``."""
     from ropeplan import __version__
 
-    trial = trial if trial is not None else prepare(spec)
+    if trial is None:
+        trial = timed_prepare(spec)
     record = run_task(
         trial.world, spec.task, spec.method, seed=spec.seed, max_iterations=spec.iterations, on_iteration=on_iteration
     )
+    record.phase_times_s = CLOCK.totals()
     record.config = {
         "version": __version__,
         "software": software_versions(),
@@ -98,4 +110,4 @@ def run_experiment(
     return record
 
 
-__all__ = ["SOFTWARE", "ExperimentSpec", "prepare", "run_experiment", "software_versions"]
+__all__ = ["SOFTWARE", "ExperimentSpec", "prepare", "run_experiment", "software_versions", "timed_prepare"]

@@ -24,6 +24,7 @@ from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.ik import goal_reach
 from ropeplan.planning.plan_grasp import Blocklist, GraspPlan, PlanGraspConfig, apply_blocklist_rule, plan_grasp
 from ropeplan.sim.world import World
+from ropeplan.timing import phase
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
 
@@ -117,7 +118,9 @@ class TrialRecord:
     whatever grasps it);
     ``distances`` the keypoint's distance to the target at each iteration; ``regrasps`` a summary of each PlanGrasp
     call; ``milestones`` the threading subgoals reached (iteration, fixture, how); ``events`` what else changed the
-    course of a trial (a signature change without a grasp change, a subgoal lost).
+    course of a trial (a signature change without a grasp change, a subgoal lost); ``phase_times_s`` the seconds
+    of work per phase (:mod:`ropeplan.timing`; filled by :func:`ropeplan.tasks.experiment.run_experiment`, the
+    candidate workers' seconds included).
     """
 
     task: str
@@ -138,6 +141,7 @@ class TrialRecord:
     regrasps: list[dict[str, Any]] = field(default_factory=list)
     milestones: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
+    phase_times_s: dict[str, float] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -225,7 +229,9 @@ def point_reaching(
             t0 = time.perf_counter()
             command = mppi.command(world, cost, rollouts)
             record.mpc_times_s.append(time.perf_counter() - t0)
-            if not world.control_step(command.ctrl, command.duration):
+            with phase("physics"):
+                stepped = world.control_step(command.ctrl, command.duration)
+            if not stepped:
                 record.reason = f"unstable: {world.instability}"
                 break
             world.update_grasps()

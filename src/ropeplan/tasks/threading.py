@@ -49,6 +49,7 @@ from ropeplan.planning.plan_grasp import (
 )
 from ropeplan.sim.world import World
 from ropeplan.tasks.point_reaching import TrialRecord, elements_of, regrasp_summary
+from ropeplan.timing import phase
 from ropeplan.topology import GLSignature
 
 
@@ -422,7 +423,9 @@ def threading(
             t0 = time.perf_counter()
             command = mppi.command(world, state.cost(), rollouts)
             record.mpc_times_s.append(time.perf_counter() - t0)
-            if not world.control_step(command.ctrl, command.duration):
+            with phase("physics"):
+                stepped = world.control_step(command.ctrl, command.duration)
+            if not stepped:
                 record.reason = f"unstable: {world.instability}"
                 break
             # no grasp dynamics in the threading loop (as in the authors' code): grasps change only by hand-overs,
