@@ -133,11 +133,12 @@ class _Video:
 
 
 def _show(args: argparse.Namespace) -> int:
-    robot = None
-    if args.robot == "openarm":
-        from ropeplan.sim.openarm import OpenArmRobot
+    from ropeplan.tasks.registry import robot_model
 
-        robot = OpenArmRobot()
+    try:
+        robot = robot_model(args.robot)
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
     _writable_file(args.out, "--out")
     trial = _trial(args.scene, args.seed, robot, args.scene_setting)
     from ropeplan.sim.render import RenderingUnavailable, WorldRenderer, save_png
@@ -222,7 +223,12 @@ def _run(args: argparse.Namespace) -> int:
 
     try:
         spec = ExperimentSpec(
-            args.task, args.method, args.seed, scene_settings=dict(args.scene_setting), iterations=args.iterations
+            args.task,
+            args.method,
+            args.seed,
+            scene_settings=dict(args.scene_setting),
+            iterations=args.iterations,
+            robot=args.robot,
         )
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
@@ -348,7 +354,14 @@ def _bench(args: argparse.Namespace) -> int:
     if settings:
         _scene(args.task, args.scene_setting)  # checked here, before any trial runs
     _writable_dir(args.out, "--out")
-    specs = [TrialSpec.with_settings(args.task, m, s, settings) for m in methods for s in seeds]
+    if args.robot != "val":
+        from ropeplan.tasks.registry import robot_model
+
+        try:
+            robot_model(args.robot)  # its model package is there, before any trial runs
+        except ValueError as exc:
+            raise _Fail(2, str(exc)) from None
+    specs = [TrialSpec.with_settings(args.task, m, s, settings, args.robot) for m in methods for s in seeds]
     progress = Progress(len(specs))
     try:
         run_trials(
@@ -467,12 +480,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     show.add_argument("scene", choices=["pulling", "untangle", "threading"])
     show.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
-    show.add_argument(
-        "--robot",
-        choices=["val", "openarm"],
-        default="val",
-        help="the paper's dual-arm robot (default) or OpenArm (needs ropeplan[openarm])",
-    )
+    _add_robot_option(show)
     show.add_argument("--out", default="scene.png", help="PNG file to write (default scene.png)")
     show.add_argument("--width", type=int, default=800)
     show.add_argument("--height", type=int, default=600)
@@ -521,6 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
     run.add_argument("--out", metavar="TRIAL.json", help="write the trial record here")
     run.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
+    _add_robot_option(run)
     _add_scene_option(run)
     run.set_defaults(func=_run)
 
@@ -540,6 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--trials", type=_positive, default=None, help="seeds 0..N-1 (overrides --seeds)")
     bench.add_argument("--seeds", default="0-4", help="N or N-M (default 0-4)")
     bench.add_argument("--out", default="results", help="result directory (default results/)")
+    _add_robot_option(bench)
     bench.add_argument("--workers", type=int, default=1, help="trials at once on this machine (default 1)")
     bench.add_argument(
         "--ray",
@@ -616,6 +626,15 @@ def _positive_seconds(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
     return value
+
+
+def _add_robot_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--robot",
+        choices=["val", "openarm"],
+        default="val",
+        help="the paper's dual-arm robot (default) or OpenArm (needs ropeplan[openarm])",
+    )
 
 
 def _add_scene_option(parser: argparse.ArgumentParser) -> None:

@@ -306,6 +306,7 @@ def test_scene_settings_travel_with_the_trial_and_a_directory_keeps_one_set(tmp_
         "seed": 4,
         "scene_settings": {"route_levels": [1]},
         "iterations": None,
+        "robot": "val",
     }
     crashed = failed_record(spec, "crashed (exit 1): boom")
     assert record_settings(crashed) == {"route_levels": [1]}

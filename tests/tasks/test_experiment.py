@@ -71,3 +71,25 @@ def test_a_record_says_where_its_time_went(tmp_path):
     (row,) = phases(tmp_path)
     assert row["trials"] == row["of"] == 1 and row["mppi"] == pytest.approx(times["mppi"])
     assert phase_table([row]).splitlines()[0].startswith("| task | method | trials | wall (s) | generation | mppi |")
+
+
+def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
+    from ropeplan.bench import TrialSpec, failed_record
+    from ropeplan.bench.runner import resume_conflict, trial_command
+
+    with pytest.raises(ValueError, match=r"robot: expected one of \['val', 'openarm'\], got 'ur5'"):
+        ExperimentSpec("untangle", "signature", 0, robot="ur5")
+    spec = TrialSpec.with_settings("untangle", "signature", 3, None, "openarm")
+    import json
+
+    assert json.loads(trial_command(spec, "t.json")[3])["robot"] == "openarm"
+    made_with_val = {**failed_record(TrialSpec("untangle", "signature", 3), "x"), "config": {"scene_settings": {}}}
+    assert resume_conflict(made_with_val, spec, None) == "the robot 'val', not 'openarm'"
+    assert resume_conflict(failed_record(spec, "x"), spec, None) is None
+
+
+def test_a_trial_runs_on_openarm():
+    pytest.importorskip("openarm_mujoco", reason="OpenArm's model package (ropeplan[openarm])")
+    record = run_experiment(ExperimentSpec("untangle", "signature", 0, iterations=2, robot="openarm"))
+    assert record.config["robot"] == "openarm" and record.iterations == 2
+    assert record.config["scene"]["name"] == "untangle"

@@ -59,18 +59,23 @@ class TrialSpec:
         scene: scene settings that differ from the task's defaults, as ``(name, JSON value)`` pairs (see
             :func:`ropeplan.sim.configure_scene`), e.g. ``(("route_levels", "[1]"),)``; a record keeps them in
             ``config["scene_settings"]``, and a directory's records must all have been made with the same ones.
+        robot: ``"val"`` (the paper's) or ``"openarm"``; a record of another robot says so in ``config["robot"]``,
+            and a directory's records must all have been made with the same one.
     """
 
     task: str
     method: str
     seed: int
     scene: tuple[tuple[str, str], ...] = ()
+    robot: str = "val"
 
     @classmethod
-    def with_settings(cls, task: str, method: str, seed: int, settings: dict[str, Any] | None = None) -> TrialSpec:
+    def with_settings(
+        cls, task: str, method: str, seed: int, settings: dict[str, Any] | None = None, robot: str = "val"
+    ) -> TrialSpec:
         """A spec whose scene settings are given as a dict of values."""
         pairs = tuple(sorted((k, json.dumps(v)) for k, v in (settings or {}).items()))
-        return cls(task, method, seed, pairs)
+        return cls(task, method, seed, pairs, robot)
 
     @property
     def settings(self) -> dict[str, Any]:
@@ -110,6 +115,7 @@ def trial_command(spec: TrialSpec, out_file: str | Path, iterations: int | None 
         "seed": spec.seed,
         "scene_settings": spec.settings,
         "iterations": iterations,
+        "robot": spec.robot,
     }
     return [sys.executable, "-m", "ropeplan.bench.worker", json.dumps(trial), str(out_file)]
 
@@ -243,6 +249,8 @@ def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | N
     config = record.get("config") or {}
     if (made := record_settings(record)) != spec.settings:
         return f"scene settings {made}, not {spec.settings}"
+    if (robot := config.get("robot", "val")) != spec.robot:
+        return f"the robot {robot!r}, not {spec.robot!r}"
     loop = config.get("threading") or config.get("point_reaching")
     if isinstance(loop, dict) and loop.get("max_iterations") != iterations:
         return f"{_limit(loop.get('max_iterations'))}, not {_limit(iterations)}"
@@ -427,7 +435,7 @@ def failed_record(spec: TrialSpec, reason: str, wall_time: float = 0.0) -> dict[
         "sim_time_s": 0.0,
         "wall_time_s": wall_time,
         "grasps": [],
-        "config": {"scene_settings": spec.settings},
+        "config": {"scene_settings": spec.settings, **({} if spec.robot == "val" else {"robot": spec.robot})},
     }
 
 

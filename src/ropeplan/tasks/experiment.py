@@ -21,7 +21,7 @@ from typing import Any
 
 from ropeplan.provenance import SOFTWARE, software_versions
 from ropeplan.tasks.point_reaching import TrialRecord
-from ropeplan.tasks.registry import TASKS, check_method, run_task
+from ropeplan.tasks.registry import ROBOTS, TASKS, check_method, robot_model, run_task
 from ropeplan.timing import CLOCK, phase
 from ropeplan.validation import as_seed
 
@@ -30,13 +30,14 @@ from ropeplan.validation import as_seed
 class ExperimentSpec:
     """One trial to run: ``task`` with ``method`` on the trial generated from ``seed``, the task's scene changed by
     ``scene_settings`` (name -> value, :func:`ropeplan.sim.configure_scene`), at most ``iterations`` iterations
-    (None: the scene's limit, the paper's)."""
+    (None: the scene's limit, the paper's), on ``robot`` (:data:`ropeplan.tasks.registry.ROBOTS`)."""
 
     task: str
     method: str
     seed: int
     scene_settings: Mapping[str, Any] = field(default_factory=dict)
     iterations: int | None = None
+    robot: str = "val"
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -47,6 +48,8 @@ class ExperimentSpec:
             isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1
         ):
             raise ValueError(f"iterations: expected a positive integer or None, got {self.iterations!r}")
+        if self.robot not in ROBOTS:
+            raise ValueError(f"robot: expected one of {list(ROBOTS)}, got {self.robot!r}")
         if not isinstance(self.scene_settings, Mapping):
             raise ValueError(f"scene_settings: expected a mapping name -> value, got {self.scene_settings!r}")
 
@@ -70,8 +73,9 @@ def prepare(spec: ExperimentSpec) -> Any:
     from ropeplan.sim import make_trial
 
     scene = spec.scene()
+    robot = robot_model(spec.robot)
     seed_ompl(spec.seed)
-    return make_trial(scene, spec.seed)
+    return make_trial(scene, spec.seed, robot=robot)
 
 
 def timed_prepare(spec: ExperimentSpec) -> Any:
@@ -89,9 +93,10 @@ def run_experiment(
     on_iteration: Callable[[TrialRecord], None] | None = None,
 ) -> TrialRecord:
     """Run ``spec`` (on ``trial``, from :func:`timed_prepare`, or on a trial prepared here) and return its record
-    with the provenance in ``config``: ``version``, ``software``, ``scene`` (the randomised scene as run) and
-    ``scene_settings``, before the method's and the loop's configuration; and the seconds per phase since the
-    trial's generation began (:mod:`ropeplan.timing`) in ``phase_times_s``."""
+    with the provenance in ``config``: ``version``, ``software``, ``scene`` (the randomised scene as run),
+    ``scene_settings`` and, for a robot other than Val, ``robot``, before the method's and the loop's
+    configuration; and the seconds per phase since the trial's generation began (:mod:`ropeplan.timing`) in
+    ``phase_times_s``."""
     from ropeplan import __version__
 
     if trial is None:
@@ -105,6 +110,7 @@ def run_experiment(
         "software": software_versions(),
         "scene": dataclasses.asdict(trial.scene),
         "scene_settings": dict(spec.scene_settings),
+        **({} if spec.robot == "val" else {"robot": spec.robot}),
         **record.config,
     }
     return record

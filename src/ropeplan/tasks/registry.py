@@ -11,6 +11,28 @@ from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, TrialRec
 from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
 
 TASKS = ("pulling", "untangle", "threading")
+ROBOTS = ("val", "openarm")
+"""The robots a trial can run on: the paper's dual-arm Val (default) and OpenArm (``pip install
+'ropeplan[openarm]'``)."""
+
+
+def robot_model(name: str) -> Any:
+    """The robot model for a name of :data:`ROBOTS` (None for Val, the worlds' default).
+
+    Raises:
+        ValueError: for an unknown name, or OpenArm's model package missing.
+    """
+    if name == "val":
+        return None
+    if name == "openarm":
+        try:
+            from ropeplan.sim.openarm import OpenArmRobot
+        except ImportError as exc:
+            raise ValueError(
+                f"robot: OpenArm needs its model package ({exc}): pip install 'ropeplan[openarm]'"
+            ) from None
+        return OpenArmRobot()
+    raise ValueError(f"robot: expected one of {list(ROBOTS)}, got {name!r}")
 
 
 def methods_for(task: str) -> dict[str, Any]:
@@ -57,4 +79,4 @@ def run_task(
     return record
 
 
-__all__ = ["TASKS", "check_method", "methods_for", "run_task"]
+__all__ = ["ROBOTS", "TASKS", "check_method", "methods_for", "robot_model", "run_task"]
