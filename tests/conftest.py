@@ -34,7 +34,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group.addoption(
         "--slow-seed",
         default=None,
-        help="which slow tests --slow-sample picks (default: today's date, so the sample rotates from day to day)",
+        help="which slow tests --slow-sample picks (default: the commit under test, so a commit passes or fails the "
+        "same way on any day, and the sample changes from commit to commit)",
     )
 
 
@@ -53,7 +54,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     keep = {item.nodeid for item in sorted(slow, key=rank)[: max(n, 0)]}
     skipped = [item for item in slow if item.nodeid not in keep]
     for item in skipped:
-        item.add_marker(pytest.mark.skip(reason=f"not in today's sample of slow tests (--slow-seed {seed})"))
+        item.add_marker(pytest.mark.skip(reason=f"not in this commit's sample of slow tests (--slow-seed {seed})"))
 
 
 def pytest_report_header(config: pytest.Config) -> str | None:
@@ -64,6 +65,20 @@ def pytest_report_header(config: pytest.Config) -> str | None:
 
 
 def _slow_seed(config: pytest.Config) -> str:
-    import datetime
+    given = config.getoption("--slow-seed")
+    if given:
+        return str(given)
+    import subprocess
 
-    return config.getoption("--slow-seed") or datetime.date.today().strftime("%Y%m%d")
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            cwd=config.rootpath,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        head = ""
+    return head or "no-commit"  # not a git checkout (an unpacked sdist): one fixed sample

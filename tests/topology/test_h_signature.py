@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from ropeplan.topology import Skeleton, h_integral_quadrature, h_signature, h_signatures, ring
@@ -77,8 +77,7 @@ def test_agrees_with_paper_quadrature_on_well_separated_loops(center, radius, no
     loop = ring(center=center, normal=normal, radius=radius, n=40)
     # Only well-separated pairs: every loop point at least 0.1 from every obstacle point.
     gap = np.linalg.norm(loop[:, None] - obstacle[None], axis=-1).min()
-    if gap < 0.1:
-        return
+    assume(gap >= 0.1)
     closed = np.vstack([loop, loop[:1]])
     expected = abs(round(h_integral_quadrature(closed, obstacle)))
     assert h_signature(loop, {"o": obstacle}) == (expected,)
