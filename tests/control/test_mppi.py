@@ -88,3 +88,42 @@ def test_disc_penetration():
     radius = np.linalg.norm(loop - centre, axis=1).max()
     assert not disc_penetrated(centre + 1.5 * radius * b, loop)  # far behind the disc: not just through it
     assert disc_penetrated(centre + 1.5 * radius * b, loop, depth=2 * radius)
+
+
+def test_mppi_update_by_hand():
+    # two actuators, horizon 2, three samples; temperature 0.5 and costs (1, 1 + 0.5 ln 2, 3): the weights are
+    # exp(0) : exp(-ln 2) : exp(-4) = 1 : 1/2 : e^-4, normalised
+    from ropeplan.control import MPPIConfig
+    from ropeplan.control.mppi import MPPI
+
+    cfg = MPPIConfig(horizon=2, samples=3, temperature=0.5, min_variance=1e-4, duration=0.2, duration_range=(0.1, 0.3))
+    mppi = MPPI([[-1.0, 1.0], [-1.0, 1.0]], cfg)
+    mppi.mean = np.array([[0.1, 0.0], [0.0, 0.0]])
+    controls = np.array(
+        [
+            [[0.3, 0.0], [0.2, 0.0]],  # sample 0: +0.2 and +0.2 on actuator 0
+            [[0.1, 0.4], [0.0, 0.0]],  # sample 1: +0.4 on actuator 1 at t = 0
+            [[-0.9, 0.0], [0.0, 0.0]],  # sample 2: far off, and costly
+        ]
+    )
+    durations = np.array([0.25, 0.15, 0.3])
+    costs = np.array([1.0, 1.0 + 0.5 * np.log(2.0), 3.0])
+    w = mppi.update(controls, durations, costs)
+    e4 = np.exp(-4.0)
+    expected_w = np.array([1.0, 0.5, e4]) / (1.5 + e4)
+    np.testing.assert_allclose(w, expected_w, rtol=1e-12)
+    # the mean moves by the weighted deviations
+    np.testing.assert_allclose(
+        mppi.mean,
+        [[0.1 + 0.2 * w[0] - 1.0 * w[2], 0.4 * w[1]], [0.2 * w[0], 0.0]],
+        rtol=1e-12,
+    )
+    # the variance per actuator: the weighted squared deviations, averaged over the horizon
+    var0 = (w[0] * (0.2**2 + 0.2**2) + w[2] * 1.0**2) / 2
+    var1 = w[1] * 0.4**2 / 2
+    np.testing.assert_allclose(mppi.variance, [var0, var1], rtol=1e-12)
+    # the duration: 0.2 + sum w (d - 0.2), inside its range
+    np.testing.assert_allclose(mppi.duration, 0.2 + w @ (durations - 0.2), rtol=1e-12)
+    # a variance below the floor is raised to it
+    mppi.update(np.repeat(mppi.mean[None], 3, axis=0), durations, costs)
+    np.testing.assert_array_equal(mppi.variance, [1e-4, 1e-4])
