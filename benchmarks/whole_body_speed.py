@@ -7,7 +7,8 @@ For each task, the trial (``--seed``; default 10, where the paper's planner cann
 runs as ``ropeplan run TASK --method signature-paper`` does until its first PlanGrasp call. That call's candidates
 are then simulated one after another from its start state twice: with the paper's planner (one arm at a time,
 ``ExecutionConfig(whole_body=False)``) and with ropeplan's (``whole_body=True``: the arm alone first, then the torso
-and both arms with the holding tool kept in place when the arm alone finds no IK solution or no plan). Printed: per
+and both arms with the holding tool kept in place when the arm alone finds no IK solution or no plan; on Untangle
+only for a grasp nearer the keypoint, as ``signature`` runs it). Printed: per
 planner, the median wall time of a candidate, the feasible candidates, the wall time per feasible candidate, and the
 ratio of the medians. Each candidate gets the same generator seed under both planners. Where the arm alone fails,
 its candidates fail fast (an IK that gives up), so the whole-body planner's extra time buys feasible grasps: the
@@ -75,7 +76,9 @@ def measure(task: str, seed: int) -> dict:
     seeds = np.random.default_rng(seed).integers(0, 2**62, size=len(candidates))
     out = {"task": task, "seed": seed, "candidates": len(candidates), "planners": {}}
     for name, whole_body in (("one-arm", False), ("whole-body", True)):
-        cfg = ExecutionConfig(whole_body=whole_body)
+        # as the methods run it: on Pulling and Untangle a whole-body motion only for a grasp nearer the keypoint
+        closer_to = None if task == "threading" else world.scene.keypoint_loc
+        cfg = ExecutionConfig(whole_body=whole_body, whole_body_closer_to=closer_to)
         times, feasible, reasons = [], 0, {}
         for cand, s in zip(candidates, seeds, strict=True):
             t0 = time.perf_counter()
