@@ -1,0 +1,64 @@
+"""The house's floors (../STYLE.md): data flows one way, no module imports a higher floor, and the topology layer
+works without MuJoCo. Read from the source with ``ast``, lazy imports inside functions included."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "ropeplan"
+
+# floor of each package (higher may import lower); the base modules are importable from every floor
+FLOORS = {"topology": 1, "sim": 2, "control": 3, "planning": 4, "tasks": 5, "bench": 6, "cli": 7, "__main__": 7}
+BASE = {"validation", "process", "timing", "provenance", "__init__"}
+
+
+def _modules() -> dict[str, Path]:
+    return {
+        ".".join(p.relative_to(SRC.parent).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in SRC.rglob("*.py")
+    }
+
+
+def _imports(path: Path) -> set[str]:
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+    return found
+
+
+def _floor(module: str) -> int | None:
+    parts = module.split(".")
+    if parts[0] != "ropeplan" or len(parts) == 1:
+        return None
+    if parts[1].removesuffix(".py") in BASE:
+        return 0
+    return FLOORS.get(parts[1])
+
+
+def test_no_module_imports_a_higher_floor():
+    wrong = []
+    for name, path in _modules().items():
+        own = _floor(name)
+        if own is None:
+            continue
+        for target in _imports(path):
+            floor = _floor(target)
+            if floor is not None and floor > own:
+                wrong.append(f"{name} imports {target}")
+    assert wrong == []
+
+
+@pytest.mark.parametrize("module", ["ropeplan.topology", "ropeplan.validation", "ropeplan.timing"])
+def test_the_lowest_floors_do_not_need_mujoco(module):
+    import subprocess
+    import sys
+
+    code = f"import sys, {module}; print(any(m.split('.')[0] in ('mujoco', 'ompl', 'mink') for m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
