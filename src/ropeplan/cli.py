@@ -35,11 +35,11 @@ def _signature(args: argparse.Namespace) -> int:
         except (OSError, UnicodeDecodeError) as exc:
             raise _Fail(2, f"cannot read {args.input}: {exc}") from None
         try:
-            state = state_from_json(text)
+            given = state_from_json(text)
         except ValueError as exc:
             raise _Fail(2, f"{args.input}: {exc}") from None
         try:
-            sig = grasp_loop_signature(**state)
+            sig = grasp_loop_signature(**given)
         except ValueError as exc:
             raise _Fail(2, f"{args.input}: {exc}") from None
         print(sig.to_json() if args.json else f"{sig}\n  {sig.describe()}")
@@ -363,6 +363,10 @@ def _bench(args: argparse.Namespace) -> int:
             raise _Fail(2, str(exc)) from None
     specs = [TrialSpec.with_settings(args.task, m, s, settings, args.robot) for m in methods for s in seeds]
     progress = Progress(len(specs))
+
+    def on_result(spec: Any, record: dict[str, Any], reused: bool) -> None:
+        progress.update(spec, record, reused)
+
     try:
         run_trials(
             specs,
@@ -371,7 +375,7 @@ def _bench(args: argparse.Namespace) -> int:
             timeout=args.timeout,
             workers=args.workers,
             ray_address=args.ray,
-            on_result=progress.update,
+            on_result=on_result,
         )
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None

@@ -77,8 +77,8 @@ def read_record(path: str | Path, *, task: str | None = None, method: str | None
     match = re.fullmatch(r"seed_(\d+)\.json", path.name)
     if match is None or int(match.group(1)) != data["seed"]:
         raise RecordError(path, f"holds seed {data['seed']}, which is not the one its name says")
-    expected = {"task": task or path.parent.parent.name, "method": method or path.parent.name}
-    for key, want in expected.items():
+    places = {"task": task or path.parent.parent.name, "method": method or path.parent.name}
+    for key, want in places.items():
         if data[key] != want:
             raise RecordError(path, f"{key} {data[key]!r} in the directory of {key} {want!r}")
     return data

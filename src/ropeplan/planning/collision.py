@@ -160,7 +160,7 @@ class CollisionChecker:
         mm.geom_gap[:] = 0.0
         mm.geom_margin[robot] = clearance
         mask = np.zeros((m.ngeom, m.ngeom), dtype=bool)
-        mask[np.ix_(self.moved, env)] = True
+        mask[np.ix_(np.asarray(self.moved, dtype=int), np.asarray(env, dtype=int))] = True
         self.self_pairs = self_collision_pairs(world, self.moved) if self_collision else []
         for a, b in self.self_pairs:
             mask[a, b] = True

@@ -315,14 +315,14 @@ def _nearer(loc: float, world: World, holding: tuple[str, ...], target: float | 
     if target is None:
         return True
     held = world.grasp_locs()
-    return all(abs(loc - target) < abs(float(held[g]) - target) for g in holding if held[g] is not None)
+    return all(abs(loc - target) < abs(at - target) for g in holding if (at := held[g]) is not None)
 
 
 def _first_plan(
     world: World, joints: tuple[str, ...], ik: IKResult, motion: MotionConfig, *, hold: tuple[str, ...] = ()
 ) -> tuple[MotionPlan | None, list[str]]:
     """The plan to the first IK solution that has one (solutions come nearest first), and why the others failed."""
-    reasons = []
+    reasons: list[str] = []
     for q in ik.solutions:
         candidate = plan_motion(world, joints, q, config=motion, hold=hold)
         if candidate.success:

@@ -324,7 +324,7 @@ class ValRobot:
             finger_joint=finger_joints[0],
             tool_site=f"{side}_tool",
             grasp_body=hand.name,
-            grasp_anchor=tuple(float(v) for v in tool_local),
+            grasp_anchor=(float(tool_local[0]), float(tool_local[1]), float(tool_local[2])),
             skeleton_bodies=("val_base", *torso_bodies, *bodies),
             finger_open=self.finger_open,
             finger_closed=self.finger_closed,

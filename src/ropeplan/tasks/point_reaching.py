@@ -72,7 +72,7 @@ class PointReachingMethod:
 
 
 BLOCKLIST_RULES = ("paper", "per-grasp", "reach")
-PAPER = {"whole_body": False, "blocklist_rule": "paper"}
+PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
     "signature": PointReachingMethod(),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
