@@ -127,3 +127,50 @@ def test_mppi_update_by_hand():
     # a variance below the floor is raised to it
     mppi.update(np.repeat(mppi.mean[None], 3, axis=0), durations, costs)
     np.testing.assert_array_equal(mppi.variance, [1e-4, 1e-4])
+
+
+def test_point_reaching_cost_terms_by_hand(untangle_trial):
+    # one sample, H = 2 steps (3 states), a 3-point rope along x at height 1, the keypoint at the tip (loc 1);
+    # the goal at the origin; two grippers, the right one holding the tip, the left one idle
+    from ropeplan.control import GraspGoal
+    from ropeplan.control.rollout import RolloutResult
+
+    grippers = untangle_trial.world.robot.grippers  # left, right
+    assert [g.name for g in grippers] == ["left", "right"]
+    rope = np.zeros((1, 3, 3, 3))
+    for t in range(3):
+        rope[0, t] = [[0.0, 0.0, 1.0], [0.5, 0.0, 1.0], [1.0 - 0.1 * t, 0.0, 1.0]]  # the tip moves 0.1 per step
+    tools = np.zeros((1, 3, 2, 3))
+    tools[0, :, 1] = rope[0, :, 2]  # the right tool at the tip
+    tools[0, :, 0] = [0.0, 0.0, 1.5]  # the left tool 0.5 above the rope's first point
+    contacts = np.array([[0.0, 6.0, 24.0]])  # (n/6)^0.5 capped at 1: 0, 1, 1
+    controls = np.zeros((1, 2, 2))
+    controls[0, 1] = [0.3, 0.4]  # one change of command, of norm 0.5
+    result = RolloutResult(
+        rope=rope,
+        tools=tools,
+        contacts=contacts,
+        fingers=np.zeros((1, 3, 2)),
+        torso=np.zeros((1, 3, 0)),
+        grasping=np.array([False, True]),
+        grasp_locs=np.array([np.nan, 1.0]),
+        unstable=np.array([False]),
+        controls=controls,
+        durations=np.array([0.2]),
+    )
+    cost = point_reaching_cost(
+        goal_point=(0.0, 0.0, 0.0),
+        keypoint_loc=1.0,
+        grippers=grippers,
+        grasp_goal=GraspGoal({"left": None, "right": 1.0}),
+    )
+    _, terms = cost.evaluate(result)
+    tip = [np.hypot(1.0 - 0.1 * t, 1.0) for t in range(3)]
+    assert terms["keypoint"][0] == pytest.approx(tip[1] + tip[2])  # t = 1..H only
+    assert terms["gripper_to_goal"][0] == pytest.approx(sum(tip))  # the grasping right tool, every state
+    assert terms["contact"][0] == pytest.approx(3.0 * (0.0 + 1.0 + 1.0))
+    assert terms["smoothness"][0] == pytest.approx(0.02 * 0.5)
+    assert terms["unstable"][0] == 0.0
+    assert terms["grasp_pos"][0] == pytest.approx(0.0)  # the right tool is on loc 1 in every state
+    # the idle left tool: |min squared distance to the rope - 0.1| = |0.25 - 0.1| per state, weight 0.3
+    assert terms["idle_rope_distance"][0] == pytest.approx(0.3 * 3 * 0.15)
