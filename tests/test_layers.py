@@ -62,3 +62,29 @@ def test_the_lowest_floors_do_not_need_mujoco(module):
     code = f"import sys, {module}; print(any(m.split('.')[0] in ('mujoco', 'ompl', 'mink') for m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_no_modules_import_each_other_in_a_circle():
+    # edges from each module to the ropeplan modules it imports (lazy ones included); a package's __init__ only
+    # re-exports, so an import of "ropeplan.planning" counts as one of the package, not of its modules
+    modules = _modules()
+    graph = {
+        name: {t for t in _imports(path) if t in modules and t != name}
+        for name, path in modules.items()
+        if not path.name == "__init__.py"
+    }
+    cycles = []
+
+    def visit(node: str, stack: list[str], done: set[str]) -> None:
+        for nxt in sorted(graph.get(node, ())):
+            if nxt in stack:
+                cycles.append(" -> ".join([*stack[stack.index(nxt) :], nxt]))
+            elif nxt not in done:
+                visit(nxt, [*stack, nxt], done)
+        done.add(node)
+
+    done: set[str] = set()
+    for name in sorted(graph):
+        if name not in done:
+            visit(name, [name], done)
+    assert cycles == []

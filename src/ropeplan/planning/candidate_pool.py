@@ -58,7 +58,7 @@ def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent:
 def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> SimulatedCandidate:
     """Simulate one candidate in this worker's world (``config`` is the PlanGraspConfig)."""
     from ropeplan.control import MujocoRollout
-    from ropeplan.planning.plan_grasp import lookahead, simulate_candidate
+    from ropeplan.planning.simulate import lookahead, simulate_candidate
 
     global _BACKEND
     world = _WORLD

@@ -13,325 +13,43 @@ displacement (clipped at 50). Ties are broken by candidate order, which is deter
 
 The simulated end state of the chosen candidate is the executed grasp change: restoring it is the same as
 executing the change again in the deterministic simulator, so nothing is simulated twice.
+
+This module is the orchestration: candidates come from :mod:`ropeplan.planning.strategies`, are simulated by
+:mod:`ropeplan.planning.simulate` (here or in worker processes), scored by :mod:`ropeplan.planning.grasp_cost`
+against the :mod:`ropeplan.planning.blocklist`; their names are re-exported here.
 """
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
-from enum import Enum
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend
-from ropeplan.control.costs import point_reaching_cost, threading_cost
+from ropeplan.control import MPPIConfig, MujocoRollout
+from ropeplan.planning.blocklist import Blocklist
 from ropeplan.planning.candidate_pool import CandidatePool
-from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
-from ropeplan.sim.world import Snapshot, World
-from ropeplan.timing import CLOCK, phase
+from ropeplan.planning.execution import ExecutionConfig
+from ropeplan.planning.grasp_cost import (
+    CandidateResult,
+    GraspCostWeights,
+    _unchanged,
+    geodesic,
+    score,
+    signature_distance,
+)
+from ropeplan.planning.simulate import lookahead, simulate_candidate
+from ropeplan.planning.strategies import (
+    GraspCandidate,
+    Strategy,
+    sample_candidates,
+    strategies,
+    threading_candidates,
+)
+from ropeplan.sim.world import World
+from ropeplan.timing import CLOCK
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
-
-
-class Strategy(Enum):
-    """What one gripper does in a grasp change."""
-
-    STAY = "stay"
-    GRASP = "grasp"
-    MOVE = "move"
-    RELEASE = "release"
-
-
-def strategies(grasping: Mapping[str, bool]) -> list[dict[str, Strategy]]:
-    """The valid strategy combinations for grippers that do (True) or do not grasp now.
-
-    A grasping gripper may RELEASE, MOVE or STAY; a free one may GRASP or STAY. A combination is valid when at least
-    one gripper grasps afterwards, not every gripper stays, and at most one gripper MOVEs or GRASPs. For two
-    grippers this gives 2, 3 and 6 combinations with 0, 1 and 2 grasping (the authors' counts).
-    """
-    names = list(grasping)
-    options = [
-        (Strategy.RELEASE, Strategy.MOVE, Strategy.STAY) if grasping[n] else (Strategy.GRASP, Strategy.STAY)
-        for n in names
-    ]
-    out = []
-    for combo in itertools.product(*options):
-        holds_after = any(
-            s in (Strategy.MOVE, Strategy.GRASP) or (s is Strategy.STAY and grasping[n])
-            for n, s in zip(names, combo, strict=True)
-        )
-        changing = sum(s in (Strategy.MOVE, Strategy.GRASP) for s in combo)
-        if holds_after and changing <= 1 and not all(s is Strategy.STAY for s in combo):
-            out.append(dict(zip(names, combo, strict=True)))
-    return out
-
-
-@dataclass(frozen=True)
-class GraspCandidate:
-    """A strategy per gripper and the locs the grippers hold afterwards (None: free).
-
-    ``handover`` candidates (threading) grasp with the new gripper first and release the old one afterwards, so the
-    rope is held throughout; the others release first (point reaching).
-    """
-
-    strategy: Mapping[str, Strategy]
-    locs: Mapping[str, float | None]
-    handover: bool = False
-
-    @property
-    def moving(self) -> tuple[str, ...]:
-        return tuple(g for g, s in self.strategy.items() if s in (Strategy.MOVE, Strategy.GRASP))
-
-    @property
-    def releasing(self) -> tuple[str, ...]:
-        return tuple(g for g, s in self.strategy.items() if s in (Strategy.MOVE, Strategy.RELEASE))
-
-
-def sample_candidates(
-    current: Mapping[str, float | None], keypoint_loc: float, *, per_strategy: int, rng: np.random.Generator
-) -> list[GraspCandidate]:
-    """For each valid strategy, ``per_strategy`` locs for its moving gripper: the keypoint loc, the two ends, then
-    uniform samples (facts 8.1). Strategies without a moving gripper give one candidate."""
-    out = []
-    for strat in strategies({g: loc is not None for g, loc in current.items()}):
-        movers = [g for g, s in strat.items() if s in (Strategy.MOVE, Strategy.GRASP)]
-        fixed = {g: (None if s is Strategy.RELEASE else current[g]) for g, s in strat.items()}
-        if not movers:
-            out.append(GraspCandidate(strat, fixed))
-            continue
-        seeds = [keypoint_loc, 0.0, 1.0]
-        locs = list(dict.fromkeys(seeds))[:per_strategy]
-        locs += list(rng.uniform(0.0, 1.0, size=max(0, per_strategy - len(locs))))
-        for loc in locs:
-            out.append(GraspCandidate(strat, {**fixed, movers[0]: float(loc)}))
-    return out
-
-
-def threading_candidates(
-    current: Mapping[str, float | None], keypoint_loc: float, *, n: int, std: float, rng: np.random.Generator
-) -> list[GraspCandidate]:
-    """The threading planner's alternating single-gripper grasps (facts 8.6): the free gripper grasps and the
-    grasping one lets go (a hand-over); with no gripper grasping, every gripper grasps the same loc. ``n`` locs: the
-    tip (1.0) first, then N(keypoint_loc, std) reflected into [0, 1].
-
-    Raises:
-        ValueError: if every gripper holds the rope (there is no free gripper to hand over to).
-    """
-    if n < 1:
-        raise ValueError(f"n: expected at least one candidate, got {n}")
-    free = [g for g, loc in current.items() if loc is None]
-    holding = [g for g, loc in current.items() if loc is not None]
-    if not free:
-        raise ValueError(f"current: every gripper holds the rope ({dict(current)}); a hand-over needs a free one")
-    locs = [1.0] + [_reflect(float(x)) for x in rng.normal(keypoint_loc, std, size=n - 1)]
-    out = []
-    for loc in locs:
-        if holding:
-            strategy = {g: (Strategy.RELEASE if g in holding else Strategy.STAY) for g in current}
-            strategy[free[0]] = Strategy.GRASP
-            after = {g: None for g in current} | {free[0]: loc}
-            out.append(GraspCandidate(strategy, after, handover=True))
-        else:
-            out.append(GraspCandidate(dict.fromkeys(current, Strategy.GRASP), dict.fromkeys(current, loc)))
-    return out
-
-
-def _reflect(x: float) -> float:
-    """Reflect into [0, 1] (x > 1 -> 2 - x, x < 0 -> -x), clipping what is still outside."""
-    if x > 1.0:
-        x = 2.0 - x
-    if x < 0.0:
-        x = -x
-    return min(max(x, 0.0), 1.0)
-
-
-class Blocklist:
-    """The G_L-signatures in which the planner failed to reach the goal (the paper's B).
-
-    With ``per_grasp`` (ropeplan's rule), an entry is a signature *together with the grippers that held the rope*
-    when it failed: a candidate is blocklisted only if it has that signature with those same grippers grasping. The
-    paper's rule (``per_grasp=False``) blocklists the signature whatever grasps it: after a regrasp into the
-    untangled class with a gripper that cannot bring the tip to the goal, it forbids the untangled class itself
-    and forces the planner back into the tangled one (docs/tasks.md).
-    """
-
-    def __init__(self, signatures: Iterable[GLSignature] = (), *, per_grasp: bool = False) -> None:
-        self.per_grasp = per_grasp
-        self._set: set[tuple[GLSignature, frozenset[str] | None]] = {(s, None) for s in signatures}
-
-    def _key(
-        self, signature: GLSignature, locs: Mapping[str, float | None] | None
-    ) -> tuple[GLSignature, frozenset[str] | None]:
-        if not self.per_grasp:
-            return signature, None
-        if locs is None:
-            raise ValueError("locs: a per-grasp blocklist needs the grasps of the signature")
-        return signature, frozenset(g for g, loc in locs.items() if loc is not None)
-
-    def add(
-        self, signature: GLSignature, locs: Mapping[str, float | None] | None = None, *, any_grasp: bool = False
-    ) -> bool:
-        """Add a signature (with the grasps ``locs`` it was failed with, for a per-grasp blocklist, unless
-        ``any_grasp``: then the signature is blocklisted whatever grasps it); returns False when it was already
-        blocklisted for those grasps."""
-        key = (signature, None) if any_grasp else self._key(signature, locs)
-        if (signature, None) in self._set:
-            return False
-        if key in self._set:
-            return False
-        self._set.add(key)
-        return True
-
-    def blocks(self, signature: GLSignature, locs: Mapping[str, float | None]) -> bool:
-        """Whether a candidate with ``signature`` and grasps ``locs`` is blocklisted."""
-        return self._key(signature, locs) in self._set or (signature, None) in self._set
-
-    def __contains__(self, signature: object) -> bool:
-        """Whether ``signature`` is blocklisted with some grasp."""
-        return any(s == signature for s, _ in self._set)
-
-    def __len__(self) -> int:
-        return len(self._set)
-
-    def __iter__(self):
-        """The blocklisted signatures (each once)."""
-        return iter(sorted({s for s, _ in self._set}, key=repr))
-
-    def entries(self) -> list[tuple[GLSignature, tuple[str, ...] | None]]:
-        """Every entry: a signature and the grippers it was failed with (None: with any grasp)."""
-        out = [(s, None if g is None else tuple(sorted(g))) for s, g in self._set]
-        return sorted(out, key=repr)
-
-
-@dataclass(frozen=True)
-class GraspCostWeights:
-    """The constants of Eq. (graspCost) (facts 8.3)."""
-
-    infeasible: float = 1000.0
-    unchanged: float = 1000.0
-    blocklisted: float = 100.0
-    goal_signature: float = 100.0
-    geodesic: float = 30.0
-    joint_motion: float = 0.01
-    rope_motion: float = 6.0
-    loc_tolerance: float = 0.025
-
-    def __post_init__(self) -> None:
-        check_fields(self, non_negative=tuple(f.name for f in fields(self)))
-
-
-def geodesic(locs: Mapping[str, float | None], keypoint_loc: float) -> float:
-    """min over grasping grippers of |loc - l_k| (the paper's form); 1 when nothing is grasped."""
-    held = [abs(loc - keypoint_loc) for loc in locs.values() if loc is not None]
-    return min(held) if held else 1.0
-
-
-@dataclass(frozen=True)
-class CandidateResult:
-    """A simulated candidate: whether it worked, its end state, signature and cost terms."""
-
-    candidate: GraspCandidate
-    feasible: bool
-    reason: str
-    end: Snapshot | None
-    signature: GLSignature | None
-    sim_time: float
-    terms: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def cost(self) -> float:
-        return float(sum(self.terms.values()))
-
-
-def simulate_candidate(
-    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
-) -> CandidateResult:
-    """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state)."""
-    with phase("candidate_execution"):
-        return _simulate_candidate(world, start, candidate, rng=rng, config=config)
-
-
-def _simulate_candidate(
-    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
-) -> CandidateResult:
-    world.restore(start)
-    t0 = world.data.time
-
-    def failed(reason: str) -> CandidateResult:
-        return CandidateResult(candidate, False, reason, None, None, world.data.time - t0)
-
-    letting_go = [g for g in candidate.releasing if candidate.strategy[g] is Strategy.RELEASE]
-    if not candidate.handover:
-        for g in letting_go:
-            ok, reason = release(world, g, config)
-            if not ok:
-                return failed(reason)
-    for g in candidate.moving:
-        loc = candidate.locs[g]
-        assert loc is not None
-        outcome = execute_grasp(world, g, loc, rng=rng, config=config)
-        if not outcome.success:
-            return failed(outcome.reason)
-    if candidate.handover:
-        for g in letting_go:
-            ok, reason = release(world, g, config)
-            if not ok:
-                return failed(reason)
-    return CandidateResult(candidate, True, "ok", world.snapshot(), world.signature(), world.data.time - t0)
-
-
-def score(
-    result: CandidateResult,
-    *,
-    start_locs: Mapping[str, float | None],
-    start_qpos: np.ndarray,
-    start_rope: np.ndarray,
-    end_qpos: np.ndarray | None,
-    end_rope: np.ndarray | None,
-    keypoint_loc: float,
-    blocklist: Blocklist,
-    goal_signature: GLSignature | None,
-    weights: GraspCostWeights,
-) -> dict[str, float]:
-    """The cost terms of one candidate (Eq. graspCost with the authors' constants)."""
-    c = result.candidate
-    if _unchanged(c, start_locs, weights.loc_tolerance):
-        return {"unchanged": weights.unchanged}
-    if not result.feasible or result.signature is None:
-        return {"infeasible": weights.infeasible}
-    terms = {"geodesic": weights.geodesic * geodesic(c.locs, keypoint_loc)}
-    if blocklist.blocks(result.signature, c.locs):
-        terms["blocklisted"] = weights.blocklisted
-    if goal_signature is not None:
-        terms["goal_signature"] = weights.goal_signature * signature_distance(result.signature, goal_signature)
-    if end_qpos is not None and end_rope is not None:
-        terms["joint_motion"] = weights.joint_motion * float(np.clip(np.sum((end_qpos - start_qpos) ** 2), 0, 50))
-        drope = float(np.linalg.norm(end_rope - start_rope, axis=1).mean())
-        terms["rope_motion"] = weights.rope_motion * float(np.clip(drope, 0, 50))
-    return terms
-
-
-def _unchanged(c: GraspCandidate, start_locs: Mapping[str, float | None], tol: float) -> bool:
-    """A MOVE to (almost) the loc the gripper already holds."""
-    for g, s in c.strategy.items():
-        before, after = start_locs[g], c.locs[g]
-        if s is Strategy.MOVE and before is not None and after is not None and abs(before - after) < tol:
-            return True
-    return False
-
-
-def signature_distance(a: GLSignature, b: GLSignature) -> float:
-    """Distance between two signatures as multisets: the L1 distance of the best matching of their elements, plus
-    one per unmatched loop. (The authors flatten both and take L1, which only works for equal sizes.)"""
-    small, large = sorted((list(a.elements), list(b.elements)), key=len)
-    if not small:
-        return float(len(large))
-    best = min(
-        sum(int(np.abs(np.subtract(x, y)).sum()) for x, y in zip(small, perm, strict=True))
-        for perm in itertools.permutations(large, len(small))
-    )
-    return float(best + len(large) - len(small))
 
 
 @dataclass(frozen=True)
@@ -354,40 +72,6 @@ class PlanGraspConfig:
         check_fields(
             self, non_negative=("tamp_weight",), counts=("per_strategy",), non_negative_counts=("tamp_horizon",)
         )
-
-
-def lookahead(
-    world: World, *, horizon: int, mppi: MPPIConfig, backend: RolloutBackend, fixture: str | None = None
-) -> float:
-    """Run ``horizon`` MPPI steps with the current grasps (executed in ``world``) and return the keypoint's final
-    distance to the target: the TAMP baseline's evaluation of a candidate (facts 8.5). The target is the scene's goal,
-    or with ``fixture`` the centre of that obstacle loop, approached with the threading cost (facts 8.6)."""
-    scene = world.scene
-    held = GraspGoal(dict(world.grasp_locs()))
-    if fixture is None:
-        goal = np.asarray(scene.goal_point, dtype=float)
-        cost = point_reaching_cost(
-            goal_point=goal, keypoint_loc=scene.keypoint_loc, grippers=world.robot.grippers, grasp_goal=held
-        )
-    else:
-        if fixture not in world.skeleton:
-            raise ValueError(f"fixture: unknown obstacle loop {fixture!r}; known are {list(world.skeleton)}")
-        goal = world.skeleton[fixture].mean(axis=0)
-        cost = threading_cost(
-            skeleton=world.skeleton,
-            fixture=fixture,
-            keypoint_loc=scene.keypoint_loc,
-            grippers=world.robot.grippers,
-            grasp_goal=held,
-        )
-    controller = MPPI.for_world(world, mppi)
-    for _ in range(horizon):
-        command = controller.command(world, cost, backend)
-        if not world.control_step(command.ctrl, command.duration):
-            return float("inf")
-        world.update_grasps()
-        controller.roll()
-    return float(np.linalg.norm(world.keypoint() - goal))
 
 
 @dataclass(frozen=True)
@@ -528,3 +212,24 @@ def apply_blocklist_rule(
         if blocklist.add(current, current_locs, any_grasp=every):
             return plan.rescore(blocklist, weights)
     return plan
+
+
+__all__ = [
+    "Blocklist",
+    "CandidateResult",
+    "GraspCandidate",
+    "GraspCostWeights",
+    "GraspPlan",
+    "PlanGraspConfig",
+    "Strategy",
+    "apply_blocklist_rule",
+    "geodesic",
+    "lookahead",
+    "plan_grasp",
+    "sample_candidates",
+    "score",
+    "signature_distance",
+    "simulate_candidate",
+    "strategies",
+    "threading_candidates",
+]

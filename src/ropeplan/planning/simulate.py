@@ -1,0 +1,88 @@
+"""Simulating a grasp candidate from a snapshot, and the TAMP baseline's look-ahead after it: shared by PlanGrasp's
+serial path and its worker processes (:mod:`ropeplan.planning.candidate_pool`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ropeplan.control import MPPI, GraspGoal, MPPIConfig, RolloutBackend
+from ropeplan.control.costs import point_reaching_cost, threading_cost
+from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
+from ropeplan.planning.grasp_cost import CandidateResult
+from ropeplan.planning.strategies import GraspCandidate, Strategy
+from ropeplan.sim.world import Snapshot, World
+from ropeplan.timing import phase
+
+
+def simulate_candidate(
+    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
+) -> CandidateResult:
+    """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state)."""
+    with phase("candidate_execution"):
+        return _simulate_candidate(world, start, candidate, rng=rng, config=config)
+
+
+def _simulate_candidate(
+    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
+) -> CandidateResult:
+    world.restore(start)
+    t0 = world.data.time
+
+    def failed(reason: str) -> CandidateResult:
+        return CandidateResult(candidate, False, reason, None, None, world.data.time - t0)
+
+    letting_go = [g for g in candidate.releasing if candidate.strategy[g] is Strategy.RELEASE]
+    if not candidate.handover:
+        for g in letting_go:
+            ok, reason = release(world, g, config)
+            if not ok:
+                return failed(reason)
+    for g in candidate.moving:
+        loc = candidate.locs[g]
+        assert loc is not None
+        outcome = execute_grasp(world, g, loc, rng=rng, config=config)
+        if not outcome.success:
+            return failed(outcome.reason)
+    if candidate.handover:
+        for g in letting_go:
+            ok, reason = release(world, g, config)
+            if not ok:
+                return failed(reason)
+    return CandidateResult(candidate, True, "ok", world.snapshot(), world.signature(), world.data.time - t0)
+
+
+def lookahead(
+    world: World, *, horizon: int, mppi: MPPIConfig, backend: RolloutBackend, fixture: str | None = None
+) -> float:
+    """Run ``horizon`` MPPI steps with the current grasps (executed in ``world``) and return the keypoint's final
+    distance to the target: the TAMP baseline's evaluation of a candidate (facts 8.5). The target is the scene's goal,
+    or with ``fixture`` the centre of that obstacle loop, approached with the threading cost (facts 8.6)."""
+    scene = world.scene
+    held = GraspGoal(dict(world.grasp_locs()))
+    if fixture is None:
+        goal = np.asarray(scene.goal_point, dtype=float)
+        cost = point_reaching_cost(
+            goal_point=goal, keypoint_loc=scene.keypoint_loc, grippers=world.robot.grippers, grasp_goal=held
+        )
+    else:
+        if fixture not in world.skeleton:
+            raise ValueError(f"fixture: unknown obstacle loop {fixture!r}; known are {list(world.skeleton)}")
+        goal = world.skeleton[fixture].mean(axis=0)
+        cost = threading_cost(
+            skeleton=world.skeleton,
+            fixture=fixture,
+            keypoint_loc=scene.keypoint_loc,
+            grippers=world.robot.grippers,
+            grasp_goal=held,
+        )
+    controller = MPPI.for_world(world, mppi)
+    for _ in range(horizon):
+        command = controller.command(world, cost, backend)
+        if not world.control_step(command.ctrl, command.duration):
+            return float("inf")
+        world.update_grasps()
+        controller.roll()
+    return float(np.linalg.norm(world.keypoint() - goal))
+
+
+__all__ = ["lookahead", "simulate_candidate"]
