@@ -177,3 +177,27 @@ def test_what_killed_runs_left_behind_is_removed(tmp_path):
         assert live.exists() and os.path.isdir(mine) and not os.path.exists(trial_dir)
     finally:
         os.rmdir(mine)
+
+
+def test_a_record_of_another_loop_configuration_is_refused_unless_a_setting_was_only_added_since():
+    pytest.importorskip("mujoco")
+    spec = TrialSpec("threading", "signature", 0)
+    now = runner_module.loop_config("threading", None)
+    method = runner_module.method_config("threading", "signature")
+    record = _record(task="threading", **{"config_method": method, "threading": now})
+    assert resume_conflict(record, spec, None) is None
+    # a record made before whole_body_closer_to existed: the setting's listed value (None) is today's, so it is
+    # the same experiment
+    older = json.loads(json.dumps(now))
+    del older["plan_grasp"]["execution"]["whole_body_closer_to"]
+    assert resume_conflict({**record, "config": {**record["config"], "threading": older}}, spec, None) is None
+    # a record made with another motion clearance is another experiment, and says where it differs
+    other = json.loads(json.dumps(now))
+    other["plan_grasp"]["execution"]["motion"]["clearance"] = 0.005
+    why = resume_conflict({**record, "config": {**record["config"], "threading": other}}, spec, None)
+    assert why == "another configuration of the threading loop (differing in plan_grasp.execution.motion.clearance)"
+    # a setting that is missing and not listed as a faithful addition is a difference too
+    missing = json.loads(json.dumps(now))
+    del missing["plan_grasp"]["execution"]["motion"]["self_collision"]
+    why = resume_conflict({**record, "config": {**record["config"], "threading": missing}}, spec, None)
+    assert why.endswith("(differing in plan_grasp.execution.motion.self_collision)")

@@ -234,6 +234,48 @@ def method_config(task: str, method: str) -> dict[str, Any] | None:
     return None if m is None else json.loads(json.dumps(dataclasses.asdict(m)))
 
 
+ADDED_SETTINGS: dict[str, Any] = {
+    "plan_grasp.execution.whole_body_closer_to": None,
+}
+"""Settings added to a configuration after records were made without them, each with the value that reproduces
+the behaviour from before it existed (checked by a person: ``whole_body_closer_to`` = None is the unrestricted
+whole-body planner that Threading has always used). A record that lacks one of these is compared as if it had that
+value; any other missing, extra or different setting makes it another experiment."""
+
+
+def config_differences(made: dict[str, Any], now: dict[str, Any], prefix: str = "") -> list[str]:
+    """The (dotted) settings in which a record's configuration ``made`` differs from ``now``'s (see
+    :data:`ADDED_SETTINGS` for settings a record may lack)."""
+    out = []
+    for key in sorted(set(made) | set(now)):
+        name = prefix + key
+        if key not in made:
+            if not (name in ADDED_SETTINGS and now[key] == ADDED_SETTINGS[name]):
+                out.append(name)
+        elif key not in now:
+            out.append(name)
+        elif isinstance(made[key], dict) and isinstance(now[key], dict):
+            out += config_differences(made[key], now[key], f"{name}.")
+        elif made[key] != now[key]:
+            out.append(name)
+    return out
+
+
+def loop_config(task: str, iterations: int | None) -> dict[str, Any] | None:
+    """The configuration of ``task``'s loop (Alg. 1 or 2, with PlanGrasp's, IK's and the motion planner's settings)
+    as a record stores it, for a run with ``iterations``; None for a task this installation does not know."""
+    from ropeplan.tasks.point_reaching import PointReachingConfig
+    from ropeplan.tasks.threading import ThreadingConfig
+
+    if task == "threading":
+        made: Any = ThreadingConfig(max_iterations=iterations)
+    elif task in ("pulling", "untangle"):
+        made = PointReachingConfig(max_iterations=iterations)
+    else:
+        return None
+    return json.loads(json.dumps(dataclasses.asdict(made), default=str))
+
+
 COMPARED_SOFTWARE = ("mujoco", "ompl", "mink")
 """The software whose versions must match for a resumed benchmark to add to a directory's records: a trial's course
 changes between their releases."""
@@ -255,9 +297,12 @@ def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | N
     if isinstance(loop, dict) and loop.get("max_iterations") != iterations:
         return f"{_limit(loop.get('max_iterations'))}, not {_limit(iterations)}"
     method = config.get("method")
-    if isinstance(method, dict) and (now := method_config(spec.task, spec.method)) is not None and method != now:
-        changed = sorted(k for k in set(now) | set(method) if now.get(k) != method.get(k))
-        return f"another configuration of {spec.method} (differing in {', '.join(changed)})"
+    if isinstance(method, dict) and (now := method_config(spec.task, spec.method)) is not None:
+        if changed := config_differences(method, now):
+            return f"another configuration of {spec.method} (differing in {', '.join(changed)})"
+    if isinstance(loop, dict) and (now_loop := loop_config(spec.task, iterations)) is not None:
+        if changed := config_differences(loop, now_loop):
+            return f"another configuration of the {spec.task} loop (differing in {', '.join(changed)})"
     if isinstance(sw := config.get("software"), dict):
         here = software_versions()
         diff = [f"{k} {sw.get(k)}" for k in COMPARED_SOFTWARE if sw.get(k) != here.get(k)]

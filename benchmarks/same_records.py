@@ -1,0 +1,74 @@
+"""Does the code as it stands make the same trials as a result directory's records? (For refactors: every field but
+the timings must be equal.)
+
+    python benchmarks/same_records.py docs/results --task untangle --method signature --seeds 3 4 8
+
+Each seed's trial runs again in a fresh process (``python -m ropeplan.bench.worker``, as a benchmark runs it), with
+the scene settings, robot and iteration limit its record was made with, and the new record is compared with the
+stored one field by field, leaving out the wall-clock fields (:data:`TIMINGS`). Prints one line per seed and the
+fields that differ; exit status 0 when every record is reproduced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from ropeplan.bench.store import read_record
+
+TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
+"""The fields that measure the machine, not the trial."""
+
+
+def differences(old: dict, new: dict) -> list[str]:
+    """The top-level fields (and config keys) in which two records differ, timings left out."""
+    out = []
+    for key in sorted(set(old) | set(new)):
+        if key in TIMINGS:
+            continue
+        if key == "config":
+            a, b = old.get("config") or {}, new.get("config") or {}
+            out += [f"config.{k}" for k in sorted(set(a) | set(b)) if k not in ("version",) and a.get(k) != b.get(k)]
+        elif old.get(key) != new.get(key):
+            out.append(key)
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results")
+    parser.add_argument("--task", required=True)
+    parser.add_argument("--method", required=True)
+    parser.add_argument("--seeds", type=int, nargs="+", required=True)
+    args = parser.parse_args()
+    failed = 0
+    for seed in args.seeds:
+        path = Path(args.results) / args.task / args.method / f"seed_{seed}.json"
+        old = read_record(path)
+        config = old.get("config") or {}
+        loop = config.get("threading") or config.get("point_reaching") or {}
+        spec = {
+            "task": args.task,
+            "method": args.method,
+            "seed": seed,
+            "scene_settings": config.get("scene_settings") or {},
+            "iterations": loop.get("max_iterations"),
+            "robot": config.get("robot", "val"),
+        }
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "trial.json"
+            subprocess.run([sys.executable, "-m", "ropeplan.bench.worker", json.dumps(spec), str(out)], check=True)
+            new = json.loads(out.read_text())
+        diff = differences(old, new)
+        failed += bool(diff)
+        state = "same" if not diff else f"DIFFERENT in {', '.join(diff)}"
+        print(f"{args.task} {args.method} seed {seed}: {state} ({old['reason']}, {old['iterations']} iterations)")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
