@@ -49,7 +49,7 @@ class PointReachingMethod:
             the keypoint to the goal: a trap that comes from the robot's reach, not from the rope, blocklists the
             signature only with the grippers that failed; :func:`~ropeplan.planning.ik.goal_reach`; so does a
             trap with the keypoint within ``near_goal`` goal radii of the goal); see
-            :class:`~ropeplan.planning.plan_grasp.Blocklist` and docs/tasks.md.
+            :class:`~ropeplan.planning.blocklist.Blocklist` and docs/tasks.md.
         near_goal: for the reach rule, in goal radii (3: 12 cm on Untangle).
     """
 
