@@ -76,7 +76,7 @@ CLOCK = PhaseClock()
 
 
 def phase(name: str):
-    """``with phase(name):``, on this process's :data:`CLOCK`."""
+    """``with phase(name):``, or ``@phase(name)`` on a function, on this process's :data:`CLOCK`."""
     return CLOCK.phase(name)
 
 

@@ -147,13 +147,10 @@ class MPPI:
         self.duration = float(np.clip(self.duration + w @ (durations - self.duration), *c.duration_range))
         return w
 
+    @phase("mppi")
     def command(self, world: World, cost: Cost, backend: RolloutBackend) -> MPPICommand:
         """Sample, simulate from the world's current state (which is not changed), score, update; return the
         command to execute now."""
-        with phase("mppi"):
-            return self._command(world, cost, backend)
-
-    def _command(self, world: World, cost: Cost, backend: RolloutBackend) -> MPPICommand:
         controls, durations = self.sample()
         result = backend.rollout(world, controls, durations)
         total, per_term = cost.evaluate(result)

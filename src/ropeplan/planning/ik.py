@@ -163,12 +163,9 @@ class ArmIK:
         err = float(np.linalg.norm(self.configuration.data.site_xpos[self.site] - target))
         return self.configuration.q[self.qadr].copy(), err
 
+    @phase("ik")
     def solve(self, world: World, target: ArrayLike, rng: np.random.Generator) -> IKResult:
         """Distinct arm configurations that put the tool point at ``target`` (3,), from the world's current state."""
-        with phase("ik"):
-            return self._solve_all(world, target, rng)
-
-    def _solve_all(self, world: World, target: ArrayLike, rng: np.random.Generator) -> IKResult:
         c = self.config
         goal = as_point(target, "target")
         beyond = self.beyond_reach(world, goal)

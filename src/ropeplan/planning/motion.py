@@ -130,6 +130,7 @@ class MotionPlan:
     evaluations: int = 0
 
 
+@phase("motion_planning")
 def plan_motion(
     world: World,
     joints: tuple[str, ...],
@@ -147,18 +148,6 @@ def plan_motion(
     Failures (invalid start or goal, no path in time, a path that fails the finer check) are reported in the
     result, not raised.
     """
-    with phase("motion_planning"):
-        return _plan_motion(world, joints, goal, config=config, hold=hold)
-
-
-def _plan_motion(
-    world: World,
-    joints: tuple[str, ...],
-    goal: ArrayLike,
-    *,
-    config: MotionConfig | None = None,
-    hold: tuple[str, ...] = (),
-) -> MotionPlan:
     from ompl import base as ob
     from ompl import geometric as og
 

@@ -14,17 +14,11 @@ from ropeplan.sim.world import Snapshot, World
 from ropeplan.timing import phase
 
 
+@phase("candidate_execution")
 def simulate_candidate(
     world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
 ) -> CandidateResult:
     """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state)."""
-    with phase("candidate_execution"):
-        return _simulate_candidate(world, start, candidate, rng=rng, config=config)
-
-
-def _simulate_candidate(
-    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
-) -> CandidateResult:
     world.restore(start)
     t0 = world.data.time
 
