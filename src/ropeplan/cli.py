@@ -415,7 +415,8 @@ def _table(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     from ropeplan.bench.runner import filled_document, report, stages, summarize, table
-    from ropeplan.bench.store import RecordError
+    from ropeplan.bench.stats import paired_rows
+    from ropeplan.bench.store import RecordError, load_records
 
     if args.out:
         _writable_dir(args.out, "--out")
@@ -425,9 +426,13 @@ def _report(args: argparse.Namespace) -> int:
     try:
         rows = summarize(args.results, skipped=skipped)
         stage_rows = stages(args.results)
+        pair_rows = paired_rows(load_records(args.results))
         # every document is checked (markers, block name) before anything is written
         docs = {
-            Path(d): filled_document(Path(d).read_text(), rows, stage_rows, block=args.block, name=d) for d in args.into
+            Path(d): filled_document(
+                Path(d).read_text(), rows, stage_rows, block=args.block, name=d, pair_rows=pair_rows
+            )
+            for d in args.into
         }
         written = report(args.results, args.out, with_plots=not args.no_plots)
         for doc, text in docs.items():

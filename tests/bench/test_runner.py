@@ -178,7 +178,11 @@ def test_report_numbers_on_hand_made_records(tmp_path):
     written = report(tmp_path, tmp_path / "out")
     assert "Software of the records: not recorded: 5 records." in (tmp_path / "out" / "report.md").read_text()
     names = sorted(p.name for p in written)
-    assert names == ["report.csv", "report.md", "untangle_success.png", "untangle_wall_time.png"]
+    assert names == ["report.csv", "report.md", "untangle_paired.png", "untangle_success.png", "untangle_wall_time.png"]
+    # seed 0: signature solved it, tamp5 did not (a win), always-blocklist did too (a tie)
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "| untangle | signature | tamp5 | 1 | 1 | 0 | 0 | 1 | 0 | - |" in text
+    assert "| untangle | signature | always-blocklist | 1 | 0 | 0 | 1 | 1 | - | - |" in text
     for p in written:
         if p.suffix == ".png":
             assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -22,8 +22,8 @@ from ropeplan.bench.runner import (
     summarize,
     table,
     update_table,
-    wilson_interval,
 )
+from ropeplan.bench.stats import mcnemar_exact, paired, paired_rows, paired_table, wilson_interval
 
 __all__ = [
     "Progress",
@@ -33,7 +33,11 @@ __all__ = [
     "filled_document",
     "invalid_seeds",
     "load_records",
+    "mcnemar_exact",
     "no_trial_record",
+    "paired",
+    "paired_rows",
+    "paired_table",
     "plots",
     "record_settings",
     "report",

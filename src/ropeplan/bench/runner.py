@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ropeplan.bench.stats import paired_rows, paired_table, wilson_interval
 from ropeplan.bench.store import (
     TRIAL_DIR_PREFIX,
     RecordError,
@@ -531,19 +532,6 @@ def invalid_seeds(out: str | Path) -> dict[str, list[int]]:
     return {task: sorted(v) for task, v in sorted(seeds.items())}
 
 
-def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """The Wilson score interval of a success rate (95 % by default)."""
-    if trials <= 0:
-        raise ValueError(f"trials: expected at least one, got {trials}")
-    if not 0 <= successes <= trials:
-        raise ValueError(f"successes: expected 0..{trials}, got {successes}")
-    p = successes / trials
-    denom = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
 def _mean_std(values: Sequence[float]) -> tuple[float, float]:
     if not values:
         return float("nan"), float("nan")
@@ -776,7 +764,27 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
         fig.savefig(path, dpi=120)
         plt.close(fig)
         written.append(path)
+        pairs = [r for r in paired_rows(groups) if r["task"] == task]
+        if pairs:
+            written.append(_paired_plot(plt, task, pairs, dest / f"{task}_paired.png"))
     return written
+
+
+def _paired_plot(plt: Any, task: str, pairs: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Per baseline, the seeds the reference won and lost against it, with the exact McNemar p-value."""
+    fig, ax = plt.subplots(figsize=(max(3.6, 1.2 + 1.4 * len(pairs)), 3.2))
+    x = range(len(pairs))
+    ax.bar([i - 0.2 for i in x], [r["wins"] for r in pairs], width=0.4, color="#4a9a5a", label="wins")
+    ax.bar([i + 0.2 for i in x], [r["losses"] for r in pairs], width=0.4, color="#b04a4a", label="losses")
+    labels = [f"{r['method']}\np = {r['p_value']:.2g} ({r['seeds']} seeds)" for r in pairs]
+    ax.set_xticks(list(x), labels, fontsize=8)
+    ax.set_ylabel("seeds")
+    ax.set_title(f"{task}: {pairs[0]['reference']}, paired", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def update_table(
@@ -785,10 +793,13 @@ def update_table(
     stage_rows: Sequence[dict[str, Any]] = (),
     *,
     block: str | None = None,
+    pair_rows: Sequence[dict[str, Any]] = (),
 ) -> None:
     """Replace the table between the ``<!-- ropeplan report -->`` and ``<!-- /ropeplan report -->`` lines of a
     Markdown file with :func:`table` of ``rows``; and, when the file also has ``<!-- ropeplan stages -->`` ...
-    ``<!-- /ropeplan stages -->`` lines, the table between those with :func:`stage_table` of ``stage_rows``.
+    ``<!-- /ropeplan stages -->`` lines, the table between those with :func:`stage_table` of ``stage_rows``; and
+    likewise between ``<!-- ropeplan paired -->`` lines the :func:`~ropeplan.bench.stats.paired_table` of
+    ``pair_rows``.
 
     With ``block``, the markers carry that name (``<!-- ropeplan report NAME -->`` ... ``<!-- /ropeplan report
     NAME -->``), so one document can hold the tables of several result directories.
@@ -797,7 +808,8 @@ def update_table(
         ValueError: if the file lacks the report markers, or ``block`` is not a plain name.
     """
     path = Path(path)
-    path.write_text(filled_document(path.read_text(), rows, stage_rows, block=block, name=str(path)))
+    text = filled_document(path.read_text(), rows, stage_rows, block=block, name=str(path), pair_rows=pair_rows)
+    path.write_text(text)
 
 
 def filled_document(
@@ -807,8 +819,10 @@ def filled_document(
     *,
     block: str | None = None,
     name: str = "document",
+    pair_rows: Sequence[dict[str, Any]] = (),
 ) -> str:
-    """The Markdown ``text`` with its report (and stages) blocks filled, as :func:`update_table` writes it."""
+    """The Markdown ``text`` with its report (and stages, paired) blocks filled, as :func:`update_table` writes
+    it."""
     if block is not None and (not block or not all(c.isalnum() or c in "-_" for c in block)):
         raise ValueError(f"block: expected a name of letters, digits, '-' or '_', got {block!r}")
     tag = "" if block is None else f" {block}"
@@ -821,6 +835,10 @@ def filled_document(
     start, end = text.find(stages_start), text.find(stages_end)
     if 0 <= start < end:
         text = text[: start + len(stages_start)] + "\n" + stage_table(stage_rows) + "\n" + text[end:]
+    paired_start, paired_end = f"<!-- ropeplan paired{tag} -->", f"<!-- /ropeplan paired{tag} -->"
+    start, end = text.find(paired_start), text.find(paired_end)
+    if 0 <= start < end:
+        text = text[: start + len(paired_start)] + "\n" + paired_table(pair_rows) + "\n" + text[end:]
     return text
 
 
@@ -853,6 +871,14 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
             "\n## Where the time goes\n\nSeconds of work per trial and phase, means over the records that keep them "
             "(the candidate workers' seconds included, so phases can add up to more than the wall time; each second "
             "counted under the innermost phase: docs of ropeplan.timing).\n\n" + phase_table(phase_rows) + "\n"
+        )
+    pair_rows = paired_rows(load_records(out))
+    if pair_rows:
+        text += (
+            "\n## Paired comparison with signature\n\nEvery method runs the same trials (the seed makes the trial), so "
+            "each baseline is compared with `signature` seed by seed on the seeds both ran: wins (signature solved "
+            "it, the baseline did not), losses, ties, and the exact two-sided McNemar p-value (a sign test on the "
+            "wins and losses; docs of ropeplan.bench.stats).\n\n" + paired_table(pair_rows) + "\n"
         )
     stage_rows = stages(out)
     if stage_rows:
