@@ -91,10 +91,11 @@ def _trial(scene: str, seed: int, robot: Any = None, settings: Sequence[tuple[st
     """Generate a trial (of the named scene with ``settings`` changed), turning a missing simulator, a bad setting
     or a failed generation into an exit status."""
     configured = _scene(scene, settings)
-    from ropeplan.sim import TrialGenerationError, make_trial
+    from ropeplan.sim import TrialGenerationError
+    from ropeplan.tasks.acceptance import make_task_trial
 
     try:
-        return make_trial(configured, seed, robot=robot)
+        return make_task_trial(configured, seed, robot=robot)
     except TrialGenerationError as exc:
         raise _Fail(NO_TRIAL_EXIT, str(exc)) from exc
     except ValueError as exc:

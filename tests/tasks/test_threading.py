@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ropeplan.control.costs import threading_cost
+from ropeplan.control.costs import disc_penetrated, threading_cost
 from ropeplan.control.rollout import RolloutResult
-from ropeplan.planning.plan_grasp import Strategy, threading_candidates
+from ropeplan.planning.plan_grasp import GraspPlan, Strategy, threading_candidates
 from ropeplan.sim import ThreadingScene, UntangleScene, make_world
 from ropeplan.sim.robot import GripperDescription
 from ropeplan.tasks.point_reaching import TrialRecord
 from ropeplan.tasks.registry import check_method, methods_for
 from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, _Threading, threading
-from ropeplan.topology import GLSignature
+from ropeplan.topology import GLSignature, biot_savart_field
 
 
 def test_hand_over_candidates_alternate_grippers_and_start_at_the_tip():
@@ -124,6 +124,38 @@ def test_threading_cost_has_the_field_and_torso_terms():
         threading_cost(skeleton=scene.skeleton(), fixture="loop9", keypoint_loc=1.0, grippers=grippers)
 
 
+def test_pass_through_moves_the_threading_goal_past_the_fixture_along_the_disc_normal():
+    scene = ThreadingScene()
+    skeleton = scene.skeleton()
+    loop = skeleton["loop2"]
+    centre = loop.mean(axis=0)
+    normal = biot_savart_field(loop, centre[None])[0]
+    normal /= np.linalg.norm(normal)
+    grippers = tuple(GripperDescription(n, (), (), "", "", "", "", (0.0, 0.0, 0.0), ()) for n in ("left", "right"))
+    rollout = _rollout(np.zeros((1, 4, 2)))
+    rollout.rope[..., -1, :] = centre + 0.06 * normal  # the tip 6 cm past the centre, at every step
+    kw = {"skeleton": skeleton, "fixture": "loop2", "keypoint_loc": 1.0, "grippers": grippers}
+    _, past = threading_cost(**kw, pass_through=0.06).evaluate(rollout)
+    _, centred = threading_cost(**kw).evaluate(rollout)
+    assert past["keypoint"] == pytest.approx([0.0], abs=1e-9)
+    # the paper's goal, the centre: the tip is 0.06 m from it at each of the 3 steps after the first
+    weight = next(t.weight for t in threading_cost(**kw).terms if t.name == "keypoint")
+    assert centred["keypoint"] == pytest.approx([weight * 3 * 0.06])
+    # the goal lies inside the disc test's zone, so a tip that reaches it triggers the hand-over planner
+    assert disc_penetrated(centre + 0.06 * normal, loop) and not disc_penetrated(centre - 0.01 * normal, loop)
+    with pytest.raises(ValueError, match="pass_through: expected a non-negative distance"):
+        threading_cost(**kw, pass_through=-0.1)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [("pass_through", -0.01, "pass_through: expected a distance"), ("tip_slack", 1.0, "tip_slack: expected a loc")],
+)
+def test_threading_method_checks_its_threading_settings(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        ThreadingMethod(**{field: value})
+
+
 def test_threading_needs_a_threading_scene():
     world = make_world(UntangleScene())
     with pytest.raises(ValueError, match="needs a threading scene"):
@@ -171,6 +203,24 @@ def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the
     world.live = GLSignature.from_elements([(1, 1, 1), (0, 0, 0)])
     assert state.observe() == world.live
     assert record.events[-1]["what"] == "signature changed by motion"
+
+
+def test_tip_slack_centres_the_hand_overs_behind_the_tip_except_at_the_last_fixture():
+    method = ThreadingMethod("slack", tip_slack=0.05)
+    record = TrialRecord(task="threading", method="slack", seed=0)
+    state = _Threading(_StubWorld(), method, 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    asked = []
+
+    def plan(key_loc, **_):
+        asked.append(key_loc)
+        return GraspPlan(best=None, results=())
+
+    state.plan = plan  # type: ignore[method-assign]
+    state.back_off = lambda: False  # type: ignore[method-assign]
+    state.on_disc()
+    state.stage, state.disc_wait = 2, 0  # the last fixture: the tip itself, for the goal after it
+    state.on_disc()
+    assert asked == [pytest.approx(0.95), 1.0]
 
 
 @pytest.mark.parametrize(("method", "counted"), [("signature", "fixtures threaded"), ("wang", "fixture discs passed")])

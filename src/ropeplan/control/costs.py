@@ -233,15 +233,23 @@ def threading_cost(
     torso_weight: float = 0.75,
     torso_joint: int = 1,
     torso_target: float = 0.2,
+    pass_through: float = 0.0,
 ) -> Cost:
     """The threading cost (facts 6.4): point reaching towards the fixture's centre plus the magnetic-field term and
     a torso posture term, ``torso_weight * sum_t |q_torso[torso_joint] - torso_target|`` (Val's pitch joint57 at
-    0.2 rad; no term for a robot with fewer torso joints)."""
+    0.2 rad; no term for a robot with fewer torso joints). With ``pass_through`` (m), the point reached is that far
+    past the centre along the disc's normal (the field at the centre, :func:`disc_penetrated`)."""
     if fixture not in skeleton:
         raise ValueError(f"fixture: unknown obstacle loop {fixture!r}; known are {list(skeleton)}")
+    if not (np.isfinite(pass_through) and pass_through >= 0):
+        raise ValueError(f"pass_through: expected a non-negative distance, got {pass_through}")
     loop = skeleton[fixture]
+    goal = loop.mean(axis=0)
+    if pass_through > 0:
+        normal = biot_savart_field(loop, goal[None])[0]
+        goal = goal + pass_through * normal / np.linalg.norm(normal)
     base = point_reaching_cost(
-        goal_point=loop.mean(axis=0),
+        goal_point=goal,
         keypoint_loc=keypoint_loc,
         grippers=grippers,
         grasp_goal=grasp_goal,

@@ -206,6 +206,10 @@ class PullingScene(Scene):
 RACK_LEVELS = RACK_LEVELS_Z
 
 
+ACCEPTANCE = ("any", "trap")
+"""The acceptance rules of generated Untangle states (:attr:`UntangleScene.acceptance`)."""
+
+
 @dataclass(frozen=True)
 class UntangleScene(Scene):
     """A 1 m cable from the left wall, tangled in a two-level computer rack; bring its tip to the computer's port
@@ -217,6 +221,12 @@ class UntangleScene(Scene):
         route_level: which rack level (1 lower, 2 upper) the initial cable route passes through; 0 routes it in
             front of the rack, untangled (not one of the paper's trials; a test of the controller alone).
         route_levels: the levels the randomisation chooses from.
+        acceptance: which generated states are trials: ``"any"`` (every state that passes the checks of
+            :func:`~ropeplan.sim.trial.make_trial`: about half of the upper-level routes are then solved by MPPI
+            alone, with no grasp change) or ``"trap"`` (only states from which MPPI alone, holding the start grasp,
+            does not bring the tip to the goal within ``trap_budget`` iterations: the paper's person-accepted
+            trials, by a rule; :mod:`ropeplan.tasks.acceptance`).
+        trap_budget: the MPPI-alone iterations of the ``"trap"`` test.
     """
 
     name: str = "untangle"
@@ -229,6 +239,8 @@ class UntangleScene(Scene):
     computer_x: float = 0.0
     route_level: int = 2
     route_levels: tuple[int, ...] = (1, 2)
+    acceptance: str = "any"
+    trap_budget: int = 150
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -239,6 +251,10 @@ class UntangleScene(Scene):
             raise ValueError(f"route_level: expected 0 (untangled), 1 (lower) or 2 (upper), got {self.route_level!r}")
         if not self.route_levels or any(level not in (0, 1, 2) for level in self.route_levels):
             raise ValueError(f"route_levels: expected a non-empty list of 0, 1 or 2, got {list(self.route_levels)!r}")
+        if self.acceptance not in ACCEPTANCE:
+            raise ValueError(f"acceptance: expected one of {ACCEPTANCE}, got {self.acceptance!r}")
+        if isinstance(self.trap_budget, bool) or not isinstance(self.trap_budget, int) or self.trap_budget < 1:
+            raise ValueError(f"trap_budget: expected a positive number of iterations, got {self.trap_budget!r}")
 
     @property
     def wall_x(self) -> float:

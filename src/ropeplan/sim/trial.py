@@ -36,6 +36,11 @@ PENETRATION_TOL = 0.01  # m: deeper contacts mean the initial state is invalid
 GRASP_TOL = 0.03  # m: a settled grasp must hold the rope point this close to the tool point
 
 
+Acceptance = Callable[[World, int], "str | None"]
+"""A further test of a generated state (``make_trial``'s ``accept``): (world, attempt number) -> None to accept,
+or the reason to reject."""
+
+
 class TrialGenerationError(RuntimeError):
     """No valid initial state was found within the allowed attempts."""
 
@@ -78,11 +83,18 @@ def make_trial(
     robot: RobotModel | None = None,
     sim: SimConfig | None = None,
     max_attempts: int = 8,
+    accept: Acceptance | None = None,
 ) -> Trial:
     """Randomise, set up, settle and check an initial state of ``scene`` from ``seed``.
 
+    ``accept`` is a further test of a state that passed the checks, made by a higher layer (the Untangle scene's
+    ``acceptance="trap"``: :func:`ropeplan.tasks.acceptance.make_task_trial`): called with the world and the
+    attempt's number, it returns None to accept or the reason to reject, and may move the world (the state is
+    restored after it). A rejected attempt counts like one that failed a check.
+
     Raises:
-        ValueError: for an unknown scene name or a seed outside ``[0, MAX_SEED]`` (:func:`ropeplan.validation.as_seed`).
+        ValueError: for an unknown scene name or a seed outside ``[0, MAX_SEED]`` (:func:`ropeplan.validation.as_seed`),
+            or a scene whose ``acceptance`` asks for a test and no ``accept`` is given.
         TrialGenerationError: when no attempt passed the checks (the message lists each attempt's problems).
     """
     base = scene_by_name(scene) if isinstance(scene, str) else scene
@@ -90,6 +102,12 @@ def make_trial(
     setup = _SETUPS.get(type(base))
     if setup is None:
         raise ValueError(f"scene: no trial set-up for {type(base).__name__}")
+    acceptance = getattr(base, "acceptance", "any")
+    if acceptance != "any" and accept is None:
+        raise ValueError(
+            f"scene: {base.name} with acceptance={acceptance!r} needs the acceptance test "
+            "(make the trial with ropeplan.tasks.acceptance.make_task_trial)"
+        )
     rng = np.random.default_rng(int(seed))
     rejected: list[str] = []
     for attempt in range(1, max_attempts + 1):
@@ -99,6 +117,11 @@ def make_trial(
             problems = check_state(world, setup(world, rng))
         except _Rejected as exc:
             problems = [str(exc)]
+        if not problems and accept is not None:
+            start = world.snapshot()
+            problem = accept(world, attempt)
+            world.restore(start)
+            problems = [] if problem is None else [problem]
         if not problems:
             return Trial(
                 scene=randomized,

@@ -70,12 +70,12 @@ def prepare(spec: ExperimentSpec) -> Any:
         ropeplan.sim.TrialGenerationError: when no randomised attempt of the seed passes the trial checks.
     """
     from ropeplan.planning import seed_ompl
-    from ropeplan.sim import make_trial
+    from ropeplan.tasks.acceptance import make_task_trial
 
     scene = spec.scene()
     robot = robot_model(spec.robot)
     seed_ompl(spec.seed)
-    return make_trial(scene, spec.seed, robot=robot)
+    return make_task_trial(scene, spec.seed, robot=robot)
 
 
 def timed_prepare(spec: ExperimentSpec) -> Any:

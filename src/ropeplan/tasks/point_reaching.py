@@ -172,8 +172,10 @@ def point_reaching(
     config: PointReachingConfig | None = None,
     backend: RolloutBackend | None = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
+    planning: bool = True,
 ) -> TrialRecord:
-    """Algorithm 1 on ``world`` (advanced in place) towards its scene's goal."""
+    """Algorithm 1 on ``world`` (advanced in place) towards its scene's goal; with ``planning=False``, MPPI alone
+    with the grasps the world holds (no PlanGrasp call: the Untangle trap test, :mod:`ropeplan.tasks.acceptance`)."""
     cfg = config or PointReachingConfig()
     scene = world.scene
     goal = np.asarray(scene.goal_point, dtype=float)
@@ -187,7 +189,11 @@ def point_reaching(
     rollouts = backend or MujocoRollout()
     limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
     workers = cfg.planning_workers
-    pool = CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed) if workers > 1 else None
+    pool = (
+        CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed)
+        if workers > 1 and planning
+        else None
+    )
     t_start, sim_start = time.perf_counter(), world.data.time
     trapped = False
 
@@ -205,7 +211,7 @@ def point_reaching(
             if distance < scene.goal_radius:
                 record.success, record.reason = True, "reached"
                 break
-            if trapped or all(loc is None for loc in world.grasp_locs().values()):
+            if planning and (trapped or all(loc is None for loc in world.grasp_locs().values())):
                 t0 = time.perf_counter()
                 plan = _regrasp(world, method, blocklist, rng, cfg, pool)
                 record.planning_times_s.append(time.perf_counter() - t0)

@@ -64,18 +64,38 @@ class ThreadingMethod:
         tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
         whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
             tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
+        pass_through: MPPI's threading goal lies this far (m) past the fixture's centre along the disc's normal
+            (0: the centre, as the paper). Aimed at the centre, the tip stops in the fixture's plane, where no
+            hand-over can thread it: every rope point a free gripper could take is still in front of the fixture.
+        tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
+            geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
+            cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
+            put its own fingers through the next fixture before any other grasp can be past it.
+        final_handover: once every fixture is threaded, a trap hands the tip over to the other gripper (the
+            best hand-over at the tip, executed only if it keeps the final signature). The paper plans nothing
+            after the last fixture; but the goal lies at the far end of the workcell, beyond the left arm's side:
+            of the 50 ``signature`` trials before this, the 45 that ended holding with the left gripper needed
+            5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
+            needed 74 and one stopped 8 cm short at the limit.
     """
 
     name: str = "signature"
     planner: str = "signature"
     tamp_horizon: int = 0
     whole_body: bool = True
+    pass_through: float = 0.0
+    tip_slack: float = 0.0
+    final_handover: bool = False
 
     def __post_init__(self) -> None:
         if self.planner not in ("signature", "wang", "tamp"):
             raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
         if (self.planner == "tamp") != (self.tamp_horizon > 0):
             raise ValueError(f"tamp_horizon: {self.tamp_horizon} does not fit planner {self.planner!r}")
+        if not 0.0 <= self.pass_through <= 0.5:
+            raise ValueError(f"pass_through: expected a distance in [0, 0.5] m, got {self.pass_through}")
+        if not 0.0 <= self.tip_slack < 1.0:
+            raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
 
 
 THREADING_METHODS = {
@@ -170,6 +190,7 @@ class _Threading:
             return threading_cost(
                 skeleton=w.skeleton,
                 fixture=self.fixture,
+                pass_through=self.method.pass_through,
                 keypoint_loc=self.key_loc,
                 grippers=w.robot.grippers,
                 grasp_goal=self.held,
@@ -196,7 +217,8 @@ class _Threading:
         cfg = self.cfg.plan_grasp
         if m.whole_body != cfg.execution.whole_body:
             cfg = replace(cfg, execution=replace(cfg.execution, whole_body=m.whole_body))
-        goal_signature = self.subgoals[self.stage] if m.planner == "signature" and self.threading else None
+        # after the last fixture (the final hand-over), the signature to keep is the last subgoal's
+        goal_signature = self.subgoals[min(self.stage, len(self.subgoals) - 1)] if m.planner == "signature" else None
         if m.planner == "tamp":
             cfg = replace(cfg, tamp_horizon=m.tamp_horizon, tamp_fixture=lookahead_to)
         t0 = time.perf_counter()
@@ -306,7 +328,8 @@ class _Threading:
         if self.disc_wait > 0:
             self.disc_wait -= 1
             return False
-        plan = self.plan(1.0)
+        last = self.stage == len(self.subgoals) - 1
+        plan = self.plan(1.0 if last else 1.0 - m.tip_slack)
         if plan.best is None:
             # no hand-over at the tip is feasible (typically: the tip is a few cm from the holding hand, too close
             # for the other hand): scootch, and hand over behind the held loc for slack, as Wang et al. do
@@ -348,6 +371,15 @@ class _Threading:
         if best is None or best.signature is None:
             return False
         if signature_distance(best.signature, goal) > signature_distance(self.achieved(), goal):
+            return False
+        return self.execute(plan)
+
+    def on_final(self) -> bool:
+        """Trapped after the last fixture: hand the tip over to the other gripper if that keeps the final signature
+        (:attr:`ThreadingMethod.final_handover`). Returns whether a hand-over was executed."""
+        plan = self.plan(1.0)
+        best = plan.best
+        if best is None or best.end is None or best.signature != self.subgoals[-1]:
             return False
         return self.execute(plan)
 
@@ -406,6 +438,8 @@ def threading(
                 if record.distances[-1] < scene.goal_radius and live == final:
                     record.success, record.reason = True, "reached"
                     break
+                if method.final_handover and trapped and live == final:
+                    changed = state.on_final() or changed
             else:
                 planned = False
                 if disc_penetrated(tip, world.skeleton[state.fixture]):

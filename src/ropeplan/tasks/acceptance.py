@@ -1,0 +1,120 @@
+"""Which generated Untangle states are trials: the trap test, by rule instead of by a person.
+
+The authors accepted each generated Untangle state by looking at it ("is this good? (y/n)"; facts 5.1): a trial
+is a cable tangled in the rack so that the robot cannot simply pull the tip to the goal. Without that person, about
+half of the states whose cable runs through the rack's upper level are solved by MPPI alone, with no grasp change,
+by every method, and the methods barely separate (docs/RESULTS.md). The scene's ``acceptance="trap"`` makes the rule
+explicit: a state is a trial when **MPPI alone, holding the start grasp, does not bring the tip to the goal within
+``trap_budget`` iterations** (the point-reaching loop of :func:`~ropeplan.tasks.point_reaching.point_reaching` with
+no PlanGrasp call, seeded with the trial's seed). On the 25 trials of the old distribution, the states that MPPI
+alone solved did so in 37-52 iterations (docs/results*/untangle), so the default budget of 150 is three times the
+slowest. A rejected state counts as a failed attempt: the trial generator draws the next one from the same seeded
+generator, so a seed still gives one trial, the same on every machine with the same software.
+
+The test costs one MPPI run per attempt (about 30-60 s for the 150 iterations of a trap on 2 cores). Its verdicts are
+cached on disk, one small JSON file per (scene settings, seed, robot, loop configuration, MuJoCo and NumPy versions)
+under ``$ROPEPLAN_CACHE_DIR`` (default ``~/.cache/ropeplan``, or ``$XDG_CACHE_HOME/ropeplan``), so the methods of a
+benchmark that run the same seed pay for it once; the cache holds only verdicts, never states, and a different key
+(other settings or software) runs the test again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ropeplan.provenance import software_versions
+from ropeplan.sim import Trial, World, make_trial
+from ropeplan.sim.trial import Acceptance
+
+CACHE_ENV = "ROPEPLAN_CACHE_DIR"
+RULE_VERSION = 1  # bump when the test itself changes, so that cached verdicts of the old test are not used
+
+
+def cache_dir() -> Path:
+    """Where acceptance verdicts are cached (see the module's text)."""
+    if given := os.environ.get(CACHE_ENV):
+        return Path(given)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "ropeplan"
+
+
+def mppi_alone(world: World, *, seed: int, iterations: int) -> Any:
+    """MPPI alone from the world's state with the grasps it holds, for at most ``iterations`` (the trap test's
+    run; the world is advanced). Returns its :class:`~ropeplan.tasks.point_reaching.TrialRecord`."""
+    from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
+
+    config = PointReachingConfig(max_iterations=iterations, planning_workers=1)
+    return point_reaching(world, method=METHODS["no-signature"], seed=seed, config=config, planning=False)
+
+
+def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
+    """The ``accept`` test of :func:`~ropeplan.sim.make_trial` for ``scene``'s ``acceptance="trap"``, with its
+    verdicts cached."""
+    from ropeplan.tasks.point_reaching import PointReachingConfig
+
+    versions = software_versions()
+    key = {
+        "rule": RULE_VERSION,
+        "scene": json.loads(json.dumps(dataclasses.asdict(scene))),
+        "seed": int(seed),
+        "robot": "val" if robot is None else type(robot).__name__,
+        "loop": json.loads(json.dumps(dataclasses.asdict(PointReachingConfig()))),
+        "software": {k: versions.get(k) for k in ("mujoco", "numpy")},
+    }
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:32]
+    path = cache_dir() / "untangle-trap" / f"{digest}.json"
+
+    def accept(world: World, attempt: int) -> str | None:
+        verdicts = _read(path)
+        if str(attempt) not in verdicts:
+            record = mppi_alone(world, seed=int(seed), iterations=int(scene.trap_budget))
+            verdict = (
+                f"not a trap: MPPI alone reached the goal at iteration {record.iterations}" if record.success else None
+            )
+            verdicts[str(attempt)] = verdict
+            _write(path, {"key": key, "verdicts": verdicts})
+        return verdicts[str(attempt)]
+
+    return accept
+
+
+def make_task_trial(scene: Any, seed: int, *, robot: Any = None) -> Trial:
+    """:func:`~ropeplan.sim.make_trial`, with the scene's acceptance test when it asks for one (``acceptance``
+    other than ``"any"``)."""
+    accept = None
+    if getattr(scene, "acceptance", "any") == "trap":
+        accept = trap_test(scene, seed, robot=robot)
+    return make_trial(scene, seed, robot=robot, accept=accept, max_attempts=12 if accept else 8)
+
+
+def _read(path: Path) -> dict[str, str | None]:
+    try:
+        data = json.loads(path.read_text())
+        verdicts = data.get("verdicts")
+        return dict(verdicts) if isinstance(verdicts, dict) else {}
+    except (OSError, ValueError):
+        return {}  # none yet, or a damaged file: the test runs again and rewrites it
+
+
+def _write(path: Path, data: dict[str, Any]) -> None:
+    """Atomically (a temporary file renamed into place); a cache that cannot be written only costs time."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=1)
+        os.replace(tmp, path)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
+
+
+__all__ = ["CACHE_ENV", "cache_dir", "make_task_trial", "mppi_alone", "trap_test"]

@@ -1,0 +1,69 @@
+"""The Untangle trap test (``acceptance="trap"``): rejected states are redrawn, verdicts are cached."""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import pytest
+
+import ropeplan.tasks.acceptance as acceptance
+from ropeplan.sim import UntangleScene, configure_scene, make_trial
+
+
+def test_a_trap_scene_refuses_to_be_made_without_its_test():
+    scene = UntangleScene(acceptance="trap")
+    with pytest.raises(ValueError, match="acceptance='trap' needs the acceptance test"):
+        make_trial(scene, 0)
+
+
+@pytest.mark.parametrize(
+    ("setting", "value", "match"),
+    [("acceptance", "maybe", "acceptance: expected one of"), ("trap_budget", 0, "trap_budget: expected a positive")],
+)
+def test_the_acceptance_settings_are_checked(setting, value, match):
+    with pytest.raises(ValueError, match=match):
+        configure_scene(UntangleScene(), {setting: value})
+
+
+def test_a_rejected_attempt_is_redrawn_from_the_same_generator_and_the_state_is_restored():
+    plain = make_trial("untangle", 6)
+    seen = []
+
+    def accept(world, attempt):
+        seen.append(attempt)
+        world.data.qpos[:] += 0.1  # the test may move the world; the trial must not keep that
+        return "not a trap (test)" if attempt == plain.attempts else None
+
+    trial = make_trial("untangle", 6, accept=accept)
+    # the test sees only states that passed the checks: the plain trial's, rejected, then the next valid draw
+    assert seen[0] == plain.attempts and len(seen) == 2 and trial.attempts == seen[1] > plain.attempts
+    assert trial.rejected[-1] == f"attempt {plain.attempts}: not a trap (test)"
+    assert trial.world.snapshot().state.tobytes() == trial.initial.state.tobytes()
+    assert trial.scene != plain.scene  # a new draw: another rack
+    again = make_trial("untangle", 6, accept=lambda w, a: "not a trap (test)" if a == plain.attempts else None)
+    assert again.scene == trial.scene and again.initial.state.tobytes() == trial.initial.state.tobytes()
+
+
+def test_trap_verdicts_are_run_once_and_then_read_from_the_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(acceptance.CACHE_ENV, str(tmp_path))
+    runs = []
+
+    def fake_mppi_alone(world, *, seed, iterations):
+        runs.append((seed, iterations))
+        return SimpleNamespace(success=len(runs) == 1, iterations=44)
+
+    monkeypatch.setattr(acceptance, "mppi_alone", fake_mppi_alone)
+    scene = UntangleScene(acceptance="trap", trap_budget=120)
+    first = acceptance.make_task_trial(scene, 6)
+    assert runs == [(6, 120), (6, 120)]  # the first draw "reached the goal", the second did not
+    assert first.rejected[-1].endswith("not a trap: MPPI alone reached the goal at iteration 44")
+    (cached,) = list((tmp_path / "untangle-trap").glob("*.json"))
+    data = json.loads(cached.read_text())
+    assert data["key"]["seed"] == 6 and data["key"]["scene"]["trap_budget"] == 120
+    assert list(data["verdicts"].values())[-1] is None
+    second = acceptance.make_task_trial(scene, 6)
+    assert len(runs) == 2  # nothing run again
+    assert second.attempts == first.attempts and second.scene == first.scene
+    acceptance.make_task_trial(UntangleScene(acceptance="trap", trap_budget=121), 6)
+    assert len(runs) == 3 and len(list((tmp_path / "untangle-trap").glob("*.json"))) == 2  # another key
