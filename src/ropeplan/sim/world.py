@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from ropeplan.sim.robot import RobotDescription, RobotModel, ValRobot
 from ropeplan.sim.rope import build_rope, loc_to_body
 from ropeplan.timing import phase
-from ropeplan.topology import GLSignature, grasp_loop_signature, rope_point
+from ropeplan.topology import GLSignature, Skeleton, grasp_loop_signature, rope_point
 from ropeplan.validation import as_loc
 
 if TYPE_CHECKING:
@@ -510,20 +510,21 @@ class World:
         """The position of the scene's keypoint on the rope."""
         return self.rope_point(self.scene.keypoint_loc)
 
-    def signature(self) -> GLSignature:
-        """The G_L-signature of the current state (grasps, attachments, arm skeletons, the scene's skeleton)."""
+    def signature(self, skeleton: Skeleton | None = None) -> GLSignature:
+        """The G_L-signature of the current state (grasps, attachments, arm skeletons, the scene's skeleton, or
+        ``skeleton`` instead of it)."""
         if self.instability is not None:
             raise SimulationUnstable(f"no signature of an unstable state: {self.instability}")
         with phase("signature"):
-            return self._signature()
+            return self._signature(self.skeleton if skeleton is None else skeleton)
 
-    def _signature(self) -> GLSignature:
+    def _signature(self, skeleton: Skeleton) -> GLSignature:
         grasps = {g: loc for g, loc in self.grasp_locs().items() if loc is not None}
         return grasp_loop_signature(
             rope=self.rope_points(),
             grasps=grasps,
             arm_paths=self.arm_paths(),
-            skeletons=self.skeleton,
+            skeletons=skeleton,
             attachments=self.attachments(),
             base=self.base_position(),
         )

@@ -16,8 +16,9 @@ from ropeplan.topology.grasp_loops import (
 )
 from ropeplan.topology.h_signature import h_signature, h_signatures
 from ropeplan.topology.linking import CurvesTouch, linking_number, linking_numbers
-from ropeplan.topology.signature import GLSignature
+from ropeplan.topology.signature import GLSignature, class_disagreement
 from ropeplan.topology.skeleton import Skeleton, box_opening, frame, rectangle, ring
+from ropeplan.topology.tracking import clearance, rope_from_tracked
 
 __all__ = [
     "ATTACH_PREFIX",
@@ -28,6 +29,8 @@ __all__ = [
     "Skeleton",
     "biot_savart_field",
     "box_opening",
+    "class_disagreement",
+    "clearance",
     "frame",
     "grasp_cycles",
     "grasp_loop_graph",
@@ -41,5 +44,6 @@ __all__ = [
     "linking_numbers",
     "rectangle",
     "ring",
+    "rope_from_tracked",
     "rope_point",
 ]

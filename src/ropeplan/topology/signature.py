@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Hashable, Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -184,3 +184,28 @@ class GLSignature:
         except json.JSONDecodeError as exc:
             raise ValueError(f"signature JSON: not valid JSON ({exc})") from exc
         return cls.from_dict(data)
+
+
+def class_disagreement(first: Sequence[Hashable], second: Sequence[Hashable]) -> tuple[int, int] | None:
+    """Whether two labellings of the same states split them into the same classes.
+
+    ``first[k]`` and ``second[k]`` are state k's signatures under two skeletons (any hashable values). The splits
+    agree when two states share a value in ``first`` exactly when they share one in ``second``.
+
+    Returns:
+        None when they agree, else ``(i, j)`` with ``i < j``: two states that one labelling puts together and the
+        other apart (the first such pair in index order of ``j``).
+
+    Raises:
+        ValueError: when the sequences differ in length.
+    """
+    if len(first) != len(second):
+        raise ValueError(f"second: expected {len(first)} labels (one per state of first), got {len(second)}")
+    by_first: dict[Hashable, int] = {}
+    by_second: dict[Hashable, int] = {}
+    for k, (a, b) in enumerate(zip(first, second, strict=True)):
+        i = by_first.setdefault(a, k)
+        j = by_second.setdefault(b, k)
+        if i != j:
+            return (min(i, j), k)
+    return None
