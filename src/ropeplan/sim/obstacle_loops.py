@@ -65,12 +65,13 @@ class ObstacleLoopConfig:
 
 @dataclass(frozen=True)
 class ObstacleLoop:
-    """One computed obstacle loop: its polygon ``points`` (M, 3), the geoms and bodies it passes through, in order,
-    and its length in metres."""
+    """One computed obstacle loop: its polygon ``points`` (M, 3), the geoms (names, and ids in the model) and bodies
+    it passes through, in order, and its length in metres."""
 
     name: str
     points: NDArray[np.float64]
     geoms: tuple[str, ...]
+    geom_ids: tuple[int, ...]
     bodies: tuple[str, ...]
     length: float
 
@@ -119,6 +120,7 @@ class _Shape:
     """A convex geom as half-spaces ``normals @ p <= offsets`` (unit normals, world frame)."""
 
     name: str
+    gid: int
     body: str
     normals: NDArray[np.float64]
     offsets: NDArray[np.float64]
@@ -216,7 +218,7 @@ def _shapes(
         body_name = model.body(body).name if body else name
         if kind == mujoco.mjtGeom.mjGEOM_PLANE:
             normal = rot[:, 2]
-            shapes.append(_Shape(name, body_name, normal[None, :], np.array([normal @ center]), center, np.inf))
+            shapes.append(_Shape(name, g, body_name, normal[None, :], np.array([normal @ center]), center, np.inf))
             continue
         verts = None
         if kind == mujoco.mjtGeom.mjGEOM_MESH:
@@ -229,7 +231,7 @@ def _shapes(
         h = _support(kind, np.asarray(model.geom_size[g], dtype=np.float64), dirs, verts)
         normals = dirs @ rot.T
         radius = float(model.geom_rbound[g]) or float(np.max(h))
-        shapes.append(_Shape(name, body_name, normals, normals @ center + h, center, radius))
+        shapes.append(_Shape(name, g, body_name, normals, normals @ center + h, center, radius))
     return shapes, skipped
 
 
@@ -421,7 +423,7 @@ def _named(
     shapes: Sequence[_Shape], cycles: list[list[frozenset[int]]], points: dict[frozenset[int], NDArray[np.float64]]
 ) -> list[ObstacleLoop]:
     """The loops with their names: the bodies passed through, ``#k`` added where several share them."""
-    made: list[tuple[list[str], list[str], NDArray[np.float64], float]] = []
+    made: list[tuple[list[str], list[int], NDArray[np.float64], float]] = []
     for cycle in cycles:
         pts = np.array([points[e] for e in cycle])
         geoms: list[int] = []
@@ -433,18 +435,19 @@ def _named(
             if shapes[g].body not in bodies:
                 bodies.append(shapes[g].body)
         length = float(np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1).sum())
-        made.append((bodies, [shapes[g].name for g in geoms], pts, length))
-    made.sort(key=lambda m: ("+".join(m[0]), round(m[3], 6), sorted(m[1])))
+        made.append((bodies, geoms, pts, length))
+    made.sort(key=lambda m: ("+".join(m[0]), round(m[3], 6), sorted(shapes[g].name for g in m[1])))
     counts: dict[str, int] = {}
     for bodies, _, _, _ in made:
         counts["+".join(bodies)] = counts.get("+".join(bodies), 0) + 1
     loops: list[ObstacleLoop] = []
     used: dict[str, int] = {}
-    for bodies, names, pts, length in made:
+    for bodies, geoms, pts, length in made:
         base = "+".join(bodies)
         used[base] = used.get(base, 0) + 1
         name = base if counts[base] == 1 else f"{base}#{used[base]}"
-        loops.append(ObstacleLoop(name, pts, tuple(names), tuple(bodies), length))
+        names = tuple(shapes[g].name for g in geoms)
+        loops.append(ObstacleLoop(name, pts, names, tuple(shapes[g].gid for g in geoms), tuple(bodies), length))
     return loops
 
 
