@@ -70,8 +70,9 @@ class _Fail(Exception):
         self.code = code
 
 
-def _scene(name: str, settings: Sequence[tuple[str, Any]] = ()) -> Any:
-    """The named scene with ``settings`` changed, turning a missing simulator or a bad setting into an exit status."""
+def _scene(name: str | None, settings: Sequence[tuple[str, Any]] = (), scene_file: str | None = None) -> Any:
+    """The named scene (or the one read from ``scene_file``) with ``settings`` changed, turning a missing simulator,
+    a bad scene file or a bad setting into an exit status."""
     given: dict[str, Any] = {}
     for key, value in settings:
         if key in given and given[key] != value:
@@ -81,16 +82,35 @@ def _scene(name: str, settings: Sequence[tuple[str, Any]] = ()) -> Any:
         from ropeplan.sim import configure_scene, scene_by_name
     except ImportError as exc:
         raise _Fail(2, f"the simulator is not installed ({exc}): pip install 'ropeplan[sim]'") from exc
+    if scene_file is not None:
+        from ropeplan.sim.scene_file import load_scene_file
+
+        try:
+            base = load_scene_file(scene_file)
+        except ValueError as exc:
+            raise _Fail(2, f"--scene-file: {exc}") from None
+    elif name is None:
+        raise _Fail(2, "a scene name or --scene-file FILE is needed")
+    else:
+        base = None
     try:
-        return configure_scene(scene_by_name(name), given)
+        return configure_scene(base if base is not None else scene_by_name(name or ""), given)
     except ValueError as exc:
         raise _Fail(2, f"--scene: {exc}" if settings else str(exc)) from None
 
 
-def _trial(scene: str, seed: int, robot: Any = None, settings: Sequence[tuple[str, Any]] = ()) -> Any:
-    """Generate a trial (of the named scene with ``settings`` changed), turning a missing simulator, a bad setting
-    or a failed generation into an exit status."""
-    configured = _scene(scene, settings)
+def _trial(
+    scene: str | None,
+    seed: int,
+    robot: Any = None,
+    settings: Sequence[tuple[str, Any]] = (),
+    scene_file: str | None = None,
+) -> Any:
+    """Generate a trial (of the named scene, or the one read from ``scene_file``, with ``settings`` changed), turning
+    a missing simulator, a bad scene file or setting, or a failed generation into an exit status."""
+    if scene is not None and scene_file is not None:
+        raise _Fail(2, f"give a scene name ({scene}) or --scene-file, not both")
+    configured = _scene(scene, settings, scene_file)
     from ropeplan.sim import TrialGenerationError, make_trial
 
     try:
@@ -140,7 +160,7 @@ def _show(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
     _writable_file(args.out, "--out")
-    trial = _trial(args.scene, args.seed, robot, args.scene_setting)
+    trial = _trial(args.scene, args.seed, robot, args.scene_setting, args.scene_file)
     from ropeplan.sim.render import RenderingUnavailable, WorldRenderer, save_png
 
     world = trial.world
@@ -159,6 +179,58 @@ def _show(args: argparse.Namespace) -> int:
     save_png(image, args.out)
     print(f"  wrote {args.out}")
     return 0
+
+
+def _skeleton(args: argparse.Namespace) -> int:
+    trial = _trial(args.scene, args.seed, None, args.scene_setting, args.scene_file)
+    from ropeplan.sim.obstacle_loops import ObstacleLoopConfig, world_skeleton
+
+    try:
+        config = ObstacleLoopConfig(gap=args.gap)
+    except ValueError as exc:
+        raise _Fail(2, f"--gap: {exc}") from None
+    computed = world_skeleton(trial.world, config)
+    check = None
+    if args.check:
+        from ropeplan.planning import seed_ompl
+        from ropeplan.planning.skeleton_check import check_skeleton
+
+        seed_ompl(args.seed)
+        check = check_skeleton(trial.world, computed.skeleton, seed=args.seed, per_strategy=args.candidates)
+    if args.json:
+        out = {"scene": trial.scene.name, "seed": trial.seed, **computed.to_dict()}
+        out["scene_skeleton"] = list(trial.world.skeleton)
+        if check is not None:
+            out["check"] = {
+                "agree": check.agree,
+                "states": check.states,
+                "classes_scene": check.classes_scene,
+                "classes_computed": check.classes_other,
+                "reason": check.reason,
+                "seconds": round(check.seconds, 1),
+            }
+        print(json.dumps(out, indent=2))
+    else:
+        print(
+            f"{trial.scene.name} trial, seed {trial.seed}: {len(computed.loops)} obstacle loop(s) computed from "
+            f"{len(computed.geoms)} obstacle geoms ({len(computed.contacts)} touching pairs); the scene's skeleton "
+            f"has {len(trial.world.skeleton)}: {list(trial.world.skeleton)}"
+        )
+        for loop in computed.loops:
+            print(f"  {loop.name}: {len(loop.points)} points, {loop.length:.3f} m, through {', '.join(loop.geoms)}")
+            for point in loop.points:
+                print(f"    [{point[0]:+.4f}, {point[1]:+.4f}, {point[2]:+.4f}]")
+        for skipped in computed.skipped:
+            print(f"  skipped {skipped}")
+    if check is None:
+        return 0
+    verdict = "same classes" if check.agree else "different classes"
+    print(
+        f"check: {verdict} as the scene's skeleton: {check.reason} ({check.classes_scene} classes under the scene's, "
+        f"{check.classes_other} under the computed; {check.seconds:.0f} s)",
+        file=sys.stderr if args.json else sys.stdout,
+    )
+    return 0 if check.agree else 1
 
 
 def _reach(args: argparse.Namespace) -> int:
@@ -221,30 +293,37 @@ def _run(args: argparse.Namespace) -> int:
     from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
     from ropeplan.tasks.point_reaching import TrialRecord
 
+    if (args.task is None) == (args.scene_file is None):
+        raise _Fail(2, "give a task (pulling, untangle, threading) or --scene-file FILE, one of them")
+    task = args.task
+    if args.scene_file is not None:
+        task = _scene(None, (), args.scene_file).task  # the file says which task
     try:
         spec = ExperimentSpec(
-            args.task,
+            task,
             args.method,
             args.seed,
             scene_settings=dict(args.scene_setting),
             iterations=args.iterations,
             robot=args.robot,
+            scene_file=args.scene_file,
         )
     except ValueError as exc:
         raise _Fail(2, str(exc)) from None
     for option, path in (("--out", args.out), ("--video", args.video)):
         if path:
             _writable_file(path, option)  # before the trial: a finished trial is never lost to a bad path
-    _scene(args.task, args.scene_setting)  # a bad setting stops here, before OMPL's one-time seeding
+    _scene(args.task, args.scene_setting, args.scene_file)  # a bad setting stops here, before OMPL's seeding
     try:
         trial = timed_prepare(spec)
     except TrialGenerationError as exc:
         raise _Fail(NO_TRIAL_EXIT, str(exc)) from exc
     world = trial.world
     video = _Video(world, args.video)
-    print(f"{args.task} trial {args.seed}, method {args.method}: start signature {trial.signature}")
+    title = args.task or f"{trial.scene.name} ({args.scene_file}, {task})"
+    print(f"{title} trial {args.seed}, method {args.method}: start signature {trial.signature}")
     shown = {"grasps": 1, "milestones": 0, "events": 0}
-    target = "the current fixture or the goal" if args.task == "threading" else "the goal"
+    target = "the current fixture or the goal" if task == "threading" else "the goal"
     print(f"  (keypoint: the tip's distance to {target})")
 
     def progress(rec: TrialRecord) -> None:
@@ -278,7 +357,7 @@ def _run(args: argparse.Namespace) -> int:
         f"wall ({sum(record.planning_times_s):.1f} s planning)"
     )
     if args.out:
-        _save_record(json.dumps(record.to_dict(), indent=2, default=str), args.out, f"{args.task}-{args.method}")
+        _save_record(json.dumps(record.to_dict(), indent=2, default=str), args.out, f"{trial.scene.name}-{args.method}")
         print(f"wrote {args.out}")
     return 0 if record.success else 1
 
@@ -487,7 +566,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Generate a randomised, checked trial of a scene and render it offscreen with the skeleton "
         "loops, the grasp loops coloured by h-signature and the goal region.",
     )
-    show.add_argument("scene", choices=["pulling", "untangle", "threading"])
+    show.add_argument("scene", nargs="?", choices=["pulling", "untangle", "threading"])
+    _add_scene_file_option(show)
     show.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
     _add_robot_option(show)
     show.add_argument("--out", default="scene.png", help="PNG file to write (default scene.png)")
@@ -495,6 +575,30 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--height", type=int, default=600)
     _add_scene_option(show)
     show.set_defaults(func=_show)
+
+    skel = sub.add_parser(
+        "skeleton",
+        help="compute a trial's skeleton from its obstacle geoms (and check it against the scene's)",
+        description="Compute the obstacle loops of a trial's obstacle geoms: one loop per handle of the obstacle set, "
+        "inside the obstacles, named after the bodies it passes through (ropeplan.sim.obstacle_loops). With --check, "
+        "compare it with the scene's skeleton on the trial's start state and the end states of the grasp changes one "
+        "PlanGrasp call samples from it: exit status 0 when both split these states into the same signature classes, "
+        "1 (and the two states that differ) when not.",
+    )
+    skel.add_argument("scene", nargs="?", choices=["pulling", "untangle", "threading"])
+    _add_scene_file_option(skel)
+    skel.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
+    skel.add_argument("--json", action="store_true", help="print JSON instead of text")
+    skel.add_argument("--check", action="store_true", help="compare with the scene's skeleton (exit 0 or 1)")
+    skel.add_argument(
+        "--candidates",
+        type=_positive,
+        default=6,
+        help="with --check: locs sampled per grasp strategy (default 6, about 18 grasp changes; PlanGrasp's is 17)",
+    )
+    skel.add_argument("--gap", type=float, default=0.001, help="metres: geoms closer than this touch (default 0.001)")
+    _add_scene_option(skel)
+    skel.set_defaults(func=_skeleton)
 
     rch = sub.add_parser(
         "reach",
@@ -526,7 +630,8 @@ def build_parser() -> argparse.ArgumentParser:
         "before the trial), 3 when no valid trial can be generated for the seed, 4 when the record could not be "
         "written to --out at the end (it is then in the fallback file named on stderr).",
     )
-    run.add_argument("task", choices=["pulling", "untangle", "threading"])
+    run.add_argument("task", nargs="?", choices=["pulling", "untangle", "threading"])
+    _add_scene_file_option(run)
     run.add_argument(
         "--method",
         default="signature",
@@ -643,6 +748,16 @@ def _add_robot_option(parser: argparse.ArgumentParser) -> None:
         choices=["val", "openarm"],
         default="val",
         help="the paper's dual-arm robot (default) or OpenArm (needs ropeplan[openarm])",
+    )
+
+
+def _add_scene_file_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scene-file",
+        metavar="SCENE.toml",
+        default=None,
+        help="a scene of your own: a TOML file naming an MJCF file of obstacles, the rope, the start, the goal and the "
+        "task (docs/scenes.md; examples/scenes/hose_gate.toml); instead of a scene name",
     )
 
 

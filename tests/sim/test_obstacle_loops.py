@@ -105,14 +105,17 @@ def test_a_ring_of_convex_parts_has_one_handle_and_two_frames_side_by_side_two()
         a0, a1 = 2 * np.pi * k / 12, 2 * np.pi * (k + 1.1) / 12
         p0 = (0.3 * np.cos(a0), 0.3 * np.sin(a0), 0.5)
         p1 = (0.3 * np.cos(a1), 0.3 * np.sin(a1), 0.5)
-        parts.append(f'<geom name="r{k}" type="cylinder" fromto="{p0[0]} {p0[1]} {p0[2]} {p1[0]} {p1[1]} {p1[2]}" '
-                     'size="0.03"/>')
+        parts.append(
+            f'<geom name="r{k}" type="cylinder" fromto="{p0[0]} {p0[1]} {p0[2]} {p1[0]} {p1[1]} {p1[2]}" size="0.03"/>'
+        )
     model = _model(f'<body name="ring">{"".join(parts)}</body>')
     computed = skeleton_from_model(model)
     assert len(computed.loops) == 1
     _assert_inside(model, computed.loops)
     assert h_signature(ring(center=(0.3, 0.0, 0.5), normal=(0, 1, 0), radius=0.1), computed.skeleton) == (1,)
-    second = SQUARE_FRAME.replace('name="', 'name="b_').replace('<body name="b_frame"', '<body name="b_frame" pos="2 0 0"')
+    second = SQUARE_FRAME.replace('name="', 'name="b_').replace(
+        '<body name="b_frame"', '<body name="b_frame" pos="2 0 0"'
+    )
     two = skeleton_from_model(_model(SQUARE_FRAME + second))
     assert [loop.name for loop in two.loops] == ["b_frame", "frame"]
 
@@ -159,8 +162,12 @@ def test_non_colliding_geoms_are_skipped_and_bad_arguments_are_named():
 def test_a_mesh_counts_as_its_convex_hull_as_in_mujoco():
     verts = " ".join(f"{x} {y} {z}" for x in (-0.03, 0.03) for y in (-0.03, 0.03) for z in (-0.25, 0.25))
     xml = f"""<mujoco><asset><mesh name="post" vertex="{verts}"/></asset><worldbody>
-      {SQUARE_FRAME.replace('<geom name="left" type="box" pos="-0.27 0 0.25" size="0.03 0.03 0.25"/>',
-                            '<geom name="left" type="mesh" mesh="post" pos="-0.27 0 0.25"/>')}
+      {
+        SQUARE_FRAME.replace(
+            '<geom name="left" type="box" pos="-0.27 0 0.25" size="0.03 0.03 0.25"/>',
+            '<geom name="left" type="mesh" mesh="post" pos="-0.27 0 0.25"/>',
+        )
+    }
     </worldbody></mujoco>"""
     model = mujoco.MjModel.from_xml_string(xml)
     computed = skeleton_from_model(model)

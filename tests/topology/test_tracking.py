@@ -72,14 +72,15 @@ def test_bad_tracked_points_are_refused_naming_the_argument():
 
 def test_clearance_is_the_distance_between_the_closest_segments():
     rng = np.random.default_rng(1)  # random polygons; the brute force samples every segment densely
+    t = np.linspace(0.0, 1.0, 401)[:, None]
+
+    def dense(p: np.ndarray) -> np.ndarray:
+        q = np.roll(p, -1, axis=0)
+        return np.vstack([p[i] + t * (q[i] - p[i]) for i in range(len(p))])
+
     for _ in range(5):
         a = rng.normal(size=(5, 3))
         b = {"s": rng.normal(size=(4, 3)) + 2.0}
-        t = np.linspace(0.0, 1.0, 401)[:, None]
-
-        def dense(p: np.ndarray) -> np.ndarray:
-            q = np.roll(p, -1, axis=0)
-            return np.vstack([p[i] + t * (q[i] - p[i]) for i in range(len(p))])
 
         brute = np.min(np.linalg.norm(dense(a)[:, None] - dense(b["s"])[None], axis=-1))
         assert clearance([a], b) == pytest.approx(brute, abs=2e-3)

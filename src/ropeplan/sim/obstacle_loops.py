@@ -168,7 +168,11 @@ _KINDS = {
 
 
 def _geom_name(model: mujoco.MjModel, g: int) -> str:
-    return model.geom(g).name or f"geom{g}"
+    """The geom's name, or for an unnamed one its body's name and its index among the body's geoms."""
+    if model.geom(g).name:
+        return model.geom(g).name
+    body = int(model.geom_bodyid[g])
+    return f"{model.body(body).name or 'world'}/{g - int(model.body_geomadr[body])}"
 
 
 def _subtree(model: mujoco.MjModel, roots: set[int]) -> set[int]:

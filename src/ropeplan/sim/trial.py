@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from ropeplan.sim.robot import CONTACT, ROBOT_BIT, ROPE_BIT, RobotModel
 from ropeplan.sim.rope import chain_quaternions, resample_chain
+from ropeplan.sim.scene_file import FileScene
 from ropeplan.sim.scenes import (
     RACK_LEVELS,
     RACK_Y,
@@ -329,7 +330,41 @@ def _setup_pulling(world: World, rng: np.random.Generator) -> GLSignature:
     return GLSignature()
 
 
+def _setup_file(world: World, rng: np.random.Generator) -> GLSignature:
+    """A scene file's start: the start gripper's tool at ``start.tool`` (the other arm tucked), the rope laid from
+    its root along ``start.route`` to the tool (the route's inner points sagging until its length is the rope's up
+    to the held loc, the rest continuing away from the robot), grasped there and settled. The expected signature is
+    the file's ``start.linked``, or, when it gives none, whatever the settled state's is."""
+    scene: FileScene = world.scene  # type: ignore[assignment]
+    world.set_joint_positions(dict(world.robot.home))
+    for g in world.robot.gripper_names:
+        if g != scene.start_gripper:
+            _tuck(world, g, rng)
+    target = np.asarray(scene.start_tool, dtype=float)
+    if (miss := reach(world, scene.start_gripper, target)) > 0.01:
+        raise _Rejected(f"{scene.start_gripper} tool cannot reach {np.round(target, 3).tolist()} (off by {miss:.3f} m)")
+    tool = world.tool_position(scene.start_gripper)
+    root = np.asarray(scene.rope_root, dtype=float)
+    inner = np.asarray(scene.start_route, dtype=float).reshape(-1, 3)
+    held = scene.start_loc * scene.rope.length
+
+    def route(sag: float) -> NDArray[np.float64]:
+        return np.vstack([root, inner - [0.0, 0.0, sag], tool])
+
+    path = _fit_length(route, held) if len(inner) else np.vstack([root, tool])
+    if path is None:
+        raise _Rejected(f"no route of {held:.2f} m (the rope up to loc {scene.start_loc}) along start.route")
+    if scene.start_loc < 1.0:
+        path = np.vstack([path, tool + np.array([0.0, 1.0, 0.0])])
+    lay_rope(world, path)
+    world.grasp(scene.start_gripper, scene.start_loc)
+    world.settle(max_time=3.0)
+    expected = scene.start_signature()
+    return world.signature() if expected is None else expected
+
+
 _SETUPS: dict[type[Scene], Callable[[World, np.random.Generator], GLSignature]] = {
+    FileScene: _setup_file,
     UntangleScene: _setup_untangle,
     ThreadingScene: _setup_threading,
     PullingScene: _setup_pulling,

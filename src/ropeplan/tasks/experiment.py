@@ -21,7 +21,7 @@ from typing import Any
 
 from ropeplan.provenance import SOFTWARE, software_versions
 from ropeplan.tasks.point_reaching import TrialRecord
-from ropeplan.tasks.registry import ROBOTS, TASKS, check_method, robot_model, run_task
+from ropeplan.tasks.registry import FILE_TASKS, ROBOTS, TASKS, check_method, robot_model, run_task
 from ropeplan.timing import CLOCK, phase
 from ropeplan.validation import as_seed
 
@@ -30,7 +30,9 @@ from ropeplan.validation import as_seed
 class ExperimentSpec:
     """One trial to run: ``task`` with ``method`` on the trial generated from ``seed``, the task's scene changed by
     ``scene_settings`` (name -> value, :func:`ropeplan.sim.configure_scene`), at most ``iterations`` iterations
-    (None: the scene's limit, the paper's), on ``robot`` (:data:`ropeplan.tasks.registry.ROBOTS`)."""
+    (None: the scene's limit, the paper's), on ``robot`` (:data:`ropeplan.tasks.registry.ROBOTS`). With
+    ``scene_file`` the scene is read from that file (:func:`ropeplan.sim.scene_file.load_scene_file`) and ``task``
+    is the task it names (:data:`ropeplan.sim.scene_file.FILE_TASKS`)."""
 
     task: str
     method: str
@@ -38,10 +40,13 @@ class ExperimentSpec:
     scene_settings: Mapping[str, Any] = field(default_factory=dict)
     iterations: int | None = None
     robot: str = "val"
+    scene_file: str | None = None
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
+        if self.scene_file is None and self.task not in TASKS:
             raise ValueError(f"task: expected one of {sorted(TASKS)}, got {self.task!r}")
+        if self.scene_file is not None and self.task not in FILE_TASKS:
+            raise ValueError(f"task: a scene file's task is one of {list(FILE_TASKS)}, got {self.task!r}")
         check_method(self.task, self.method)
         as_seed(self.seed)
         if self.iterations is not None and (
@@ -57,6 +62,10 @@ class ExperimentSpec:
         """The task's scene with the settings applied (raises ValueError for a bad setting)."""
         from ropeplan.sim import configure_scene, scene_by_name
 
+        if self.scene_file is not None:
+            from ropeplan.sim.scene_file import load_scene_file
+
+            return configure_scene(load_scene_file(self.scene_file), dict(self.scene_settings))
         return configure_scene(scene_by_name(self.task), dict(self.scene_settings))
 
 
@@ -110,6 +119,7 @@ def run_experiment(
         "software": software_versions(),
         "scene": dataclasses.asdict(trial.scene),
         "scene_settings": dict(spec.scene_settings),
+        **({} if spec.scene_file is None else {"scene_file": spec.scene_file}),
         **({} if spec.robot == "val" else {"robot": spec.robot}),
         **record.config,
     }

@@ -6,6 +6,7 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
+from ropeplan.sim.scene_file import FILE_TASKS
 from ropeplan.sim.world import World
 from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, TrialRecord, point_reaching
 from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
@@ -41,7 +42,7 @@ def methods_for(task: str) -> dict[str, Any]:
     Raises:
         ValueError: for an unknown task.
     """
-    if task in ("pulling", "untangle"):
+    if task in ("pulling", "untangle", "point_reaching"):  # point_reaching: a scene file's task
         return METHODS
     if task == "threading":
         return THREADING_METHODS
@@ -79,4 +80,4 @@ def run_task(
     return record
 
 
-__all__ = ["ROBOTS", "TASKS", "check_method", "methods_for", "robot_model", "run_task"]
+__all__ = ["FILE_TASKS", "ROBOTS", "TASKS", "check_method", "methods_for", "robot_model", "run_task"]

@@ -1,0 +1,383 @@
+"""Scenes from files: obstacles from an MJCF file, everything else from a small TOML file beside it.
+
+A scene file (``ropeplan run --scene-file my_scene.toml``) looks like this (every key but ``obstacles``,
+``attach``, ``goal`` and ``start`` has a default; docs/scenes.md describes each)::
+
+    name = "hose_gate"
+    task = "point_reaching"            # the task the file is for (the only one so far: Alg. 1 to goal.point)
+    obstacles = "hose_gate.xml"         # MJCF with the obstacles, relative to this file; no robot, no rope
+    max_iterations = 150
+    grasp_type = "connect"              # or "weld"
+
+    [rope]                              # any field of ropeplan.sim.RopeConfig
+    length = 1.4
+    n_segments = 14
+
+    [attach]
+    point = [-0.75, 0.8, 0.1]           # where the rope's first body hangs (loc 0 is fixed here)
+
+    [goal]
+    point = [0.25, 0.4, 0.0]
+    radius = 0.05
+    keypoint_loc = 1.0
+
+    [start]                             # the start: this gripper holds loc at tool, the rope laid along route
+    gripper = "right"
+    loc = 1.0
+    tool = [0.15, 0.35, 0.1]
+    route = [[-0.3, 0.75, 0.0], [-0.3, 0.45, 0.0]]
+    linked = ["gate"]                   # optional: the obstacle loops the start's grasp loop links (checked)
+
+    [randomize]                         # optional: +- uniform offsets per trial
+    goal = [0.03, 0.03, 0.0]
+    tool = [0.03, 0.03, 0.03]
+    bodies = { pillar_b = [0.02, 0.0, 0.0] }
+
+    [skeleton]                          # optional: obstacle loops given, instead of computed from the geoms
+    loops = { gate = [[x, y, z], ...] }
+
+Every value is checked when the file is read; a bad one is a :class:`SceneFileError` (a ``ValueError``) that names
+the file and the field (``hose_gate.toml: start.tool: expected 3 numbers, got ...``).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ropeplan.sim.rope import RopeConfig
+from ropeplan.sim.scenes import Scene, _floor, _in_world
+from ropeplan.topology import GLSignature, Skeleton
+
+FILE_TASKS = ("point_reaching",)
+"""The tasks a scene file can name: ``point_reaching`` (the paper's Algorithm 1 towards ``goal.point``)."""
+
+Vec3 = tuple[float, float, float]
+_PREFIX = "scene-file:"
+
+
+class SceneFileError(ValueError):
+    """A scene file that cannot be read, or a field in it with a bad value (the message names both)."""
+
+
+@dataclass(frozen=True)
+class FileScene(Scene):
+    """A scene read from a file (:func:`load_scene_file`); the obstacles are the MJCF's, under the ``obstacles``
+    body, and the skeleton is computed from them (:mod:`ropeplan.sim.obstacle_loops`) unless the file gives one.
+
+    Attributes (beyond :class:`~ropeplan.sim.scenes.Scene`'s):
+        task: what the file is for (:data:`FILE_TASKS`).
+        source: the scene file's path, for messages.
+        obstacles_xml: the obstacles' MJCF text; obstacles_dir: where its relative asset paths start.
+        start_gripper, start_loc, start_tool, start_route: the start grasp and the route the rope is laid along.
+        start_linked: the obstacle loops the start's grasp loop must link (None: not checked).
+        given_loops: obstacle loops given by the file (name, points), or None.
+        body_offsets: per body, the offset this trial moved it by (set by :meth:`randomized`).
+        randomize_goal, randomize_tool: +- ranges of the goal's and the start tool's offsets.
+        randomize_bodies: per body, +- ranges of its offset.
+    """
+
+    name: str = "file"
+    task: str = "point_reaching"
+    source: str = ""
+    obstacles_xml: str = ""
+    obstacles_dir: str = ""
+    start_gripper: str = "right"
+    start_loc: float = 1.0
+    start_tool: Vec3 = (0.15, 0.35, 0.1)
+    start_route: tuple[Vec3, ...] = ()
+    start_linked: tuple[str, ...] | None = None
+    given_loops: tuple[tuple[str, tuple[Vec3, ...]], ...] | None = None
+    body_offsets: tuple[tuple[str, Vec3], ...] = ()
+    randomize_goal: Vec3 = (0.0, 0.0, 0.0)
+    randomize_tool: Vec3 = (0.0, 0.0, 0.0)
+    randomize_bodies: tuple[tuple[str, Vec3], ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.task not in FILE_TASKS:
+            raise ValueError(f"task: expected one of {list(FILE_TASKS)}, got {self.task!r}")
+        _in_world(self.start_tool, "start_tool")
+
+    def obstacles_spec(self) -> mujoco.MjSpec:
+        """The obstacles' MJCF as a spec, with this trial's body offsets applied."""
+        spec = mujoco.MjSpec.from_string(self.obstacles_xml)
+        if self.obstacles_dir:
+            spec.meshdir = str(Path(self.obstacles_dir) / (spec.meshdir or ""))
+        for body, offset in self.body_offsets:
+            b = spec.body(body)
+            b.pos = np.asarray(b.pos) + np.asarray(offset)
+        return spec
+
+    def build_environment(self, spec: mujoco.MjSpec) -> None:
+        _floor(spec)
+        frame = spec.worldbody.add_body(name=self.obstacle_body).add_frame()
+        # attached with a prefix (MuJoCo warns about an empty one), then the file's own names are given back
+        spec.attach(self.obstacles_spec(), prefix=_PREFIX, frame=frame)
+        for element in [*spec.bodies, *spec.geoms, *spec.sites]:
+            if element.name.startswith(_PREFIX):
+                element.name = element.name[len(_PREFIX) :]
+
+    def skeleton(self) -> Skeleton:
+        if self.given_loops is not None:
+            return Skeleton({name: np.asarray(points) for name, points in self.given_loops})
+        return _computed_skeleton(self.obstacles_xml, self.obstacles_dir, self.body_offsets)
+
+    def start_signature(self) -> GLSignature | None:
+        """The expected start signature (one grasp loop linked with ``start_linked``), or None."""
+        if self.start_linked is None:
+            return None
+        return GLSignature.through(list(self.skeleton()), self.start_linked)
+
+    def randomized(self, rng: np.random.Generator) -> FileScene:
+        def draw(spread: Vec3) -> np.ndarray:
+            return rng.uniform(-1.0, 1.0, size=3) * np.asarray(spread)
+
+        goal = tuple(float(v) for v in np.asarray(self.goal_point) + draw(self.randomize_goal))
+        tool = tuple(float(v) for v in np.asarray(self.start_tool) + draw(self.randomize_tool))
+        offsets = tuple((body, tuple(float(v) for v in draw(spread))) for body, spread in self.randomize_bodies)
+        return replace(self, goal_point=goal, start_tool=tool, body_offsets=offsets)  # type: ignore[arg-type]
+
+
+@lru_cache(maxsize=16)
+def _computed_skeleton(xml: str, where: str, offsets: tuple[tuple[str, Vec3], ...]) -> Skeleton:
+    from ropeplan.sim.obstacle_loops import skeleton_from_model
+
+    scene = FileScene(obstacles_xml=xml, obstacles_dir=where, body_offsets=offsets)
+    spec = mujoco.MjSpec()
+    scene.build_environment(spec)  # the floor and the obstacles, as in the world
+    return skeleton_from_model(spec.compile(), bodies=[scene.obstacle_body]).skeleton
+
+
+_TOP = (
+    "name",
+    "task",
+    "obstacles",
+    "max_iterations",
+    "grasp_type",
+    "rope",
+    "attach",
+    "goal",
+    "start",
+    "randomize",
+    "skeleton",
+)
+_SECTIONS: dict[str, tuple[str, ...]] = {
+    "attach": ("point",),
+    "goal": ("point", "radius", "keypoint_loc"),
+    "start": ("gripper", "loc", "tool", "route", "linked"),
+    "randomize": ("goal", "tool", "bodies"),
+    "skeleton": ("loops",),
+    "rope": tuple(f.name for f in fields(RopeConfig)),
+}
+_REQUIRED = {"obstacles": None, "attach": ("point",), "goal": ("point",), "start": ("tool",)}
+
+
+def load_scene_file(path: str | Path) -> FileScene:
+    """Read and check a scene file (the format is in this module's docstring).
+
+    Raises:
+        SceneFileError: naming the file and the field, for a file that cannot be read or is not TOML, an unknown or
+            missing field, a value of the wrong type or out of range, or an obstacles MJCF that MuJoCo refuses.
+    """
+    p = Path(path)
+    where = p.name
+    try:
+        data = tomllib.loads(p.read_text())
+    except OSError as exc:
+        raise SceneFileError(f"{path}: cannot read the scene file ({exc.strerror or exc})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise SceneFileError(f"{where}: not valid TOML ({exc})") from None
+    try:
+        return _scene_from(data, p)
+    except SceneFileError:
+        raise
+    except ValueError as exc:
+        raise SceneFileError(f"{where}: {exc}") from None
+
+
+def _scene_from(data: dict[str, Any], path: Path) -> FileScene:
+    unknown = [k for k in data if k not in _TOP]
+    if unknown:
+        raise ValueError(f"{unknown[0]}: unknown field; a scene file has {', '.join(_TOP)}")
+    for key, required in _REQUIRED.items():
+        if key not in data:
+            raise ValueError(f"{key}: missing (a scene file needs obstacles, attach.point, goal.point, start.tool)")
+        if required is not None:
+            section = _section(data, key)
+            for sub in required:
+                if sub not in section:
+                    raise ValueError(f"{key}.{sub}: missing")
+    for key in _SECTIONS:
+        if key in data:
+            section = _section(data, key)
+            bad = [k for k in section if k not in _SECTIONS[key]]
+            if bad:
+                raise ValueError(f"{key}.{bad[0]}: unknown field; [{key}] has {', '.join(_SECTIONS[key])}")
+    obstacles = data["obstacles"]
+    if not isinstance(obstacles, str):
+        raise ValueError(f"obstacles: expected the path of an MJCF file, got {obstacles!r}")
+    xml_path = (path.parent / obstacles).resolve()
+    try:
+        xml = xml_path.read_text()
+    except OSError as exc:
+        raise ValueError(f"obstacles: cannot read {xml_path} ({exc.strerror or exc})") from None
+    try:
+        obstacle_spec = mujoco.MjSpec.from_string(xml)
+        obstacle_spec.meshdir = str(xml_path.parent / (obstacle_spec.meshdir or ""))
+        model = obstacle_spec.compile()
+    except ValueError as exc:
+        raise ValueError(f"obstacles: MuJoCo cannot load {obstacles} ({exc})") from None
+    bodies = {model.body(b).name for b in range(1, model.nbody)}
+    rope_data = data.get("rope", {})
+    try:
+        rope = RopeConfig(**{k: _rope_value(k, v) for k, v in _section(data, "rope").items()}) if rope_data else None
+    except ValueError as exc:
+        raise ValueError(f"rope.{exc}") from None
+    attach = _section(data, "attach")
+    goal = _section(data, "goal")
+    start = _section(data, "start")
+    rnd = _section(data, "randomize") if "randomize" in data else {}
+    kwargs: dict[str, Any] = {
+        "name": _string(data.get("name", path.stem), "name"),
+        "task": _string(data.get("task", "point_reaching"), "task"),
+        "source": str(path),
+        "obstacles_xml": xml,
+        "obstacles_dir": str(xml_path.parent),
+        "rope_root": _vec(attach["point"], "attach.point"),
+        "goal_point": _vec(goal["point"], "goal.point"),
+        "start_tool": _vec(start["tool"], "start.tool"),
+        "start_route": tuple(
+            _vec(w, f"start.route[{i}]") for i, w in enumerate(_list(start.get("route", []), "start.route"))
+        ),
+        "start_gripper": _string(start.get("gripper", "right"), "start.gripper"),
+        "start_loc": _number(start.get("loc", 1.0), "start.loc"),
+        "randomize_goal": _spread(rnd.get("goal", [0, 0, 0]), "randomize.goal"),
+        "randomize_tool": _spread(rnd.get("tool", [0, 0, 0]), "randomize.tool"),
+    }
+    if rope is not None:
+        kwargs["rope"] = rope
+    if "radius" in goal:
+        kwargs["goal_radius"] = _number(goal["radius"], "goal.radius")
+    if "keypoint_loc" in goal:
+        kwargs["keypoint_loc"] = _number(goal["keypoint_loc"], "goal.keypoint_loc")
+    if "max_iterations" in data:
+        value = data["max_iterations"]
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"max_iterations: expected an integer, got {value!r}")
+        kwargs["max_iterations"] = value
+    if "grasp_type" in data:
+        kwargs["grasp_type"] = _string(data["grasp_type"], "grasp_type")
+    if not 0.0 <= kwargs["start_loc"] <= 1.0:
+        raise ValueError(f"start.loc: expected a loc in [0, 1], got {kwargs['start_loc']!r}")
+    if kwargs["start_gripper"] not in ("left", "right"):
+        raise ValueError(f"start.gripper: expected 'left' or 'right', got {kwargs['start_gripper']!r}")
+    spreads = rnd.get("bodies", {})
+    if not isinstance(spreads, dict):
+        raise ValueError(f"randomize.bodies: expected a table body name -> [dx, dy, dz], got {spreads!r}")
+    for body in spreads:
+        if body not in bodies:
+            raise ValueError(f"randomize.bodies.{body}: no such body in {obstacles}; its bodies are {sorted(bodies)}")
+    kwargs["randomize_bodies"] = tuple((b, _spread(s, f"randomize.bodies.{b}")) for b, s in spreads.items())
+    if "skeleton" in data:
+        loops = _section(data, "skeleton").get("loops", {})
+        if not isinstance(loops, dict) or not loops:
+            raise ValueError("skeleton.loops: expected a table loop name -> [[x, y, z], ...] with at least one loop")
+        given = tuple(
+            (
+                name,
+                tuple(
+                    _vec(q, f"skeleton.loops.{name}[{i}]") for i, q in enumerate(_list(pts, f"skeleton.loops.{name}"))
+                ),
+            )
+            for name, pts in loops.items()
+        )
+        Skeleton({name: np.asarray(pts) for name, pts in given})  # checks each loop (3 distinct points, ...)
+        kwargs["given_loops"] = given
+    try:
+        scene = FileScene(**kwargs)
+    except ValueError as exc:
+        raise ValueError(_field_name(str(exc))) from None
+    if "linked" in start:
+        linked = tuple(_string(n, f"start.linked[{i}]") for i, n in enumerate(_list(start["linked"], "start.linked")))
+        names = list(scene.skeleton())
+        missing = [n for n in linked if n not in names]
+        if missing:
+            raise ValueError(f"start.linked: no obstacle loop named {missing[0]!r}; the skeleton's loops are {names}")
+        scene = replace(scene, start_linked=linked)
+    return scene
+
+
+_FIELD_NAMES = {
+    "rope_root": "attach.point",
+    "goal_point": "goal.point",
+    "goal_radius": "goal.radius",
+    "keypoint_loc": "goal.keypoint_loc",
+    "start_tool": "start.tool",
+}
+
+
+def _field_name(message: str) -> str:
+    """A Scene's error message with its attribute name replaced by the scene file's field name."""
+    name, sep, rest = message.partition(":")
+    return f"{_FIELD_NAMES.get(name, name)}{sep}{rest}"
+
+
+def _section(data: dict[str, Any], key: str) -> dict[str, Any]:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise ValueError(f"{key}: expected a table [{key}], got {value!r}")
+    return value
+
+
+def _list(value: Any, where: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise ValueError(f"{where}: expected a list, got {value!r}")
+    return value
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise ValueError(f"{where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _string(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{where}: expected a non-empty string, got {value!r}")
+    return value
+
+
+def _vec(value: Any, where: str) -> Vec3:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ValueError(f"{where}: expected 3 numbers [x, y, z], got {value!r}")
+    x, y, z = (_number(v, where) for v in value)
+    return (x, y, z)
+
+
+def _spread(value: Any, where: str) -> Vec3:
+    spread = _vec(value, where)
+    if min(spread) < 0.0:
+        raise ValueError(f"{where}: expected non-negative +- ranges, got {list(spread)}")
+    return spread
+
+
+def _rope_value(key: str, value: Any) -> Any:
+    if key == "rgba":
+        if not isinstance(value, list) or len(value) != 4:
+            raise ValueError(f"rgba: expected 4 numbers, got {value!r}")
+        return tuple(_number(v, "rgba") for v in value)
+    if key == "n_segments":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"n_segments: expected an integer, got {value!r}")
+        return value
+    return _number(value, key)
+
+
+__all__ = ["FILE_TASKS", "FileScene", "SceneFileError", "load_scene_file"]
