@@ -2,7 +2,8 @@
 
     PYTHONPATH=src python benchmarks/skeleton_validation.py --states-dir benchmarks/results/skeleton_states ...
     PYTHONPATH=src python benchmarks/tracked_points.py benchmarks/results/skeleton_states \
-        [--states 1000] [--noise 0.01] [--gap 0.2] [--smoothing 0.0 0.02] [--json benchmarks/results/tracked_points.json]
+        [--states 1000] [--noise 0.01] [--gap 0.2] [--smoothing 0.0 0.02] \
+        [--json benchmarks/results/tracked_points.json]
 
 The states are those ``skeleton_validation.py`` stored from trials of Untangle and Threading (the start state, every
 state after an MPPI iteration up to the first PlanGrasp call, and the end states of that call's candidates; Pulling
@@ -15,13 +16,15 @@ a random point, marked occluded (NaN). :func:`ropeplan.topology.rope_from_tracke
 chord; with ``--smoothing`` a Gaussian kernel of that width in loc), and the signature under the scene's hand-made
 skeleton is compared with the clean one, grasp loop by grasp loop (a loop of the clean signature agrees when the
 tracked signature has the same loop, by its vertices, with the same h-signature). It prints the agreement rate per
-smoothing width (and, to tell the two apart, with the noise alone and the gap alone), overall and by the clean grasp loops' clearance to the skeleton
-(:func:`ropeplan.topology.clearance`), which is where it breaks. Seeded: the same states give the same numbers.
+smoothing width (and, to tell the two apart, with the noise alone and the gap alone), overall and by the clean
+grasp loops' clearance to the skeleton (:func:`ropeplan.topology.clearance`), which is where it breaks.
+Seeded: the same states give the same numbers.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -65,7 +68,7 @@ def load_states(directory: Path) -> list[dict[str, Any]]:
 def tracked(rope: np.ndarray, *, noise: float, gap: float, rng: np.random.Generator) -> np.ndarray:
     """The rope as a tracker would see it: noisy, with a contiguous occluded stretch (rows of NaN)."""
     points = rope + rng.normal(0.0, noise, rope.shape)
-    width = int(round(gap * len(rope)))
+    width = round(gap * len(rope))
     if width:
         start = int(rng.integers(0, len(rope) - width + 1))
         points[start : start + width] = np.nan
@@ -126,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             loop_margin.extend([margin] * len(ok))
         ok_arr, m_arr = np.array(loops_ok), np.array(loop_margin)
         by_bin = []
-        for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
+        for lo, hi in itertools.pairwise(BINS):
             inside = (m_arr >= lo) & (m_arr < hi)
             by_bin.append(
                 {
