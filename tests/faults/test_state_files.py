@@ -41,7 +41,10 @@ def rejected(tmp_path, capsys, content: str | bytes) -> str:
 @pytest.mark.parametrize("content", ["[]", "null", "3", '"rope"', "[1, 2, 3]"])
 def test_valid_json_of_the_wrong_shape_is_rejected(tmp_path, capsys, content):
     line = rejected(tmp_path, capsys, content)
-    assert "expected a JSON object with keys rope, grasps, arm_paths, skeletons, attachments and base, got" in line
+    assert (
+        "expected a JSON object with keys rope, grasps, arm_paths, skeletons, attachments, base and tracked, got"
+        in line
+    )
 
 
 def test_unknown_and_missing_keys_are_rejected_by_name(tmp_path, capsys, state):

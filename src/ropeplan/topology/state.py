@@ -7,7 +7,12 @@ The file is one JSON object::
      "arm_paths": {"right": [[x, y, z], ...]}, # required: gripper name -> robot skeleton, base to tool
      "skeletons": {"hoop": [[x, y, z], ...]},  # required: obstacle loop name -> closed polygon ({} for none)
      "attachments": [0.0],                     # optional: locs fixed to the environment (default none)
-     "base": [x, y, z]}                        # optional: the robot base (null or absent: the first arm path's start)
+     "base": [x, y, z],                        # optional: the robot base (null or absent: the first arm path's start)
+     "tracked": {"locs": "even", "smoothing": 0.02}}  # optional: "rope" is a tracker's points (below)
+
+With ``"tracked"``, ``"rope"`` holds a rope tracker's points: an occluded point is ``null``, and the rope is rebuilt
+by :func:`~ropeplan.topology.tracking.rope_from_tracked` with the object's ``"locs"`` (``"even"``, ``"arclength"`` or
+a list of numbers, one per point), ``"smoothing"`` and ``"n"``, each optional.
 
 It is read strictly, because a state that is silently read differently gives a wrong signature with no error: a key
 that is not one of these (a misspelt ``"skeleton"``), a missing required key, a repeated key, and a value of the wrong
@@ -21,7 +26,8 @@ import json
 from typing import Any
 
 REQUIRED_KEYS = ("rope", "grasps", "arm_paths", "skeletons")
-OPTIONAL_KEYS = ("attachments", "base")
+OPTIONAL_KEYS = ("attachments", "base", "tracked")
+TRACKED_KEYS = ("locs", "smoothing", "n")
 
 
 def state_from_json(text: str) -> dict[str, Any]:
@@ -59,8 +65,9 @@ def state_from_dict(data: Any) -> dict[str, Any]:
     for key in REQUIRED_KEYS:
         if key not in data:
             raise ValueError(f"has no key {key!r} (a state needs {_listing(REQUIRED_KEYS)})")
+    tracked = data.get("tracked")
     state: dict[str, Any] = {
-        "rope": _points(data["rope"], "rope"),
+        "rope": _points(data["rope"], "rope") if tracked is None else _tracked_rope(data["rope"], tracked),
         "grasps": _named(data["grasps"], "grasps", _number, "gripper name -> loc"),
         "arm_paths": _named(data["arm_paths"], "arm_paths", _points, "gripper name -> [[x, y, z], ...]"),
         "skeletons": _named(data["skeletons"], "skeletons", _points, "loop name -> [[x, y, z], ...]"),
@@ -70,6 +77,34 @@ def state_from_dict(data: Any) -> dict[str, Any]:
     if data.get("base") is not None:
         state["base"] = _list(data["base"], "base", _number)
     return state
+
+
+def _tracked_rope(rope: Any, tracked: Any) -> Any:
+    """The rope rebuilt from a tracker's points (``null`` for an occluded one) with the ``"tracked"`` options."""
+    from ropeplan.topology.tracking import rope_from_tracked
+
+    if not isinstance(tracked, dict):
+        raise ValueError(f"tracked: expected an object with optional keys {_listing(TRACKED_KEYS)}, got {_kind(tracked)}")
+    unknown = [key for key in tracked if key not in TRACKED_KEYS]
+    if unknown:
+        raise ValueError(f"tracked: unknown key {unknown[0]!r}; it has the optional keys {_listing(TRACKED_KEYS)}")
+    points = _list(rope, "rope", lambda p, at: None if p is None else _list(p, at, _number))
+    nan = [float("nan")] * 3
+    options: dict[str, Any] = {}
+    if "locs" in tracked:
+        locs = tracked["locs"]
+        options["locs"] = locs if isinstance(locs, str) else _list(locs, "tracked.locs", _number)
+    if "smoothing" in tracked:
+        options["smoothing"] = _number(tracked["smoothing"], "tracked.smoothing")
+    if "n" in tracked:
+        n = tracked["n"]
+        if isinstance(n, bool) or not isinstance(n, int):
+            raise ValueError(f"tracked.n: expected an integer, got {_kind(n)}")
+        options["n"] = n
+    try:
+        return rope_from_tracked([nan if p is None else p for p in points], **options).tolist()
+    except ValueError as exc:
+        raise ValueError(f"rope (tracked): {exc}") from None
 
 
 def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
