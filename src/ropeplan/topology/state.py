@@ -84,7 +84,8 @@ def _tracked_rope(rope: Any, tracked: Any) -> Any:
     from ropeplan.topology.tracking import rope_from_tracked
 
     if not isinstance(tracked, dict):
-        raise ValueError(f"tracked: expected an object with optional keys {_listing(TRACKED_KEYS)}, got {_kind(tracked)}")
+        keys = _listing(TRACKED_KEYS)
+        raise ValueError(f"tracked: expected an object with optional keys {keys}, got {_kind(tracked)}")
     unknown = [key for key in tracked if key not in TRACKED_KEYS]
     if unknown:
         raise ValueError(f"tracked: unknown key {unknown[0]!r}; it has the optional keys {_listing(TRACKED_KEYS)}")
