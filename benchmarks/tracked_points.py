@@ -2,7 +2,7 @@
 
     PYTHONPATH=src python benchmarks/skeleton_validation.py --states-dir benchmarks/results/skeleton_states ...
     PYTHONPATH=src python benchmarks/tracked_points.py benchmarks/results/skeleton_states \
-        [--states 1000] [--noise 0.01] [--gap 0.2] [--smoothing 0.0 0.02] \
+        [--states 1000] [--noise 0.01] [--gap 0.2] [--smoothing 0.0 0.05] \
         [--json benchmarks/results/tracked_points.json]
 
 The states are those ``skeleton_validation.py`` stored from trials of Untangle and Threading (the start state, every
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--states", type=int, default=1000)
     parser.add_argument("--noise", type=float, default=0.01, help="m, per coordinate (default 0.01)")
     parser.add_argument("--gap", type=float, default=0.2, help="the occluded fraction of the points (default 0.2)")
-    parser.add_argument("--smoothing", type=float, nargs="+", default=[0.0, 0.02])
+    parser.add_argument("--smoothing", type=float, nargs="+", default=[0.0, 0.05])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
