@@ -223,6 +223,15 @@ def test_tip_slack_centres_the_hand_overs_behind_the_tip_except_at_the_last_fixt
     assert asked == [pytest.approx(0.95), 1.0]
 
 
+@pytest.mark.parametrize(("held", "expected"), [(0.95, 0.06), (0.975, 0.06), (0.98, 0.0), (1.0, 0.0)])
+def test_the_goal_lies_past_the_fixture_only_while_the_held_grasp_leaves_cable_free(held, expected):
+    world = _StubWorld()
+    world.grasp_locs = lambda: {"left": None, "right": held}  # type: ignore[method-assign]
+    method = ThreadingMethod("slack", pass_through=0.06, tip_slack=0.05)
+    state = _Threading(world, method, 0, ThreadingConfig(), None, TrialRecord("threading", "slack", 0))  # type: ignore[arg-type]
+    assert state.pass_through() == expected  # free cable >= tip_slack / 2 = 0.025 of the rope
+
+
 @pytest.mark.parametrize(("method", "counted"), [("signature", "fixtures threaded"), ("wang", "fixture discs passed")])
 def test_the_iteration_limit_reason_says_how_the_method_counted_fixtures(method, counted):
     # the baselines count a fixture when the tip passes its disc, which the signature may contradict; the reason

@@ -66,8 +66,9 @@ class ThreadingMethod:
         whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
             tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
         pass_through: MPPI's threading goal lies this far (m) past the fixture's centre along the disc's normal
-            (0: the centre, as the paper). Aimed at the centre, the tip stops in the fixture's plane, where no
-            hand-over can thread it: every rope point a free gripper could take is still in front of the fixture.
+            (0: the centre, as the paper), while the held grasp leaves at least ``tip_slack / 2`` of the cable
+            free. Aimed at the centre, the tip stops in the fixture's plane, where no hand-over can thread it:
+            every rope point a free gripper could take is still in front of the fixture.
         tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
             geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
             cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
@@ -191,7 +192,7 @@ class _Threading:
             return threading_cost(
                 skeleton=w.skeleton,
                 fixture=self.fixture,
-                pass_through=self.method.pass_through,
+                pass_through=self.pass_through(),
                 keypoint_loc=self.key_loc,
                 grippers=w.robot.grippers,
                 grasp_goal=self.held,
@@ -199,6 +200,14 @@ class _Threading:
         return point_reaching_cost(
             goal_point=self.goal, keypoint_loc=w.scene.keypoint_loc, grippers=w.robot.grippers, grasp_goal=self.held
         )
+
+    def pass_through(self) -> float:
+        """How far past the fixture's centre MPPI aims (:attr:`ThreadingMethod.pass_through`): only while the held
+        grasp leaves at least half the tip slack free; a gripper that holds the tip would itself be driven into the
+        fixture, where no other gripper can take the cable past it (seed 0: 200 iterations of rejected hand-overs
+        at fixture 3)."""
+        m = self.method
+        return m.pass_through if self.held_loc() <= 1.0 - 0.5 * m.tip_slack else 0.0
 
     # -- planning ----------------------------------------------------------------------------------------------------
     def held_loc(self) -> float:
