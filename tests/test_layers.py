@@ -10,8 +10,21 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "ropeplan"
 
-# floor of each package (higher may import lower); the base modules are importable from every floor
-FLOORS = {"topology": 1, "sim": 2, "control": 3, "planning": 4, "tasks": 5, "bench": 6, "cli": 7, "__main__": 7}
+# floor of each package (higher may import lower); the base modules are importable from every floor. The Gymnasium
+# environments are the top floor, so that nothing imports them (they need the `gym` extra); what they may import
+# themselves is narrower than "everything below": see test_the_environments_import_only_what_they_drive
+FLOORS = {
+    "topology": 1,
+    "sim": 2,
+    "control": 3,
+    "planning": 4,
+    "tasks": 5,
+    "bench": 6,
+    "cli": 7,
+    "__main__": 7,
+    "envs": 8,
+}
+ENVS_MAY_IMPORT = {"topology", "sim", "control", "tasks", "envs"}
 BASE = {"validation", "process", "timing", "provenance", "__init__"}
 
 
@@ -50,6 +63,18 @@ def test_no_module_imports_a_higher_floor():
         for target in _imports(path):
             floor = _floor(target)
             if floor is not None and floor > own:
+                wrong.append(f"{name} imports {target}")
+    assert wrong == []
+
+
+def test_the_environments_import_only_what_they_drive():
+    wrong = []
+    for name, path in _modules().items():
+        if not name.startswith("ropeplan.envs"):
+            continue
+        for target in _imports(path):
+            parts = target.split(".")
+            if parts[0] == "ropeplan" and len(parts) > 1 and _floor(target) != 0 and parts[1] not in ENVS_MAY_IMPORT:
                 wrong.append(f"{name} imports {target}")
     assert wrong == []
 

@@ -1,0 +1,243 @@
+"""The Gymnasium environments: the API (check_env), the trials they start, their steps, rewards and episode ends."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import ropeplan.envs
+from ropeplan.envs import ENV_IDS, RopeEnv
+from ropeplan.sim import configure_scene, scene_by_name
+from ropeplan.sim.render import RenderingUnavailable
+from ropeplan.tasks.acceptance import make_task_trial
+from ropeplan.tasks.registry import robot_model
+
+# Untangle seed 0: its first generated state fails the trial checks, so a reset to it also replays the generator's
+# redraw (trial.attempts == 2)
+SEED = 0
+# what check_env says of every one of our environments, by design: the action Box is the actuators' ranges (the
+# issue's choice; gymnasium.wrappers.RescaleAction gives [-1, 1]), and positions and velocities are unbounded
+EXPECTED_WARNINGS = ("symmetric and normalized space", "minimum value is -infinity", "maximum value is infinity")
+
+
+@pytest.fixture(scope="module")
+def untangle():
+    env = gymnasium.make("ropeplan/Untangle-v0")
+    yield env
+    env.close()
+
+
+def _checked(env: gymnasium.Env, **kwargs) -> list[str]:
+    """check_env's warnings that are not among the expected ones."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, **kwargs)
+    return [str(w.message) for w in caught if not any(e in str(w.message) for e in EXPECTED_WARNINGS)]
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_every_environment_passes_check_env(env_id):
+    env = gymnasium.make(env_id)
+    try:
+        assert _checked(env, skip_render_check=True) == []
+    finally:
+        env.close()
+
+
+def test_untangle_passes_check_env_with_its_render_mode():
+    env = gymnasium.make("ropeplan/Untangle-v0", render_mode="rgb_array", width=160, height=120)
+    try:
+        try:
+            unexpected = _checked(env)
+        except RenderingUnavailable as exc:  # pragma: no cover - depends on the machine's GL
+            pytest.skip(str(exc))
+        assert unexpected == []
+        env.reset(seed=SEED)
+        frame = env.render()
+        assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 10
+    finally:
+        env.close()
+
+
+def test_reset_with_a_seed_starts_the_trial_of_ropeplan_run(untangle):
+    obs, info = untangle.reset(seed=SEED)
+    # what `ropeplan run untangle --seed 0` runs on: ropeplan.tasks.experiment.prepare (less OMPL's seeding)
+    scene = configure_scene(scene_by_name("untangle"), {})
+    trial = make_task_trial(scene, SEED, robot=robot_model("val"))
+    assert info["trial_seed"] == SEED and info["attempts"] == trial.attempts == 2
+    world = untangle.unwrapped.world
+    # the whole integration state (time, qpos, qvel, actuators, controls, warm start, active grasps) and the grasps'
+    # anchors are the trial's, bit for bit
+    now = world.snapshot()
+    np.testing.assert_array_equal(now.state, trial.initial.state)
+    np.testing.assert_array_equal(now.eq_data, trial.initial.eq_data)
+    # positions are read after recomputing them from that state (a freshly generated world still shows the ones of
+    # its last physics step's start, 0.02 s earlier, until it steps again)
+    trial.world.restore(trial.initial)
+    np.testing.assert_array_equal(obs["rope"], trial.world.rope_points())
+    assert world.signature() == trial.signature
+    assert info["signature"] == [list(e) for e in trial.signature.elements]
+    np.testing.assert_array_equal(obs["goal"], trial.scene.goal_point)
+
+
+def _replay(env: gymnasium.Env, actions: np.ndarray) -> list:
+    obs, _ = env.reset(seed=SEED)
+    out = [obs]
+    for a in actions:
+        obs, reward, terminated, truncated, _ = env.step(a)
+        out.append((obs, reward, terminated, truncated))
+    return out
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return bool(np.array_equal(a, b))
+
+
+def test_a_seed_and_its_actions_replay_exactly_in_this_and_in_a_new_environment(untangle):
+    untangle.action_space.seed(1)
+    actions = np.array([untangle.action_space.sample() for _ in range(5)])
+    first = _replay(untangle, actions)
+    assert _same(first, _replay(untangle, actions))  # the kept trial, restored
+    fresh = gymnasium.make("ropeplan/Untangle-v0")
+    try:
+        assert _same(first, _replay(fresh, actions))  # a trial generated anew
+    finally:
+        fresh.close()
+
+
+def test_100_random_steps_on_untangle(untangle):
+    obs, _ = untangle.reset(seed=SEED)
+    untangle.action_space.seed(SEED)
+    start = obs["rope"]
+    for k in range(1, 101):
+        obs, reward, terminated, truncated, info = untangle.step(untangle.action_space.sample())
+        assert obs in untangle.observation_space
+        assert np.isfinite(reward) and reward == pytest.approx(-sum(info["cost_terms"].values()))
+        assert info["iteration"] == k and not truncated  # the limit is 300
+        assert terminated == info["is_success"] and info["reason"] in ("", "reached")
+        if terminated:
+            break
+    assert np.abs(obs["rope"] - start).max() > 0.01  # the agent moved the cable
+
+
+def test_the_reward_is_minus_the_point_reaching_cost_of_the_step(untangle):
+    obs, _ = untangle.reset(seed=SEED)
+    env = untangle.unwrapped
+    world = env.world
+    action = np.zeros(untangle.action_space.shape, dtype=np.float32)
+    grasps = world.grasp_locs()
+    obs, reward, *_, info = untangle.step(action)
+    # the keypoint (the tip, loc 1) term: its distance to the goal after the step; held grasps: the start's
+    assert info["cost_terms"]["keypoint"] == pytest.approx(np.linalg.norm(obs["keypoint"] - obs["goal"]), rel=1e-9)
+    assert info["grasps"] == grasps == {"left": None, "right": 1.0}
+    assert info["cost_terms"]["smoothness"] == 0.0 and info["cost_terms"]["unstable"] == 0.0
+    assert reward == pytest.approx(-sum(info["cost_terms"].values()))
+
+
+def test_the_iteration_limit_truncates():
+    env = gymnasium.make("ropeplan/Threading-v0", max_iterations=2)
+    try:
+        env.reset(seed=SEED)
+        zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        assert env.step(zero)[3] is False
+        *_, terminated, truncated, info = env.step(zero)
+        assert (terminated, truncated, info["reason"]) == (False, True, "iteration limit")
+    finally:
+        env.close()
+
+
+def test_the_keypoint_at_the_goal_terminates_with_success(untangle, monkeypatch):
+    untangle.reset(seed=SEED)
+    env = untangle.unwrapped
+    monkeypatch.setattr(env, "target", lambda: env.world.keypoint())  # the goal moved onto the tip
+    *_, terminated, truncated, info = untangle.step(np.zeros(untangle.action_space.shape, dtype=np.float32))
+    assert (terminated, truncated, info["is_success"], info["reason"]) == (True, False, True, "reached")
+
+
+def test_threading_aims_at_the_next_fixture_and_needs_the_signature_for_success(monkeypatch):
+    env = gymnasium.make("ropeplan/Threading-v0")
+    try:
+        obs, info = env.reset(seed=SEED)
+        world = env.unwrapped.world
+        np.testing.assert_allclose(obs["goal"], world.skeleton["loop1"].mean(axis=0))
+        assert obs["subgoal"] == 0 and info["signature"] == [[0, 0, 0]]
+        # the tip at the goal with no fixture threaded is not a success
+        monkeypatch.setattr(env.unwrapped, "target", lambda: world.keypoint())
+        *_, terminated, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        assert terminated is False and info["stage"] == 0
+        assert set(info["cost_terms"]) >= {"field", "torso"}  # the threading cost
+    finally:
+        env.close()
+
+
+def test_an_unstable_step_ends_the_episode_in_its_last_stable_state(untangle, monkeypatch):
+    obs, _ = untangle.reset(seed=SEED)
+    world = untangle.unwrapped.world
+
+    def diverge(ctrl, duration=None):
+        world.data.qpos[:] = np.nan
+        world.instability = "a test's divergence"
+        return False
+
+    monkeypatch.setattr(world, "control_step", diverge)
+    after, reward, terminated, truncated, info = untangle.step(np.zeros(untangle.action_space.shape, np.float32))
+    assert (terminated, truncated, info["is_success"]) == (True, False, False)
+    assert info["reason"] == "unstable: a test's divergence"
+    assert _same(after, obs)  # the state before the step, put back
+    assert info["cost_terms"]["unstable"] == 100.0 and reward <= -100.0
+    with pytest.raises(RuntimeError, match="the episode has ended"):
+        untangle.step(np.zeros(untangle.action_space.shape, np.float32))
+
+
+def test_bad_arguments_are_named():
+    with pytest.raises(ValueError, match="task: expected one of"):
+        RopeEnv("knots")
+    with pytest.raises(ValueError, match="render_mode: expected None or one of"):
+        RopeEnv("pulling", render_mode="human")
+    with pytest.raises(ValueError, match="scene setting 'nope'"):
+        RopeEnv("pulling", scene_settings={"nope": 1})
+    env = RopeEnv("pulling")
+    with pytest.raises(RuntimeError, match="step: call reset"):
+        env.step(np.zeros(env.action_space.shape, np.float32))
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match="action: expected 18 finite joint velocities"):
+        env.step(np.zeros(3, np.float32))
+    with pytest.raises(ValueError, match="seed: expected an integer seed"):
+        env.reset(seed=-1)
+
+
+def test_the_ids_are_registered_on_import_and_nothing_else_imports_gymnasium():
+    assert {i: gymnasium.spec(i).kwargs for i in ENV_IDS} == {i: {"task": t} for i, t in ENV_IDS.items()}
+    assert ropeplan.envs.RopeEnv is RopeEnv
+    code = "import sys, ropeplan.cli, ropeplan.bench.runner; print('gymnasium' in sys.modules)"
+    src = Path(ropeplan.envs.__file__).parents[2]
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "PYTHONPATH": str(src)},
+    )
+    assert out.stdout.strip() == "False"
+
+
+def test_the_random_agent_example_runs(tmp_path, capsys):
+    import runpy
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "random_agent.py"
+    main = runpy.run_path(str(example))["main"]
+    assert main(["--env", "ropeplan/Pulling-v0", "--seed", "1", "--steps", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "ropeplan/Pulling-v0 trial 1" in out and "3 steps" in out
