@@ -14,10 +14,11 @@
   state, the G_L-signature, the goal, Threading's stage).
 - **reward**: minus the task's cost of the executed step: the MPPI cost of the loop (Pulling and Untangle:
   :func:`~ropeplan.control.costs.point_reaching_cost` towards the goal; Threading:
-  :func:`~ropeplan.control.costs.threading_cost` towards the fixture of the current stage, then the point-reaching
-  cost towards the goal), with the grasps held before the step as the grasp goal, evaluated on the step as a
-  one-step sample (:mod:`ropeplan.envs.transition`). Each term's share is in ``info["cost_terms"]``.
-  With H = 1 the ``smoothness`` term (the change between consecutive commands of a sample) is 0.
+  :func:`~ropeplan.control.costs.threading_cost` towards the centre of the current stage's fixture, as the paper
+  aims, then the point-reaching cost towards the goal), with the grasps held before the step as the grasp goal,
+  evaluated on the step as a one-step sample (:mod:`ropeplan.envs.transition`). Each term's share is in
+  ``info["cost_terms"]``. With H = 1 the ``smoothness`` term (the change between consecutive commands of a
+  sample) is 0.
 - **terminated**: on success, as the loops decide it (Pulling, Untangle: the keypoint inside the goal radius;
   Threading: every fixture threaded by the signature, :mod:`ropeplan.envs.subgoal`, the tip inside the goal radius
   and the final signature), or when the step made the simulation unstable: the world is then put back in its state
