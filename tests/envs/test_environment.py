@@ -241,3 +241,18 @@ def test_the_random_agent_example_runs(tmp_path, capsys):
     assert main(["--env", "ropeplan/Pulling-v0", "--seed", "1", "--steps", "3"]) == 0
     out = capsys.readouterr().out
     assert "ropeplan/Pulling-v0 trial 1" in out and "3 steps" in out
+
+
+def test_gymnasiums_standard_wrappers_and_vector_envs_take_them():
+    flat = gymnasium.wrappers.FlattenObservation(gymnasium.make("ropeplan/Untangle-v0"))
+    obs, _ = flat.reset(seed=SEED)
+    assert obs.ndim == 1 and obs in flat.observation_space
+    scaled = gymnasium.wrappers.RescaleAction(gymnasium.make("ropeplan/Untangle-v0"), np.float32(-1), np.float32(1))
+    scaled.reset(seed=SEED)
+    *_, info = scaled.step(np.ones(scaled.action_space.shape, np.float32))  # every actuator at its upper limit
+    assert info["iteration"] == 1
+    vec = gymnasium.make_vec("ropeplan/Untangle-v0", num_envs=2, vectorization_mode="sync")
+    obs, info = vec.reset(seed=[SEED, SEED + 1])
+    assert obs["rope"].shape == (2, 12, 3) and list(info["trial_seed"]) == [SEED, SEED + 1]
+    for env in (flat, scaled, vec):
+        env.close()
