@@ -54,7 +54,15 @@ from ropeplan.control.costs import Cost, point_reaching_cost, threading_cost
 from ropeplan.envs.observation import Observer
 from ropeplan.envs.subgoal import SubgoalTracker
 from ropeplan.envs.transition import Readout, transition_result
-from ropeplan.sim import Trial, TrialGenerationError, World, configure_scene, make_world, scene_by_name
+from ropeplan.sim import (
+    ThreadingScene,
+    Trial,
+    TrialGenerationError,
+    World,
+    configure_scene,
+    make_world,
+    scene_by_name,
+)
 from ropeplan.sim.render import WorldRenderer
 from ropeplan.tasks.acceptance import make_task_trial
 from ropeplan.tasks.point_reaching import elements_of
@@ -132,7 +140,10 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         self.grasp_dynamics = bool(grasp_dynamics)
         self.render_mode = render_mode
         self.width, self.height = width, height
-        self._subgoals: tuple[GLSignature, ...] = self.scene.subgoals() if task == "threading" else ()  # type: ignore[attr-defined]
+        self._subgoals: tuple[GLSignature, ...] = ()
+        self._order: tuple[str, ...] = ()  # Threading's fixtures, in order
+        if isinstance(self.scene, ThreadingScene):
+            self._subgoals, self._order = self.scene.subgoals(), self.scene.threading_order
         # the unthreaded signature needs the skeleton's names, which a world of the scene has
         shape_world = make_world(self.scene, robot=robot_model(robot))
         self._unthreaded = GLSignature.through(list(shape_world.skeleton), [])
@@ -166,10 +177,15 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         """Threading's stage: the fixtures threaded (0 for the other tasks)."""
         return self._tracker.stage
 
+    @property
+    def fixture(self) -> str | None:
+        """Threading: the fixture to thread next (None once all are, and for the other tasks)."""
+        return None if self._tracker.done else self._order[self._tracker.stage]
+
     def target(self) -> NDArray[np.float64]:
-        """(3,) the point the cost pulls the keypoint towards now: the fixture of the stage, or the goal."""
-        if self.task == "threading" and not self._tracker.done:
-            fixture = self.scene.threading_order[self._tracker.stage]  # type: ignore[attr-defined]
+        """(3,) the point the cost pulls the keypoint towards now: the fixture to thread next, or the goal."""
+        fixture = self.fixture
+        if fixture is not None:
             return np.asarray(self.world.skeleton[fixture].mean(axis=0), dtype=np.float64)
         return np.asarray(self.world.scene.goal_point, dtype=np.float64)
 
@@ -177,8 +193,8 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         """The task's cost now, with ``grasps`` (gripper -> loc or None) as the grasps to hold."""
         w = self.world
         goal = GraspGoal(dict(grasps))
-        if self.task == "threading" and not self._tracker.done:
-            fixture = self.scene.threading_order[self._tracker.stage]  # type: ignore[attr-defined]
+        fixture = self.fixture
+        if fixture is not None:
             return threading_cost(
                 skeleton=w.skeleton,
                 fixture=fixture,
@@ -305,7 +321,7 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
     def _succeeded(self, distance: float, signature: GLSignature) -> bool:
         if distance >= self.world.scene.goal_radius:
             return False
-        return self.task != "threading" or (self._tracker.done and signature == self._subgoals[-1])
+        return not self._subgoals or (self._tracker.done and signature == self._subgoals[-1])
 
     def _observe(self, signature: GLSignature) -> dict[str, Any]:
         assert self._observer is not None
