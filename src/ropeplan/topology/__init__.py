@@ -18,7 +18,7 @@ from ropeplan.topology.h_signature import h_signature, h_signatures
 from ropeplan.topology.linking import CurvesTouch, linking_number, linking_numbers
 from ropeplan.topology.signature import GLSignature, class_disagreement
 from ropeplan.topology.skeleton import Skeleton, box_opening, frame, rectangle, ring
-from ropeplan.topology.tracking import clearance, rope_from_tracked
+from ropeplan.topology.tracking import clearance, gap_curve, hidden_clearance, rope_from_tracked
 
 __all__ = [
     "ATTACH_PREFIX",
@@ -32,6 +32,7 @@ __all__ = [
     "class_disagreement",
     "clearance",
     "frame",
+    "gap_curve",
     "grasp_cycles",
     "grasp_loop_graph",
     "grasp_loop_signature",
@@ -40,6 +41,7 @@ __all__ = [
     "h_integral_quadrature",
     "h_signature",
     "h_signatures",
+    "hidden_clearance",
     "linking_number",
     "linking_numbers",
     "rectangle",

@@ -12,7 +12,8 @@ The file is one JSON object::
 
 With ``"tracked"``, ``"rope"`` holds a rope tracker's points: an occluded point is ``null``, and the rope is rebuilt
 by :func:`~ropeplan.topology.tracking.rope_from_tracked` with the object's ``"locs"`` (``"even"``, ``"arclength"`` or
-a list of numbers, one per point), ``"smoothing"`` and ``"n"``, each optional.
+a list of numbers, one per point), ``"smoothing"``, ``"n"``, ``"fill"`` (``"curve"`` or ``"chord"``) and
+``"length"`` (the rope's, in metres), each optional.
 
 It is read strictly, because a state that is silently read differently gives a wrong signature with no error: a key
 that is not one of these (a misspelt ``"skeleton"``), a missing required key, a repeated key, and a value of the wrong
@@ -27,7 +28,7 @@ from typing import Any
 
 REQUIRED_KEYS = ("rope", "grasps", "arm_paths", "skeletons")
 OPTIONAL_KEYS = ("attachments", "base", "tracked")
-TRACKED_KEYS = ("locs", "smoothing", "n")
+TRACKED_KEYS = ("locs", "smoothing", "n", "fill", "length")
 
 
 def state_from_json(text: str) -> dict[str, Any]:
@@ -97,6 +98,12 @@ def _tracked_rope(rope: Any, tracked: Any) -> Any:
         options["locs"] = locs if isinstance(locs, str) else _list(locs, "tracked.locs", _number)
     if "smoothing" in tracked:
         options["smoothing"] = _number(tracked["smoothing"], "tracked.smoothing")
+    if "fill" in tracked:
+        if not isinstance(tracked["fill"], str):
+            raise ValueError(f"tracked.fill: expected a string, got {_kind(tracked['fill'])}")
+        options["fill"] = tracked["fill"]
+    if "length" in tracked:
+        options["length"] = _number(tracked["length"], "tracked.length")
     if "n" in tracked:
         n = tracked["n"]
         if isinstance(n, bool) or not isinstance(n, int):
