@@ -148,7 +148,7 @@ def hidden_clearance(
         spans.append((seen.points[-1], seen.points[-1], seen.locs[-1], 1.0, 2.0))
     best = float("inf")
     for a, b, lo, hi, k in spans:
-        if hi < lo_in or lo > hi_in:
+        if hi <= lo_in or lo >= hi_in:  # a gap that only touches the span ends at a visible point outside it
             continue
         # |x - a| + |x - b| is convex along a segment: a golden-section search on every segment at once
         t_lo, t_hi = np.zeros(len(s0)), np.ones(len(s0))
