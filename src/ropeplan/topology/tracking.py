@@ -1,27 +1,44 @@
-"""Signatures from what a rope tracker gives: noisy points, occluded stretches (gaps) and uneven spacing.
+r"""Signatures from what a rope tracker gives: noisy points, occluded stretches (gaps) and uneven spacing.
 
 :func:`grasp_loop_signature` needs the rope as points evenly spaced in material coordinate (point ``i`` of ``R`` at
 ``loc = i / (R - 1)``). A tracker gives less: :func:`rope_from_tracked` turns its points into such a rope.
 
-- **Gaps**: an occluded point is a row of NaN (or is simply absent when its neighbours' ``locs`` are given); the
-  occluded stretch is replaced by the straight chord between the visible points on either side, and an occluded
-  end by the last visible point.
+- **Gaps**: an occluded point is a row of NaN. An occluded stretch between visible points :math:`a` and :math:`b`
+  is filled (``fill="curve"``, the default) by :func:`gap_curve`: a cubic that leaves :math:`a` and enters
+  :math:`b` along the rope's tangents there (one-sided differences with the visible neighbours beyond the gap) and is
+  exactly as long as the missing rope, :math:`\ell = L\,\Delta\mathrm{loc}` (an inextensible rope of length
+  :math:`L`, given as ``length`` or estimated from the visible neighbours); a straight chord is shorter than the rope
+  it replaces and cuts the corner of a rope bent round a bar, which is where it passes on the wrong side of an
+  obstacle loop. An occluded end stays at the last visible point (the centre of the ball the end can be in: nothing
+  tells which way it went), unless a ``known`` point (the gripper holding it, the fixture it is tied to) closes it.
+  ``fill="chord"`` gives the straight chord. A point simply absent (its neighbours' ``locs`` given, no NaN row) is
+  not a gap: its interval is interpolated linearly.
 - **Uneven spacing**: with ``locs`` each point's material coordinate is given (a tracker that follows fixed points
-  of the rope); with ``locs="arclength"`` it is estimated from the arc length along the visible points; by default
-  the points are taken as evenly spaced in material coordinate (a fixed set of tracked nodes).
+  of the rope); with ``locs="arclength"`` it is estimated from the arc length along the visible points (a gap's
+  length is then unknown and it is filled by its chord); by default the points are taken as evenly spaced in
+  material coordinate (a fixed set of tracked nodes).
 - **Noise**: ``smoothing`` (a Gaussian kernel's standard deviation, in loc) averages neighbouring points before
   the rope is resampled.
 
 What is guaranteed (and tested): the linking number of a closed curve with an obstacle loop does not change under a
-deformation that never meets the obstacle loop. The straight-line deformation from the true grasp loop to the one
-built from the tracked rope (the same arm paths, the rope point at each loc moved to its estimate) meets obstacle
-loop :math:`S_i` only if some point moves at least the true loop's distance to :math:`S_i`. So the signature from
-the tracked points equals the true one whenever the rope's error at every loc (noise left after smoothing, and the
-chord's distance from the occluded stretch it replaces) is below :func:`clearance`, the distance from the true
-grasp loops to the skeleton. Where it breaks: a rope that passes within the error of an obstacle loop, which is where
-a rope is threaded through one (in a bracket, 1 cm noise flips signatures that pass within a few cm of its edges),
-and an occluded stretch that itself passes through an obstacle loop (the chord may pass outside it).
-``benchmarks/tracked_points.py`` measures the agreement on trial states.
+deformation that never meets the obstacle loop.
+
+1. *Noise*: the straight-line deformation from the true grasp loop to the one built from the tracked rope (the same
+   arm paths, the rope point at each loc moved to its estimate) meets obstacle loop :math:`S_i` only if some point
+   moves at least the true loop's distance to :math:`S_i`. So the signature equals the true one whenever the rope's
+   error at every loc is below :func:`clearance`, the distance from the true grasp loops to the skeleton.
+2. *Gaps*: the hidden rope of length :math:`\ell` from :math:`a` to :math:`b` lies in the ellipsoid
+   :math:`\{x : |x - a| + |x - b| \le \ell\}`, and so does its fill; the ellipsoid is convex, so the straight-line
+   deformation between them stays in it. When no obstacle loop meets it (:func:`hidden_clearance` > 0), the fill
+   cannot change the signature, whatever the hidden rope did. When one does, nothing the tracker saw tells the two
+   sides apart and :func:`hidden_clearance` <= 0 is the caller's flag to call the signature uncertain.
+
+Where it breaks, measured by ``benchmarks/tracked_points.py`` (1 cm noise and a contiguous 20 % gap on 753 states
+of Untangle and Threading trials, 10 draws each): 99.5 % of the grasp loops agree with the curve (98.7 % with the
+chord); every disagreement but one of 7,560 draws is a loop within 5 cm of an obstacle loop: a rope threaded
+through the Threading fixture within 2 cm of its edge (94.7 % agree there, where 1 cm of noise alone flips some),
+or bent round a rack bar with the bend hidden (99.2 % at 2 to 5 cm). Loops flagged certain by
+:func:`hidden_clearance` agree 99.8 % with the noise and 100 % without it.
 """
 
 from __future__ import annotations
