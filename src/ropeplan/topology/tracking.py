@@ -96,12 +96,12 @@ def rope_from_tracked(
         ValueError: for a bad shape, infinite values, fewer than 2 visible points, bad locs, a bad ``n``, a
             negative ``smoothing``, an unknown ``fill``, a ``length`` that is not positive, or bad ``known``.
     """
-    count = len(np.asarray(points)) if n is None else n
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
-        raise ValueError(f"n: expected an integer >= 2, got {n!r}")
     if fill not in _FILLS:
         raise ValueError(f"fill: expected one of {list(_FILLS)}, got {fill!r}")
     seen = _seen(points, locs=locs, smoothing=smoothing, length=length, known=known)
+    count = seen.tracked if n is None else n
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
+        raise ValueError(f"n: expected an integer >= 2, got {n!r}")
     out = np.linspace(0.0, 1.0, int(count))
     rope = np.stack([np.interp(out, seen.locs, seen.points[:, i]) for i in range(3)], axis=1)
     if fill == "chord":
@@ -197,6 +197,7 @@ class _Seen:
     """What the tracker (and ``known``) saw: points in loc order, which neighbour intervals are gaps, whether the
     ends are occluded, and the rope's length per unit loc."""
 
+    tracked: int  # how many points the tracker gave, visible or not
     locs: NDArray[np.float64]
     points: NDArray[np.float64]
     gaps: frozenset[int]
@@ -240,6 +241,7 @@ def _seen(
     gaps = {j for j in range(len(vis_locs) - 1) if any(lo <= vis_locs[j] < vis_locs[j + 1] <= hi for lo, hi in hidden)}
     per_loc = float(length) if length is not None else _length_per_loc(vis_pts, vis_locs, gaps)
     return _Seen(
+        tracked=len(pts),
         locs=vis_locs,
         points=vis_pts,
         gaps=frozenset(gaps),
