@@ -58,8 +58,7 @@ class ThreadingMethod:
     """A method of the paper's Threading table.
 
     Attributes:
-        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs, the threading goal 6 cm
-            past the fixture, hand-overs 5 % of the cable behind the tip and a final hand-over), ``"signature-paper"``
+        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs), ``"signature-paper"``
             (one arm at a time, as the paper), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
         planner: ``"signature"``, ``"wang"`` or ``"tamp"``.
         tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
@@ -101,7 +100,7 @@ class ThreadingMethod:
 
 
 THREADING_METHODS = {
-    "signature": ThreadingMethod(pass_through=0.06, tip_slack=0.05, final_handover=True),
+    "signature": ThreadingMethod(),
     "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
     "wang": ThreadingMethod("wang", "wang"),
     "tamp5": ThreadingMethod("tamp5", "tamp", 5),
