@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     os.environ["ROPEPLAN_CACHE_DIR"] = str(args.cache or tempfile.mkdtemp(prefix="ropeplan-acceptance-"))
 
-    from ropeplan.sim import configure_scene, make_trial, scene_by_name
+    from ropeplan.sim import TrialGenerationError, configure_scene, make_trial, scene_by_name
     from ropeplan.tasks.acceptance import make_task_trial, mppi_alone
 
     rows: dict[str, dict] = {}
@@ -51,7 +51,21 @@ def main(argv: list[str] | None = None) -> int:
             continue
         old = make_trial("untangle", seed)
         t0 = time.perf_counter()
-        trial = make_task_trial(trap_scene, seed)
+        try:
+            trial = make_task_trial(trap_scene, seed)
+        except TrialGenerationError as exc:  # no trap among the attempts: recorded, the run goes on
+            rows[str(seed)] = {
+                "old_attempt": old.attempts,
+                "old_level": old.scene.route_level,
+                "attempt": None,
+                "level": None,
+                "same_as_old": False,
+                "rejected": str(exc).split(": ", 1)[1].split(" | "),
+                "generation_s": round(time.perf_counter() - t0, 1),
+            }
+            print(seed, json.dumps(rows[str(seed)]), flush=True)
+            _save(args.json, rows)
+            continue
         first = time.perf_counter() - t0
         t0 = time.perf_counter()
         again = make_task_trial(trap_scene, seed)
@@ -76,21 +90,26 @@ def main(argv: list[str] | None = None) -> int:
             row["verify_s"] = round(time.perf_counter() - t0, 1)
         rows[str(seed)] = row
         print(seed, json.dumps(row), flush=True)
-        if args.json is not None:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps({"seeds": rows, "summary": _summary(rows)}, indent=1) + "\n")
+        _save(args.json, rows)
     summary = _summary(rows)
     print(json.dumps(summary, indent=1))
     return 0
 
 
+def _save(path: Path | None, rows: dict[str, dict]) -> None:
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"seeds": rows, "summary": _summary(rows)}, indent=1) + "\n")
+
+
 def _summary(rows: dict[str, dict]) -> dict:
-    done = list(rows.values())
+    done = [r for r in rows.values() if r["attempt"] is not None]
     out = {
-        "seeds": len(done),
+        "seeds": len(rows),
+        "no_trap_found": len(rows) - len(done),
         "kept_old_trial": sum(r["same_as_old"] for r in done),
         "lower_level": sum(r["level"] == 1 for r in done),
-        "old_lower_level": sum(r["old_level"] == 1 for r in done),
+        "old_lower_level": sum(r["old_level"] == 1 for r in rows.values()),
         "generation_s_median": sorted(r["generation_s"] for r in done)[len(done) // 2] if done else None,
         "generation_s_total": round(sum(r["generation_s"] for r in done), 1),
     }

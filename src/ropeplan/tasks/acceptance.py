@@ -33,6 +33,9 @@ from ropeplan.sim import Trial, World, make_trial
 from ropeplan.sim.trial import Acceptance
 
 CACHE_ENV = "ROPEPLAN_CACHE_DIR"
+TRAP_ATTEMPTS = 40
+"""Attempts a trap trial may take: most Untangle draws are no trap (on seed 0, 4 of its first 12 attempts gave a
+valid state and MPPI alone solved all four, in 47-115 iterations), so far more than the 8 of other trials."""
 RULE_VERSION = 1  # bump when the test itself changes, so that cached verdicts of the old test are not used
 
 
@@ -90,7 +93,7 @@ def make_task_trial(scene: Any, seed: int, *, robot: Any = None) -> Trial:
     accept = None
     if getattr(scene, "acceptance", "any") == "trap":
         accept = trap_test(scene, seed, robot=robot)
-    return make_trial(scene, seed, robot=robot, accept=accept, max_attempts=12 if accept else 8)
+    return make_trial(scene, seed, robot=robot, accept=accept, max_attempts=TRAP_ATTEMPTS if accept else 8)
 
 
 def _read(path: Path) -> dict[str, str | None]:
