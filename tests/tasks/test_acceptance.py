@@ -30,8 +30,11 @@ def test_a_rejected_attempt_is_redrawn_from_the_same_generator_and_the_state_is_
     plain = make_trial("untangle", 6)
     seen = []
 
+    starts = {}
+
     def accept(world, attempt):
         seen.append(attempt)
+        starts[attempt] = world.snapshot().state.tobytes()
         world.data.qpos[:] += 0.1  # the test may move the world; the trial must not keep that
         return "not a trap (test)" if attempt == plain.attempts else None
 
@@ -40,6 +43,7 @@ def test_a_rejected_attempt_is_redrawn_from_the_same_generator_and_the_state_is_
     assert seen[0] == plain.attempts and len(seen) == 2 and trial.attempts == seen[1] > plain.attempts
     assert trial.rejected[-1] == f"attempt {plain.attempts}: not a trap (test)"
     assert trial.world.snapshot().state.tobytes() == trial.initial.state.tobytes()
+    assert starts[trial.attempts] == trial.initial.state.tobytes()  # the test saw the state the trial starts from
     assert trial.scene != plain.scene  # a new draw: another rack
     again = make_trial("untangle", 6, accept=lambda w, a: "not a trap (test)" if a == plain.attempts else None)
     assert again.scene == trial.scene and again.initial.state.tobytes() == trial.initial.state.tobytes()

@@ -226,7 +226,7 @@ class UntangleScene(Scene):
             alone, with no grasp change) or ``"trap"`` (only states from which MPPI alone, holding the start grasp,
             does not bring the tip to the goal within ``trap_budget`` iterations: the paper's person-accepted
             trials, by a rule; :mod:`ropeplan.tasks.acceptance`).
-        trap_budget: the MPPI-alone iterations of the ``"trap"`` test.
+        trap_budget: the MPPI-alone iterations of the ``"trap"`` test (default: the trial's own limit, 300).
     """
 
     name: str = "untangle"
@@ -240,7 +240,7 @@ class UntangleScene(Scene):
     route_level: int = 2
     route_levels: tuple[int, ...] = (1, 2)
     acceptance: str = "any"
-    trap_budget: int = 150
+    trap_budget: int = 300
 
     def __post_init__(self) -> None:
         super().__post_init__()

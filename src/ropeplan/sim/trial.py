@@ -119,7 +119,11 @@ def make_trial(
         except _Rejected as exc:
             problems = [str(exc)]
         if not problems and accept is not None:
+            # the test starts from the restored snapshot, the very state the trial starts from: a run from the
+            # state before the snapshot can differ (on Untangle seed 18, MPPI alone reached the goal at iteration
+            # 98 from the restored state but not within 150 from the other)
             start = world.snapshot()
+            world.restore(start)
             problem = accept(world, attempt)
             world.restore(start)
             problems = [] if problem is None else [problem]

@@ -6,12 +6,23 @@ half of the states whose cable runs through the rack's upper level are solved by
 by every method, and the methods barely separate (docs/RESULTS.md). The scene's ``acceptance="trap"`` makes the rule
 explicit: a state is a trial when **MPPI alone, holding the start grasp, does not bring the tip to the goal within
 ``trap_budget`` iterations** (the point-reaching loop of :func:`~ropeplan.tasks.point_reaching.point_reaching` with
-no PlanGrasp call, seeded with the trial's seed). On the 25 trials of the old distribution, the states that MPPI
-alone solved did so in 37-52 iterations (docs/results*/untangle), so the default budget of 150 is three times the
-slowest. A rejected state counts as a failed attempt: the trial generator draws the next one from the same seeded
-generator, so a seed still gives one trial, the same on every machine with the same software.
+no PlanGrasp call, seeded with the trial's seed). A rejected state counts as a failed attempt: the trial generator
+draws the next one from the same seeded generator, so a seed still gives one trial, the same on every machine with
+the same software. The test starts from the restored snapshot of the state, which is the state the trial starts
+from.
 
-The test costs one MPPI run per attempt (about 30-60 s for the 150 iterations of a trap on 2 cores). Its verdicts are
+Measured on seeds 0-24 with an earlier form of the rule (budget 150 iterations, and the test run on the state before
+its snapshot was restored; ``benchmarks/results/untangle_acceptance*.json``): MPPI alone solved 66 draws, in 27-132
+iterations (median 49); all 25 seeds found a trap within 20 attempts; 9 keep the trial of the old distribution (all
+six lower-level ones and three upper-level ones), and 17 of the 25 route the cable through the lower level (before:
+6). Run for the whole 300-iteration limit, MPPI alone still reached the goal on 3 of 24 of those trials: seeds 2 and
+6 at iterations 152 and 172 (past the budget), and seed 18 at 98, from the restored state, where the test from the
+unrestored one had not (probably the solver's warm start, which a snapshot does not keep). Hence the
+budget is now the trial's own limit and the test runs from the restored state.
+
+The test costs one MPPI run per valid attempt (with the budget of 150: about 20 s for a trap on 2 cores, about 10 s
+for a draw MPPI solves; 20-110 s per trial generation, median 34 s; with 300, about twice that for a trap), against
+0.03-0.3 s from the cache. Its verdicts are
 cached on disk, one small JSON file per (scene settings, seed, robot, loop configuration, MuJoCo and NumPy versions)
 under ``$ROPEPLAN_CACHE_DIR`` (default ``~/.cache/ropeplan``, or ``$XDG_CACHE_HOME/ropeplan``), so the methods of a
 benchmark that run the same seed pay for it once; the cache holds only verdicts, never states, and a different key
@@ -36,7 +47,7 @@ CACHE_ENV = "ROPEPLAN_CACHE_DIR"
 TRAP_ATTEMPTS = 40
 """Attempts a trap trial may take: most Untangle draws are no trap (on seed 0, 4 of its first 12 attempts gave a
 valid state and MPPI alone solved all four, in 47-115 iterations), so far more than the 8 of other trials."""
-RULE_VERSION = 1  # bump when the test itself changes, so that cached verdicts of the old test are not used
+RULE_VERSION = 2  # bump when the test itself changes, so that cached verdicts of the old test are not used
 
 
 def cache_dir() -> Path:
