@@ -15,7 +15,7 @@ Measured on seeds 0-24 with an earlier form of the rule (budget 150 iterations, 
 its snapshot was restored; ``benchmarks/results/untangle_acceptance*.json``): MPPI alone solved 66 draws, in 27-132
 iterations (median 49); all 25 seeds found a trap within 20 attempts; 9 keep the trial of the old distribution (all
 six lower-level ones and three upper-level ones), and 17 of the 25 route the cable through the lower level (before:
-6). Run for the whole 300-iteration limit, MPPI alone still reached the goal on 3 of 24 of those trials: seeds 2 and
+6). Run for the whole 300-iteration limit, MPPI alone still reached the goal on 3 of 25 of those trials: seeds 2 and
 6 at iterations 152 and 172 (past the budget), and seed 18 at 98, from the restored state, where the test from the
 unrestored one had not (probably the solver's warm start, which a snapshot does not keep). Hence the
 budget is now the trial's own limit and the test runs from the restored state.
