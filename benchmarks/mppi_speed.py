@@ -30,7 +30,8 @@ from pathlib import Path
 
 from ropeplan import __version__
 from ropeplan.control import MPPI, MPPIConfig, MujocoRollout, point_reaching_cost
-from ropeplan.sim import UntangleScene, make_trial
+from ropeplan.sim import UntangleScene, make_trial, scene_by_name
+from ropeplan.tasks.acceptance import make_task_trial
 from ropeplan.tasks.reach import ReachConfig, reach
 
 
@@ -92,7 +93,7 @@ def main() -> None:
     )
     with MujocoRollout() as backend:
         for name in args.scenes:
-            trial = make_trial(name, 0)
+            trial = make_task_trial(scene_by_name(name), 0)  # Untangle: the default (trap) trial 0, cached
             rows = {}
             for k in args.samples:
                 t = command_time(trial, backend, k, repeat)
@@ -110,7 +111,7 @@ def main() -> None:
             for k in args.samples:
                 runs = []
                 for seed in range(args.success_seeds):
-                    trial = make_trial(UntangleScene(route_levels=(0,)), seed)
+                    trial = make_trial(UntangleScene(route_levels=(0,), acceptance="any"), seed)
                     res = reach(
                         trial.world,
                         config=ReachConfig(max_steps=150, mppi=MPPIConfig(samples=k, seed=seed)),

@@ -30,7 +30,8 @@ import numpy as np
 from mujoco import rollout
 
 from ropeplan import __version__
-from ropeplan.sim import make_trial
+from ropeplan.sim import scene_by_name
+from ropeplan.tasks.acceptance import make_task_trial
 
 
 def random_commands(world, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -118,7 +119,7 @@ def main() -> None:
     )
     print(header)
     for name in ("pulling", "untangle", "threading"):
-        trial = make_trial(name, 0)
+        trial = make_task_trial(scene_by_name(name), 0)  # Untangle: the default (trap) trial 0, cached
         world = trial.world
         dt = world.sim.timestep
         rng = np.random.default_rng(0)

@@ -30,9 +30,10 @@ from ropeplan import __version__
 from ropeplan.planning import seed_ompl
 from ropeplan.planning.execution import ExecutionConfig
 from ropeplan.planning.plan_grasp import PlanGraspConfig, sample_candidates, simulate_candidate
-from ropeplan.sim import make_trial
+from ropeplan.sim import scene_by_name
 from ropeplan.tasks import point_reaching
 from ropeplan.tasks import threading as threading_task
+from ropeplan.tasks.acceptance import make_task_trial
 from ropeplan.tasks.registry import run_task
 
 
@@ -42,7 +43,7 @@ class _FirstCall(Exception):
 
 def first_plan_grasp_state(task: str, seed: int):
     """The world, its state and the candidates of the trial's first PlanGrasp call (the paper's method)."""
-    world = make_trial(task, seed).world
+    world = make_task_trial(scene_by_name(task), seed).world
     module = threading_task if task == "threading" else point_reaching
     original = module.plan_grasp
     found = {}

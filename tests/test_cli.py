@@ -77,7 +77,7 @@ def test_reach_rejects_a_bad_grasp_argument(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["reach", "untangle", "--grasp", "right=1.7"])
     assert exc.value.code == 2
-    assert main(["reach", "untangle", "--grasp", "middle=0.5", "--steps", "1"]) == 2
+    assert main(["reach", "untangle", "--grasp", "middle=0.5", "--steps", "1", "--scene", "acceptance=any"]) == 2
     assert "unknown gripper 'middle'" in capsys.readouterr().err
 
 

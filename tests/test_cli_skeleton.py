@@ -28,7 +28,9 @@ def test_skeleton_of_a_scene_file_names_its_loop_after_the_bodies(capsys):
 
 @pytest.mark.slow
 def test_skeleton_check_passes_on_untangle_and_fails_against_a_skeleton_that_misses_a_handle(capsys, monkeypatch):
-    assert main(["skeleton", "untangle", "--seed", "0", "--check", "--candidates", "2"]) == 0
+    assert (
+        main(["skeleton", "untangle", "--seed", "0", "--check", "--candidates", "2", "--scene", "acceptance=any"]) == 0
+    )
     assert "check: same classes" in capsys.readouterr().out
     from ropeplan.sim import obstacle_loops
     from ropeplan.sim.obstacle_loops import ComputedSkeleton
@@ -41,7 +43,9 @@ def test_skeleton_check_passes_on_untangle_and_fails_against_a_skeleton_that_mis
         return ComputedSkeleton(kept, full.geoms, full.contacts, full.skipped)
 
     monkeypatch.setattr(obstacle_loops, "world_skeleton", without_upper_level)
-    assert main(["skeleton", "untangle", "--seed", "0", "--check", "--candidates", "2"]) == 1
+    assert (
+        main(["skeleton", "untangle", "--seed", "0", "--check", "--candidates", "2", "--scene", "acceptance=any"]) == 1
+    )
     assert "check: different classes" in capsys.readouterr().out
 
 

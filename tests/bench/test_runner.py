@@ -29,10 +29,11 @@ from ropeplan.bench import (
     wilson_interval,
 )
 from ropeplan.bench.runner import trial_command
+from tests.scenes import ANY
 
 
 def test_trials_run_in_processes_write_records_and_resume(tmp_path):
-    specs = [TrialSpec("untangle", "signature", 0), TrialSpec("untangle", "no-signature", 0)]
+    specs = [TrialSpec.with_settings("untangle", m, 0, ANY) for m in ("signature", "no-signature")]
     seen = []
     records = run_trials(  # two trial processes at once
         specs,
@@ -80,6 +81,7 @@ def _trial_pids(parent: int) -> list[int]:
 
 def _bench(tmp_path, seeds: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "ropeplan", "bench", "untangle", "--seeds", seeds, "--iterations", "1"]
+    cmd += ["--scene", "acceptance=any"]
     return subprocess.Popen(
         [*cmd, "--out", str(tmp_path)],
         stdout=subprocess.PIPE,
@@ -109,7 +111,7 @@ def _kill_a_running_trial(bench: subprocess.Popen) -> None:
 
 
 def test_a_killed_worker_is_recorded_and_an_interrupted_benchmark_resumes(tmp_path):
-    spec = [TrialSpec("untangle", "signature", s) for s in range(4)]
+    spec = [TrialSpec.with_settings("untangle", "signature", s, ANY) for s in range(4)]
     bench = _bench(tmp_path, "0-3")
     try:
         # a trial runs; its worker process is killed mid-trial: recorded as a crash, the benchmark goes on
@@ -221,7 +223,7 @@ def test_two_tiny_trials_on_ray(tmp_path):
     pytest.importorskip("ray")
     import ray
 
-    specs = [TrialSpec("untangle", "signature", 0), TrialSpec("untangle", "signature", 1)]
+    specs = [TrialSpec.with_settings("untangle", "signature", s, ANY) for s in (0, 1)]
     try:
         records = run_trials(specs, tmp_path, iterations=1, timeout=300, ray_address="local")
     finally:
@@ -344,7 +346,7 @@ def test_summaries_by_a_scene_setting(tmp_path):
 
 def test_a_seed_without_a_valid_trial_is_kept_but_left_out_of_the_tables(tmp_path):
     # the rack of lower-level seed 6 leaves no route of the cable's length: every attempt fails its checks
-    spec = TrialSpec.with_settings("untangle", "signature", 6, {"route_levels": [1]})
+    spec = TrialSpec.with_settings("untangle", "signature", 6, {"route_levels": [1], **ANY})
     [rec] = run_trials([spec], tmp_path, timeout=300)
     assert rec["valid"] is False and rec["success"] is False
     assert rec["reason"].startswith("no valid trial: no valid untangle trial for seed 6: attempt 1:")

@@ -3,8 +3,9 @@ from __future__ import annotations
 import pytest
 
 from ropeplan.sim import make_trial
+from tests.scenes import UNTANGLE_ANY
 
 
 @pytest.fixture(scope="session")
 def untangle_trial():
-    return make_trial("untangle", 0)
+    return make_trial(UNTANGLE_ANY, 0)

@@ -19,6 +19,7 @@ from ropeplan.sim import configure_scene, scene_by_name
 from ropeplan.sim.render import RenderingUnavailable
 from ropeplan.tasks.acceptance import make_task_trial
 from ropeplan.tasks.registry import robot_model
+from tests.scenes import ANY
 
 # Untangle seed 0: its first generated state fails the trial checks, so a reset to it also replays the generator's
 # redraw (trial.attempts == 2)
@@ -30,7 +31,7 @@ EXPECTED_WARNINGS = ("symmetric and normalized space", "minimum value is -infini
 
 @pytest.fixture(scope="module")
 def untangle():
-    env = gymnasium.make("ropeplan/Untangle-v0")
+    env = gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY)
     yield env
     env.close()
 
@@ -45,7 +46,9 @@ def _checked(env: gymnasium.Env, **kwargs) -> list[str]:
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
 def test_every_environment_passes_check_env(env_id):
-    env = gymnasium.make(env_id)
+    # Untangle on the old distribution: check_env resets to several seeds, and each default (trap) trial costs a
+    # minute or two of MPPI to accept (tests/scenes.py); the environment's API is the same for both
+    env = gymnasium.make(env_id, **({"scene_settings": ANY} if env_id == "ropeplan/Untangle-v0" else {}))
     try:
         assert _checked(env, skip_render_check=True) == []
     finally:
@@ -53,7 +56,7 @@ def test_every_environment_passes_check_env(env_id):
 
 
 def test_untangle_passes_check_env_with_its_render_mode():
-    env = gymnasium.make("ropeplan/Untangle-v0", render_mode="rgb_array", width=160, height=120)
+    env = gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY, render_mode="rgb_array", width=160, height=120)
     try:
         try:
             unexpected = _checked(env)
@@ -69,8 +72,9 @@ def test_untangle_passes_check_env_with_its_render_mode():
 
 def test_reset_with_a_seed_starts_the_trial_of_ropeplan_run(untangle):
     obs, info = untangle.reset(seed=SEED)
-    # what `ropeplan run untangle --seed 0` runs on: ropeplan.tasks.experiment.prepare (less OMPL's seeding)
-    scene = configure_scene(scene_by_name("untangle"), {})
+    # what `ropeplan run untangle --seed 0 --scene acceptance=any` runs on: ropeplan.tasks.experiment.prepare
+    # (less OMPL's seeding)
+    scene = configure_scene(scene_by_name("untangle"), ANY)
     trial = make_task_trial(scene, SEED, robot=robot_model("val"))
     assert info["trial_seed"] == SEED and info["attempts"] == trial.attempts == 2
     world = untangle.unwrapped.world
@@ -110,7 +114,7 @@ def test_a_seed_and_its_actions_replay_exactly_in_this_and_in_a_new_environment(
     actions = np.array([untangle.action_space.sample() for _ in range(5)])
     first = _replay(untangle, actions)
     assert _same(first, _replay(untangle, actions))  # the kept trial, restored
-    fresh = gymnasium.make("ropeplan/Untangle-v0")
+    fresh = gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY)
     try:
         assert _same(first, _replay(fresh, actions))  # a trial generated anew
     finally:
@@ -244,14 +248,16 @@ def test_the_random_agent_example_runs(tmp_path, capsys):
 
 
 def test_gymnasiums_standard_wrappers_and_vector_envs_take_them():
-    flat = gymnasium.wrappers.FlattenObservation(gymnasium.make("ropeplan/Untangle-v0"))
+    flat = gymnasium.wrappers.FlattenObservation(gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY))
     obs, _ = flat.reset(seed=SEED)
     assert obs.ndim == 1 and obs in flat.observation_space
-    scaled = gymnasium.wrappers.RescaleAction(gymnasium.make("ropeplan/Untangle-v0"), np.float32(-1), np.float32(1))
+    scaled = gymnasium.wrappers.RescaleAction(
+        gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY), np.float32(-1), np.float32(1)
+    )
     scaled.reset(seed=SEED)
     *_, info = scaled.step(np.ones(scaled.action_space.shape, np.float32))  # every actuator at its upper limit
     assert info["iteration"] == 1
-    vec = gymnasium.make_vec("ropeplan/Untangle-v0", num_envs=2, vectorization_mode="sync")
+    vec = gymnasium.make_vec("ropeplan/Untangle-v0", num_envs=2, vectorization_mode="sync", scene_settings=ANY)
     obs, info = vec.reset(seed=[SEED, SEED + 1])
     assert obs["rope"].shape == (2, 12, 3) and list(info["trial_seed"]) == [SEED, SEED + 1]
     for env in (flat, scaled, vec):

@@ -4,6 +4,7 @@ import pytest
 
 from ropeplan.planning import seed_ompl
 from ropeplan.sim import make_trial
+from tests.scenes import UNTANGLE_ANY
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -13,4 +14,4 @@ def _seed_ompl():
 
 @pytest.fixture()
 def untangle_trial():
-    return make_trial("untangle", 0)
+    return make_trial(UNTANGLE_ANY, 0)

@@ -22,6 +22,7 @@ from ropeplan.planning.plan_grasp import (
 )
 from ropeplan.tasks.point_reaching import TrialRecord
 from ropeplan.topology import GLSignature
+from tests.scenes import UNTANGLE_ANY
 
 S = Strategy
 
@@ -247,7 +248,7 @@ def test_parallel_candidates_are_reproducible():
     from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
     from ropeplan.sim import make_trial
 
-    trial = make_trial("untangle", 0)
+    trial = make_trial(UNTANGLE_ANY, 0)
     w = trial.world
     # the default motion budget (validity checks, not seconds): a loaded machine plans the same paths
     cfg = PlanGraspConfig(per_strategy=2, execution=ExecutionConfig(motion=MotionConfig()))
@@ -273,7 +274,7 @@ def test_tamp_lookahead_scores_feasible_candidates_by_final_distance():
     from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
     from ropeplan.sim import make_trial
 
-    trial = make_trial("untangle", 0)
+    trial = make_trial(UNTANGLE_ANY, 0)
     w = trial.world
     cfg = PlanGraspConfig(per_strategy=2, tamp_horizon=2, tamp_mppi=MPPIConfig(samples=6, horizon=5, seed=0))
     plan = plan_grasp(w, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(0), config=cfg)

@@ -68,6 +68,7 @@ from ropeplan.planning import ArmIK, plan_motion, seed_ompl
 from ropeplan.planning import motion
 from ropeplan.planning.ik import planning_joints
 from ropeplan.sim import make_trial
+from tests.scenes import UNTANGLE_ANY
 
 if sys.argv[1] == "slow":  # a checker 10x slower than MuJoCo's: a wall-clock limit would now stop earlier
     fast = motion.CollisionChecker.valid
@@ -76,7 +77,7 @@ if sys.argv[1] == "slow":  # a checker 10x slower than MuJoCo's: a wall-clock li
         return fast(self, q)
     motion.CollisionChecker.valid = valid
 seed_ompl(3)
-w = make_trial("untangle", 0).world
+w = make_trial(UNTANGLE_ANY, 0).world
 joints = planning_joints(w, "left", with_torso=False)
 ik = ArmIK(w, "left").solve(w, w.rope_point(0.2), np.random.default_rng(1))
 cfg = motion.MotionConfig(max_checks=int(sys.argv[2]), time_limit=float(sys.argv[3]))

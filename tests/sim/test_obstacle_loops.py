@@ -192,8 +192,9 @@ def test_computed_and_hand_made_skeletons_split_trial_states_into_the_same_class
     """A few states of seed 0 (its start state and the end states of the candidates of its first PlanGrasp call,
     stored by ``benchmarks/skeleton_validation.py``), on the scene as randomised for that seed."""
     from ropeplan.sim import make_trial
+    from tests.scenes import UNTANGLE_ANY
 
-    trial = make_trial(task, 0)
+    trial = make_trial(UNTANGLE_ANY if task == "untangle" else task, 0)  # the states were stored from these trials
     computed = world_skeleton(trial.world).skeleton
     stored = np.load(DATA / f"{task}_seed0_states.npz")
     grippers = [str(g) for g in stored["grippers"]]

@@ -10,6 +10,7 @@ pytest.importorskip("openarm_mujoco")
 from ropeplan.sim import UntangleScene, World, make_trial
 from ropeplan.sim.openarm import OpenArmRobot
 from ropeplan.topology import GLSignature
+from tests.scenes import UNTANGLE_ANY
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +56,7 @@ def test_fingers_open_in_opposite_directions():
 
 
 def test_trial_and_grasp_with_openarm():
-    trial = make_trial("untangle", 0, robot=OpenArmRobot())
+    trial = make_trial(UNTANGLE_ANY, 0, robot=OpenArmRobot())
     level = trial.scene.route_level
     names = trial.signature.skeleton_names
     expected = [1 if n in (f"rack{level}_left", f"rack{level}_front") else 0 for n in names]

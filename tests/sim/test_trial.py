@@ -6,16 +6,17 @@ import pytest
 from ropeplan.sim import make_trial
 from ropeplan.sim.trial import check_state
 from ropeplan.topology import GLSignature
+from tests.scenes import UNTANGLE_ANY
 
 
 def test_make_trial_is_deterministic():
-    a = make_trial("untangle", 4)
-    b = make_trial("untangle", 4)
+    a = make_trial(UNTANGLE_ANY, 4)
+    b = make_trial(UNTANGLE_ANY, 4)
     assert a.scene == b.scene
     assert a.attempts == b.attempts
     np.testing.assert_array_equal(a.initial.state, b.initial.state)
     np.testing.assert_array_equal(a.initial.eq_data, b.initial.eq_data)
-    c = make_trial("untangle", 5)
+    c = make_trial(UNTANGLE_ANY, 5)
     assert not np.array_equal(a.initial.state, c.initial.state)
 
 
@@ -52,14 +53,14 @@ def test_pulling_initial_state(pulling_trial):
 
 def test_randomisation_ranges():
     for seed in range(3):
-        scene = make_trial("untangle", seed).scene
+        scene = make_trial(UNTANGLE_ANY, seed).scene
         assert 0.2 <= scene.half_width <= 0.4
         assert scene.route_level in (1, 2)
 
 
 def test_bad_seed():
     with pytest.raises(ValueError, match=r"seed: expected an integer seed in \[0, "):
-        make_trial("untangle", -3)
+        make_trial(UNTANGLE_ANY, -3)
 
 
 def test_snapshot_restores_exactly(untangle_trial):
@@ -150,7 +151,7 @@ def test_configured_scene_keeps_its_settings_through_randomisation():
     base = scene_by_name("untangle")
     assert scene_settings(base)["route_levels"] == (1, 2)
     assert "rope" not in scene_settings(base) and "fixtures" not in scene_settings(scene_by_name("threading"))
-    lower = configure_scene(base, {"route_levels": [1], "max_iterations": 120})
+    lower = configure_scene(base, {"route_levels": [1], "max_iterations": 120, "acceptance": "any"})
     assert lower.route_levels == (1,) and lower.max_iterations == 120
     rng = np.random.default_rng(3)
     assert {lower.randomized(rng).route_level for _ in range(20)} == {1}

@@ -9,6 +9,7 @@ import pytest
 
 import ropeplan.tasks.acceptance as acceptance
 from ropeplan.sim import UntangleScene, configure_scene, make_trial
+from tests.scenes import UNTANGLE_ANY
 
 
 def test_a_trap_scene_refuses_to_be_made_without_its_test():
@@ -27,7 +28,7 @@ def test_the_acceptance_settings_are_checked(setting, value, match):
 
 
 def test_a_rejected_attempt_is_redrawn_from_the_same_generator_and_the_state_is_restored():
-    plain = make_trial("untangle", 6)
+    plain = make_trial(UNTANGLE_ANY, 6)
     seen = []
 
     starts = {}
@@ -38,14 +39,14 @@ def test_a_rejected_attempt_is_redrawn_from_the_same_generator_and_the_state_is_
         world.data.qpos[:] += 0.1  # the test may move the world; the trial must not keep that
         return "not a trap (test)" if attempt == plain.attempts else None
 
-    trial = make_trial("untangle", 6, accept=accept)
+    trial = make_trial(UNTANGLE_ANY, 6, accept=accept)
     # the test sees only states that passed the checks: the plain trial's, rejected, then the next valid draw
     assert seen[0] == plain.attempts and len(seen) == 2 and trial.attempts == seen[1] > plain.attempts
     assert trial.rejected[-1] == f"attempt {plain.attempts}: not a trap (test)"
     assert trial.world.snapshot().state.tobytes() == trial.initial.state.tobytes()
     assert starts[trial.attempts] == trial.initial.state.tobytes()  # the test saw the state the trial starts from
     assert trial.scene != plain.scene  # a new draw: another rack
-    again = make_trial("untangle", 6, accept=lambda w, a: "not a trap (test)" if a == plain.attempts else None)
+    again = make_trial(UNTANGLE_ANY, 6, accept=lambda w, a: "not a trap (test)" if a == plain.attempts else None)
     assert again.scene == trial.scene and again.initial.state.tobytes() == trial.initial.state.tobytes()
 
 

@@ -7,6 +7,7 @@ import pytest
 from ropeplan import __version__
 from ropeplan.provenance import software_versions
 from ropeplan.tasks.experiment import ExperimentSpec, run_experiment
+from tests.scenes import ANY
 
 pytest.importorskip("mujoco")
 
@@ -27,13 +28,13 @@ def test_a_bad_spec_is_refused_naming_the_field(kwargs, message):
 
 
 def test_a_library_caller_gets_the_record_with_its_provenance():
-    spec = ExperimentSpec("untangle", "signature", 0, scene_settings={"goal_radius": 0.05}, iterations=2)
+    spec = ExperimentSpec("untangle", "signature", 0, scene_settings={"goal_radius": 0.05, **ANY}, iterations=2)
     record = run_experiment(spec)
     assert (record.task, record.method, record.seed, record.iterations) == ("untangle", "signature", 0, 2)
     config = record.config
     assert list(config)[:4] == ["version", "software", "scene", "scene_settings"]
     assert config["version"] == __version__ and config["software"] == software_versions()
-    assert config["scene_settings"] == {"goal_radius": 0.05} and config["scene"]["goal_radius"] == 0.05
+    assert config["scene_settings"] == {"goal_radius": 0.05, **ANY} and config["scene"]["goal_radius"] == 0.05
     assert config["point_reaching"]["max_iterations"] == 2 and config["method"]["name"] == "signature"
 
 
@@ -60,7 +61,7 @@ def test_a_record_says_where_its_time_went(tmp_path):
 
     from ropeplan.bench.runner import phase_table, phases
 
-    spec = ExperimentSpec("untangle", "signature", 0, iterations=2)
+    spec = ExperimentSpec("untangle", "signature", 0, scene_settings=ANY, iterations=2)
     record = run_experiment(spec)
     times = record.phase_times_s
     assert {"generation", "mppi", "physics", "signature"} <= set(times) and all(t >= 0 for t in times.values())
@@ -90,6 +91,8 @@ def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
 
 def test_a_trial_runs_on_openarm():
     pytest.importorskip("openarm_mujoco", reason="OpenArm's model package (ropeplan[openarm])")
-    record = run_experiment(ExperimentSpec("untangle", "signature", 0, iterations=2, robot="openarm"))
+    record = run_experiment(
+        ExperimentSpec("untangle", "signature", 0, scene_settings=ANY, iterations=2, robot="openarm")
+    )
     assert record.config["robot"] == "openarm" and record.iterations == 2
     assert record.config["scene"]["name"] == "untangle"

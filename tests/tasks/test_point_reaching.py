@@ -9,6 +9,7 @@ from ropeplan.planning import seed_ompl
 from ropeplan.planning.plan_grasp import Blocklist, PlanGraspConfig
 from ropeplan.sim import make_trial
 from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, _regrasp
+from tests.scenes import UNTANGLE_ANY
 
 
 @pytest.mark.slow
@@ -17,7 +18,7 @@ def test_signature_avoids_the_grasp_around_the_rack_that_no_signature_takes():
     # grasp can get closer to the keypoint: the signature method blocklists the current signature and picks a grasp
     # whose loop does not pass through the rack; without the signature the nearest grasp wins, around the rack.
     seed_ompl(0)
-    trial = make_trial("untangle", 0)
+    trial = make_trial(UNTANGLE_ANY, 0)
     start = trial.signature
     cfg = PointReachingConfig(plan_grasp=PlanGraspConfig(per_strategy=6))
     chosen = {}
@@ -40,7 +41,7 @@ def test_the_reach_rule_blocklists_a_class_only_when_the_rope_held_the_keypoint_
     from ropeplan.sim import make_trial
     from ropeplan.tasks.point_reaching import class_failed
 
-    world = make_trial("untangle", 0).world
+    world = make_trial(UNTANGLE_ANY, 0).world
     scene = world.scene
     tip = world.keypoint()
 

@@ -18,7 +18,7 @@ def test_mppi_brings_the_tip_to_the_port_when_the_cable_is_free():
     # Untangle with the cable routed in front of the rack (no loop through it): MPPI alone reaches the goal. The
     # trap detector is off: it may stop a slow stretch near the goal (trap detection has its own tests), and the
     # outcome of one seed is chaotic: it changed between MuJoCo 4.0.1 and 4.1 (stopped as trapped 4.7 cm away).
-    trial = make_trial(UntangleScene(route_levels=(0,)), 0)
+    trial = make_trial(UntangleScene(route_levels=(0,), acceptance="any"), 0)
     config = ReachConfig(max_steps=150, stop_when_trapped=False, mppi=MPPIConfig(samples=32, seed=0))
     result = reach(trial.world, config=config)
     assert result.success, (result.reason, result.distance)

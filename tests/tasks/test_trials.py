@@ -17,9 +17,10 @@ from typing import Any
 import pytest
 
 
-def _run(tmp_path: Path, task: str, seed: int, method: str = "signature") -> dict[str, Any]:
+def _run(tmp_path: Path, task: str, seed: int, method: str = "signature", scene: str | None = None) -> dict[str, Any]:
     out = tmp_path / f"{task}_{method}_{seed}.json"
     cmd = [sys.executable, "-m", "ropeplan", "run", task, "--method", method, "--seed", str(seed), "--out", str(out)]
+    cmd += [] if scene is None else ["--scene", scene]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
     assert proc.returncode in (0, 1), proc.stdout[-2000:] + proc.stderr[-2000:]  # 1: the trial failed
     record = json.loads(out.read_text())
@@ -29,7 +30,7 @@ def _run(tmp_path: Path, task: str, seed: int, method: str = "signature") -> dic
 
 @pytest.mark.slow
 def test_untangle_trial_3_succeeds_with_the_signature_method(tmp_path):
-    record = _run(tmp_path, "untangle", 3)
+    record = _run(tmp_path, "untangle", 3, scene="acceptance=any")  # the old distribution's seed 3
     assert record["success"], record["reason"]
     assert record["distances"][-1] < record["config"]["scene"]["goal_radius"]
 

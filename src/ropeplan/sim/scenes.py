@@ -221,11 +221,12 @@ class UntangleScene(Scene):
         route_level: which rack level (1 lower, 2 upper) the initial cable route passes through; 0 routes it in
             front of the rack, untangled (not one of the paper's trials; a test of the controller alone).
         route_levels: the levels the randomisation chooses from.
-        acceptance: which generated states are trials: ``"any"`` (every state that passes the checks of
-            :func:`~ropeplan.sim.trial.make_trial`: about half of the upper-level routes are then solved by MPPI
-            alone, with no grasp change) or ``"trap"`` (only states from which MPPI alone, holding the start grasp,
-            does not bring the tip to the goal within ``trap_budget`` iterations: the paper's person-accepted
-            trials, by a rule; :mod:`ropeplan.tasks.acceptance`).
+        acceptance: which generated states are trials: ``"trap"`` (the default: only states from which MPPI
+            alone, holding the start grasp, does not bring the tip to the goal within ``trap_budget`` iterations,
+            the paper's person-accepted trials by a rule; such a scene's trials are made by
+            :func:`ropeplan.tasks.acceptance.make_task_trial`, which runs the test) or ``"any"`` (the distribution
+            before the rule: every state that passes the checks of :func:`~ropeplan.sim.trial.make_trial`; about
+            half of its upper-level routes are solved by MPPI alone, with no grasp change).
         trap_budget: the MPPI-alone iterations of the ``"trap"`` test (default: the trial's own limit, 300).
     """
 
@@ -239,7 +240,7 @@ class UntangleScene(Scene):
     computer_x: float = 0.0
     route_level: int = 2
     route_levels: tuple[int, ...] = (1, 2)
-    acceptance: str = "any"
+    acceptance: str = "trap"
     trap_budget: int = 300
 
     def __post_init__(self) -> None:
@@ -253,6 +254,8 @@ class UntangleScene(Scene):
             raise ValueError(f"route_levels: expected a non-empty list of 0, 1 or 2, got {list(self.route_levels)!r}")
         if self.acceptance not in ACCEPTANCE:
             raise ValueError(f"acceptance: expected one of {ACCEPTANCE}, got {self.acceptance!r}")
+        if self.acceptance == "trap" and set(self.route_levels) == {0}:
+            raise ValueError("route_levels: an untangled route (0) is no trap; use it with acceptance='any'")
         if isinstance(self.trap_budget, bool) or not isinstance(self.trap_budget, int) or self.trap_budget < 1:
             raise ValueError(f"trap_budget: expected a positive number of iterations, got {self.trap_budget!r}")
 
