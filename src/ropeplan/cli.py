@@ -14,6 +14,7 @@ from typing import Any
 
 from ropeplan import __version__
 from ropeplan.process import NO_TRIAL_EXIT
+from ropeplan.tasks.names import POINT_REACHING_METHODS, ROBOTS, TASKS, THREADING_METHODS
 from ropeplan.validation import MAX_SEED, writable_dir, writable_file
 
 # A seed reaches OMPL, whose seed is an unsigned 64-bit integer other than 0, as seed + 1 in a trial's process and as
@@ -292,7 +293,7 @@ def _reach(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from ropeplan.sim import TrialGenerationError
     from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
-    from ropeplan.tasks.point_reaching import TrialRecord
+    from ropeplan.tasks.record import TrialRecord
 
     if (args.task is None) == (args.scene_file is None):
         raise _Fail(2, "give a task (pulling, untangle, threading) or --scene-file FILE, one of them")
@@ -567,7 +568,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Generate a randomised, checked trial of a scene and render it offscreen with the skeleton "
         "loops, the grasp loops coloured by h-signature and the goal region.",
     )
-    show.add_argument("scene", nargs="?", choices=["pulling", "untangle", "threading"])
+    show.add_argument("scene", nargs="?", choices=TASKS)
     _add_scene_file_option(show)
     show.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
     _add_robot_option(show)
@@ -586,7 +587,7 @@ def build_parser() -> argparse.ArgumentParser:
         "PlanGrasp call samples from it: exit status 0 when both split these states into the same signature classes, "
         "1 (and the two states that differ) when not.",
     )
-    skel.add_argument("scene", nargs="?", choices=["pulling", "untangle", "threading"])
+    skel.add_argument("scene", nargs="?", choices=TASKS)
     _add_scene_file_option(skel)
     skel.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
     skel.add_argument("--json", action="store_true", help="print JSON instead of text")
@@ -607,7 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="From a generated trial, run MPPI with the current grasp until the keypoint reaches the goal, "
         "the robot is trapped, or the step limit. Exit status 0 when the goal is reached, 1 when not.",
     )
-    rch.add_argument("scene", choices=["pulling", "untangle", "threading"])
+    rch.add_argument("scene", choices=TASKS)
     rch.add_argument("--seed", type=_seed, default=0, help="trial and controller seed (default 0)")
     rch.add_argument("--steps", type=_positive, default=None, help="MPPI steps at most (default: the scene's limit)")
     rch.add_argument("--samples", type=_positive, default=32, help="MPPI samples per step (default 32)")
@@ -631,14 +632,16 @@ def build_parser() -> argparse.ArgumentParser:
         "before the trial), 3 when no valid trial can be generated for the seed, 4 when the record could not be "
         "written to --out at the end (it is then in the fallback file named on stderr).",
     )
-    run.add_argument("task", nargs="?", choices=["pulling", "untangle", "threading"])
+    run.add_argument("task", nargs="?", choices=TASKS)
     _add_scene_file_option(run)
     run.add_argument(
         "--method",
         default="signature",
         help="signature (ropeplan's: the paper's method with whole-body grasp changes and the reach blocklist rule; "
-        "default), signature-paper (the paper's rules exactly); pulling/untangle: always-blocklist, no-signature, "
-        "tamp5, tamp50; threading: wang, tamp5, tamp50",
+        "default), signature-paper (the paper's rules exactly); "
+        f"pulling/untangle: {', '.join(POINT_REACHING_METHODS[2:])}, or a method of one's own, module:Class or "
+        "path/to/file.py:Class (a RegraspPolicy; examples/random_regrasp.py); "
+        f"threading: {', '.join(THREADING_METHODS[2:])}",
     )
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
@@ -657,9 +660,13 @@ def build_parser() -> argparse.ArgumentParser:
         "method configuration or MuJoCo/OMPL/mink versions are refused). SIGINT or SIGTERM stops the benchmark: "
         "running trials are ended with their processes, finished ones are recorded, exit status 130 or 143.",
     )
-    bench.add_argument("task", choices=["pulling", "untangle", "threading"])
+    bench.add_argument("task", choices=TASKS)
     bench.add_argument(
-        "--methods", nargs="+", default=["signature"], help="methods, space- or comma-separated (default signature)"
+        "--methods",
+        nargs="+",
+        default=["signature"],
+        help="methods, space- or comma-separated (default signature); pulling and untangle also take a method of "
+        "one's own, module:Class or path/to/file.py:Class (examples/random_regrasp.py)",
     )
     bench.add_argument("--trials", type=_positive, default=None, help="seeds 0..N-1 (overrides --seeds)")
     bench.add_argument("--seeds", default="0-4", help="N or N-M (default 0-4)")
@@ -746,7 +753,7 @@ def _positive_seconds(text: str) -> float:
 def _add_robot_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--robot",
-        choices=["val", "openarm"],
+        choices=ROBOTS,
         default="val",
         help="the paper's dual-arm robot (default) or OpenArm (needs ropeplan[openarm])",
     )

@@ -20,7 +20,7 @@ from ropeplan.planning.plan_grasp import (
     signature_distance,
     strategies,
 )
-from ropeplan.tasks.point_reaching import TrialRecord
+from ropeplan.tasks.record import TrialRecord
 from ropeplan.topology import GLSignature
 from tests.scenes import UNTANGLE_ANY
 

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from ropeplan.planning import seed_ompl
-from ropeplan.planning.plan_grasp import Blocklist, PlanGraspConfig
+from ropeplan.planning.plan_grasp import PlanGraspConfig
 from ropeplan.sim import make_trial
-from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, _regrasp
+from ropeplan.tasks.point_reaching import METHODS, builtin_policy
+from ropeplan.tasks.policies import NoSignaturePolicy, SignaturePolicy, TampPolicy, TrapContext
 from tests.scenes import UNTANGLE_ANY
 
 
@@ -20,14 +21,15 @@ def test_signature_avoids_the_grasp_around_the_rack_that_no_signature_takes():
     seed_ompl(0)
     trial = make_trial(UNTANGLE_ANY, 0)
     start = trial.signature
-    cfg = PointReachingConfig(plan_grasp=PlanGraspConfig(per_strategy=6))
     chosen = {}
     for name in ("signature", "no-signature"):
         trial.world.restore(trial.initial)
-        blocklist = Blocklist()
-        plan = _regrasp(trial.world, METHODS[name], blocklist, np.random.default_rng(0), cfg, None)
+        policy = builtin_policy(METHODS[name])
+        policy.start(trial.world)
+        context = TrapContext(trial.world, 0, np.random.default_rng(0), PlanGraspConfig(per_strategy=6), 0.025, None)
+        plan = policy.at_trap(context)
         assert plan.best is not None
-        chosen[name] = (plan.best.signature, blocklist)
+        chosen[name] = (plan.best.signature, policy.blocklist)
     sig, blocked = chosen["signature"]
     assert start in blocked
     assert sig != start
@@ -39,7 +41,7 @@ def test_signature_avoids_the_grasp_around_the_rack_that_no_signature_takes():
 
 def test_the_reach_rule_blocklists_a_class_only_when_the_rope_held_the_keypoint_back():
     from ropeplan.sim import make_trial
-    from ropeplan.tasks.point_reaching import class_failed
+    from ropeplan.tasks.policies import class_failed
 
     world = make_trial(UNTANGLE_ANY, 0).world
     scene = world.scene
@@ -55,3 +57,30 @@ def test_the_reach_rule_blocklists_a_class_only_when_the_rope_held_the_keypoint_
     assert not failed(tip + [0.0, 0.0, 0.10])
     # a goal no arm can reach (3 m behind the robot): the trap is the robot's reach, not the class
     assert not failed((0.0, -3.0, 0.5))
+
+
+def test_each_method_of_the_table_runs_as_its_own_policy():
+    kinds = {name: type(builtin_policy(m)) for name, m in METHODS.items()}
+    assert kinds == {
+        "signature": SignaturePolicy,
+        "signature-paper": SignaturePolicy,
+        "always-blocklist": SignaturePolicy,
+        "no-signature": NoSignaturePolicy,
+        "tamp5": TampPolicy,
+        "tamp50": TampPolicy,
+    }
+    # the record keeps the method's settings as before the policies existed: the configuration is the method's
+    assert builtin_policy(METHODS["signature-paper"]).config() == {
+        "name": "signature-paper",
+        "use_signature": True,
+        "always_blocklist": False,
+        "tamp_horizon": 0,
+        "whole_body": False,
+        "blocklist_rule": "paper",
+        "near_goal": 3.0,
+    }
+    # a trial starts with an empty blocklist, whatever the policy's last trial left in it
+    policy = builtin_policy(METHODS["signature"])
+    policy.blocklist.add(make_trial(UNTANGLE_ANY, 0).signature, {"left": None, "right": 1.0})
+    policy.start(make_trial(UNTANGLE_ANY, 0).world)
+    assert len(policy.blocklist) == 0

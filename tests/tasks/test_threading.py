@@ -10,7 +10,7 @@ from ropeplan.control.rollout import RolloutResult
 from ropeplan.planning.plan_grasp import GraspPlan, Strategy, threading_candidates
 from ropeplan.sim import ThreadingScene, UntangleScene, make_world
 from ropeplan.sim.robot import GripperDescription
-from ropeplan.tasks.point_reaching import TrialRecord
+from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import check_method, methods_for
 from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, _Threading, threading
 from ropeplan.topology import GLSignature, biot_savart_field

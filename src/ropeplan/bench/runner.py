@@ -83,8 +83,15 @@ class TrialSpec:
         """The scene settings as a dict of (JSON) values."""
         return {k: json.loads(v) for k, v in self.scene}
 
+    @property
+    def label(self) -> str:
+        """The method's name in records and directories (a plug-in's class ``name``; ``method`` is its spec)."""
+        from ropeplan.tasks.registry import method_label
+
+        return method_label(self.method)
+
     def path(self, out: Path) -> Path:
-        return Path(out) / self.task / self.method / f"seed_{self.seed}.json"
+        return Path(out) / self.task / self.label / f"seed_{self.seed}.json"
 
 
 def software_summary(records: Iterable[dict[str, Any]]) -> str:
@@ -224,15 +231,14 @@ class Interrupted(Exception):
 
 
 def method_config(task: str, method: str) -> dict[str, Any] | None:
-    """The configuration of ``method`` as a record stores it (``config["method"]``), or None for a name this
+    """The configuration of ``method`` as a record stores it (``config["method"]``), or None for a method this
     installation does not know."""
-    from ropeplan.tasks.registry import methods_for
+    from ropeplan.tasks.registry import method_config as configured
 
     try:
-        m = methods_for(task).get(method)
+        return json.loads(json.dumps(configured(task, method)))
     except ValueError:
         return None
-    return None if m is None else json.loads(json.dumps(dataclasses.asdict(m)))
 
 
 ADDED_SETTINGS: dict[str, Any] = {
@@ -305,7 +311,7 @@ def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | N
     method = config.get("method")
     if isinstance(method, dict) and (now := method_config(spec.task, spec.method)) is not None:
         if changed := config_differences(method, now):
-            return f"another configuration of {spec.method} (differing in {', '.join(changed)})"
+            return f"another configuration of {spec.label} (differing in {', '.join(changed)})"
     if isinstance(loop, dict) and (now_loop := loop_config(spec.task, iterations)) is not None:
         if changed := config_differences(loop, now_loop):
             return f"another configuration of the {spec.task} loop (differing in {', '.join(changed)})"
@@ -369,7 +375,7 @@ def run_trials(
             todo.append(spec)
             continue
         try:
-            record = read_record(path, task=spec.task, method=spec.method)
+            record = read_record(path, task=spec.task, method=spec.label)
         except RecordError as exc:
             corrupt.append(path)
             warn(f"{exc}; it is moved aside and its trial runs again")
@@ -478,7 +484,7 @@ def failed_record(spec: TrialSpec, reason: str, wall_time: float = 0.0) -> dict[
     """The record of a trial that produced none of its own."""
     return {
         "task": spec.task,
-        "method": spec.method,
+        "method": spec.label,
         "seed": spec.seed,
         "success": False,
         "reason": reason,
@@ -518,7 +524,7 @@ class Progress:
         outcome = "success" if record.get("success") else f"failure ({record.get('reason', '')})"
         line = (
             f"[{'#' * filled}{'.' * (self.width - filled)}] {self.done}/{self.total} trials, {self.successes} "
-            f"successes, ETA {eta} | {'kept' if reused else 'ran '} {spec.task} {spec.method} seed {spec.seed}: "
+            f"successes, ETA {eta} | {'kept' if reused else 'ran '} {spec.task} {spec.label} seed {spec.seed}: "
             f"{outcome}, {record.get('wall_time_s', 0.0):.0f} s"
         )
         print(line, file=self.stream, flush=True)

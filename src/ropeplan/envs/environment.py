@@ -65,7 +65,7 @@ from ropeplan.sim import (
 )
 from ropeplan.sim.render import WorldRenderer
 from ropeplan.tasks.acceptance import make_task_trial
-from ropeplan.tasks.point_reaching import elements_of
+from ropeplan.tasks.record import elements_of
 from ropeplan.tasks.registry import ROBOTS, TASKS, robot_model
 from ropeplan.tasks.threading import ThreadingConfig
 from ropeplan.topology import GLSignature

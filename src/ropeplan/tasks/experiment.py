@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ropeplan.provenance import SOFTWARE, software_versions
-from ropeplan.tasks.point_reaching import TrialRecord
+from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import FILE_TASKS, ROBOTS, TASKS, check_method, robot_model, run_task
 from ropeplan.timing import CLOCK, phase
 from ropeplan.validation import as_seed

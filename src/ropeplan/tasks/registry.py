@@ -8,13 +8,11 @@ from typing import Any
 
 from ropeplan.sim.scene_file import FILE_TASKS
 from ropeplan.sim.world import World
-from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, TrialRecord, point_reaching
+from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS, method_names
+from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
+from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
+from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
-
-TASKS = ("pulling", "untangle", "threading")
-ROBOTS = ("val", "openarm")
-"""The robots a trial can run on: the paper's dual-arm Val (default) and OpenArm (``pip install
-'ropeplan[openarm]'``)."""
 
 
 def robot_model(name: str) -> Any:
@@ -42,18 +40,46 @@ def methods_for(task: str) -> dict[str, Any]:
     Raises:
         ValueError: for an unknown task.
     """
-    if task in ("pulling", "untangle", "point_reaching"):  # point_reaching: a scene file's task
-        return METHODS
-    if task == "threading":
-        return THREADING_METHODS
-    raise ValueError(f"task: unknown task {task!r}; known tasks are {list(TASKS)}")
+    names = method_names(task)
+    known = METHODS if task != "threading" else THREADING_METHODS
+    return {name: known[name] for name in names}
 
 
 def check_method(task: str, method: str) -> None:
-    """Raise a ValueError naming the available methods when ``method`` is not one of ``task``'s."""
+    """Raise a ValueError naming the available methods when ``method`` is not one of ``task``'s, or, for a plug-in
+    spec (``module:Class``, ``file.py:Class``; :mod:`ropeplan.tasks.policies.plugins`), when it cannot be loaded,
+    ``task`` takes no plug-ins, or its name is a built-in method's."""
     known = methods_for(task)
+    if is_plugin_spec(method):
+        if task not in POLICY_TASKS:
+            raise ValueError(
+                f"method: {method!r}: plug-in methods run on {list(POLICY_TASKS[:2])} (Alg. 1's policies), not {task}"
+            )
+        name = load_policy(method).name
+        if name in known:
+            raise ValueError(f"method: {method!r} is named {name!r}, the name of a built-in method; rename it")
+        return
     if method not in known:
         raise ValueError(f"method: {method!r} is not a method of {task}; available: {sorted(known)}")
+
+
+def method_label(method: str) -> str:
+    """The name a method's records, tables and result directories carry: a built-in method's own, a plug-in's
+    class ``name``."""
+    return load_policy(method).name if is_plugin_spec(method) else method
+
+
+def method_config(task: str, method: str) -> dict[str, Any]:
+    """The configuration of ``method`` as a record stores it (``config["method"]``): a built-in method's settings;
+    a plug-in's :meth:`~ropeplan.tasks.policies.RegraspPolicy.config` and its ``spec``.
+
+    Raises:
+        ValueError: as :func:`check_method`.
+    """
+    check_method(task, method)
+    if is_plugin_spec(method):
+        return {**make_policy(method).config(), "spec": method}
+    return dataclasses.asdict(methods_for(task)[method])
 
 
 def run_task(
@@ -67,17 +93,29 @@ def run_task(
 ) -> TrialRecord:
     """Run ``method`` on ``world`` (a trial of ``task``); the record's ``config`` holds the method and settings."""
     check_method(task, method)
-    m = methods_for(task)[method]
     if task == "threading":
         tcfg = ThreadingConfig(max_iterations=max_iterations)
+        m = THREADING_METHODS[method]
         record = threading(world, method=m, seed=seed, config=tcfg, on_iteration=on_iteration)
         settings = {"threading": dataclasses.asdict(tcfg)}
     else:
         pcfg = PointReachingConfig(max_iterations=max_iterations)
-        record = point_reaching(world, method=m, seed=seed, config=pcfg, on_iteration=on_iteration)
+        policy = make_policy(method) if is_plugin_spec(method) else METHODS[method]
+        record = point_reaching(world, method=policy, seed=seed, config=pcfg, on_iteration=on_iteration)
         settings = {"point_reaching": dataclasses.asdict(pcfg)}
-    record.config = {"method": dataclasses.asdict(m), **settings}
+    record.config = {"method": method_config(task, method), **settings}
     return record
 
 
-__all__ = ["FILE_TASKS", "ROBOTS", "TASKS", "check_method", "methods_for", "robot_model", "run_task"]
+__all__ = [
+    "FILE_TASKS",
+    "POLICY_TASKS",
+    "ROBOTS",
+    "TASKS",
+    "check_method",
+    "method_config",
+    "method_label",
+    "methods_for",
+    "robot_model",
+    "run_task",
+]

@@ -48,7 +48,7 @@ from ropeplan.planning.plan_grasp import (
     threading_candidates,
 )
 from ropeplan.sim.world import World
-from ropeplan.tasks.point_reaching import TrialRecord, elements_of, regrasp_summary
+from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
 from ropeplan.timing import phase
 from ropeplan.topology import GLSignature
 
