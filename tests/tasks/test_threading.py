@@ -10,9 +10,10 @@ from ropeplan.control.rollout import RolloutResult
 from ropeplan.planning.plan_grasp import GraspPlan, Strategy, threading_candidates
 from ropeplan.sim import ThreadingScene, UntangleScene, make_world
 from ropeplan.sim.robot import GripperDescription
+from ropeplan.tasks.policies import SignatureThreading
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import check_method, methods_for
-from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, _Threading, threading
+from ropeplan.tasks.threading import THREADING_METHODS, Episode, ThreadingConfig, ThreadingMethod, threading
 from ropeplan.topology import GLSignature, biot_savart_field
 
 
@@ -64,7 +65,7 @@ def test_methods_are_configurations_with_checked_fields():
         ThreadingMethod("x", "greedy")
     with pytest.raises(ValueError, match="tamp_horizon"):
         ThreadingMethod("x", "signature", 5)
-    assert methods_for("threading") is THREADING_METHODS
+    assert methods_for("threading") == THREADING_METHODS
     with pytest.raises(ValueError, match="not a method of threading"):
         check_method("threading", "no-signature")
     with pytest.raises(ValueError, match="unknown task"):
@@ -180,7 +181,7 @@ class _StubWorld:
 def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the_planner_back():
     world = _StubWorld()
     record = TrialRecord(task="threading", method="signature", seed=0)
-    state = _Threading(world, THREADING_METHODS["signature"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    state = Episode(world, THREADING_METHODS["signature"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
     assert (state.stage, state.fixture, state.achieved()) == (0, "loop1", GLSignature.from_elements([(0, 0, 0)]))
     assert not state.sync(GLSignature.from_elements([(0, 0, 0)]))
     assert state.sync(GLSignature.from_elements([(1, 1, 0)]))  # two subgoals at once
@@ -208,7 +209,7 @@ def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the
 def test_tip_slack_centres_the_hand_overs_behind_the_tip_except_at_the_last_fixture():
     method = ThreadingMethod("slack", tip_slack=0.05)
     record = TrialRecord(task="threading", method="slack", seed=0)
-    state = _Threading(_StubWorld(), method, 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    state = Episode(_StubWorld(), method, 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
     asked = []
 
     def plan(key_loc, **_):
@@ -216,10 +217,11 @@ def test_tip_slack_centres_the_hand_overs_behind_the_tip_except_at_the_last_fixt
         return GraspPlan(best=None, results=())
 
     state.plan = plan  # type: ignore[method-assign]
-    state.back_off = lambda: False  # type: ignore[method-assign]
-    state.on_disc()
-    state.stage, state.disc_wait = 2, 0  # the last fixture: the tip itself, for the goal after it
-    state.on_disc()
+    policy = SignatureThreading(method)
+    policy.back_off = lambda episode: False  # type: ignore[method-assign]
+    policy.at_disc(state)
+    state.stage, policy.disc_wait = 2, 0  # the last fixture: the tip itself, for the goal after it
+    policy.at_disc(state)
     assert asked == [pytest.approx(0.95), 1.0]
 
 
@@ -228,7 +230,7 @@ def test_the_goal_lies_past_the_fixture_only_while_the_held_grasp_leaves_cable_f
     world = _StubWorld()
     world.grasp_locs = lambda: {"left": None, "right": held}  # type: ignore[method-assign]
     method = ThreadingMethod("slack", pass_through=0.06, tip_slack=0.05)
-    state = _Threading(world, method, 0, ThreadingConfig(), None, TrialRecord("threading", "slack", 0))  # type: ignore[arg-type]
+    state = Episode(world, method, 0, ThreadingConfig(), None, TrialRecord("threading", "slack", 0))  # type: ignore[arg-type]
     assert state.pass_through() == expected  # free cable >= tip_slack / 2 = 0.025 of the rope
 
 

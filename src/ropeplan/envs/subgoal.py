@@ -2,7 +2,7 @@
 
 Threading's subgoal j (0-based) is done when the state's signature is the goal signature of j: through fixture 1;
 1 and 2; 1, 2 and 3 (:meth:`~ropeplan.sim.scenes.ThreadingScene.subgoals`). The stage is the number of subgoals
-done. It follows the rules of the ``signature`` method's bookkeeping (``_Threading.sync`` in
+done. It follows the rules of the ``signature`` method's bookkeeping (``Episode.sync`` in
 :mod:`ropeplan.tasks.threading`), without its planner's parts:
 
 - a live signature equal to a later subgoal's completes it (and every one before it) at once;

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from contextlib import ExitStack, closing
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -44,60 +45,16 @@ from ropeplan.planning.plan_grasp import (
     GraspPlan,
     PlanGraspConfig,
     plan_grasp,
-    signature_distance,
     threading_candidates,
 )
 from ropeplan.sim.world import World
+from ropeplan.tasks.policies import ThreadingMethod, ThreadingPolicy
+from ropeplan.tasks.policies.signature import SignatureThreading
+from ropeplan.tasks.policies.tamp import TampThreading
+from ropeplan.tasks.policies.wang import WangThreading
 from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
 from ropeplan.timing import phase
 from ropeplan.topology import GLSignature
-
-
-@dataclass(frozen=True)
-class ThreadingMethod:
-    """A method of the paper's Threading table.
-
-    Attributes:
-        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs), ``"signature-paper"``
-            (one arm at a time, as the paper), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
-        planner: ``"signature"``, ``"wang"`` or ``"tamp"``.
-        tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
-        whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
-            tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
-        pass_through: MPPI's threading goal lies this far (m) past the fixture's centre along the disc's normal
-            (0: the centre, as the paper), while the held grasp leaves at least ``tip_slack / 2`` of the cable
-            free. Aimed at the centre, the tip stops in the fixture's plane, where no hand-over can thread it:
-            every rope point a free gripper could take is still in front of the fixture.
-        tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
-            geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
-            cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
-            put its own fingers through the next fixture before any other grasp can be past it.
-        final_handover: once every fixture is threaded, a trap hands the tip over to the other gripper (the
-            best hand-over at the tip, executed only if it keeps the final signature). The paper plans nothing
-            after the last fixture; but the goal lies at the far end of the workcell, beyond the left arm's side:
-            of the 50 ``signature`` trials before this, the 45 that ended holding with the left gripper needed
-            5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
-            needed 74 and one stopped 8 cm short at the limit.
-    """
-
-    name: str = "signature"
-    planner: str = "signature"
-    tamp_horizon: int = 0
-    whole_body: bool = True
-    pass_through: float = 0.0
-    tip_slack: float = 0.0
-    final_handover: bool = False
-
-    def __post_init__(self) -> None:
-        if self.planner not in ("signature", "wang", "tamp"):
-            raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
-        if (self.planner == "tamp") != (self.tamp_horizon > 0):
-            raise ValueError(f"tamp_horizon: {self.tamp_horizon} does not fit planner {self.planner!r}")
-        if not 0.0 <= self.pass_through <= 0.5:
-            raise ValueError(f"pass_through: expected a distance in [0, 0.5] m, got {self.pass_through}")
-        if not 0.0 <= self.tip_slack < 1.0:
-            raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
-
 
 THREADING_METHODS = {
     "signature": ThreadingMethod(),
@@ -106,6 +63,15 @@ THREADING_METHODS = {
     "tamp5": ThreadingMethod("tamp5", "tamp", 5),
     "tamp50": ThreadingMethod("tamp50", "tamp", 50),
 }
+
+
+def threading_policy(method: ThreadingMethod) -> ThreadingPolicy:
+    """The policy that runs a method of the paper's Threading table (:mod:`ropeplan.tasks.policies`)."""
+    if method.planner == "wang":
+        return WangThreading(method)
+    if method.planner == "tamp":
+        return TampThreading(method)
+    return SignatureThreading(method)
 
 
 @dataclass(frozen=True)
@@ -147,8 +113,9 @@ class ThreadingConfig:
                 raise ValueError(f"{name}: expected a non-negative number, got {getattr(self, name)}")
 
 
-class _Threading:
-    """One trial's state: the stage (subgoal index), the MPPI keypoint loc, the grasps MPPI holds."""
+class Episode:
+    """One trial's state: the stage (subgoal index), the MPPI keypoint loc, the grasps MPPI holds; and the planning
+    steps every method shares (:class:`~ropeplan.tasks.policies.threading_base.ThreadingEpisode`)."""
 
     def __init__(
         self,
@@ -170,7 +137,6 @@ class _Threading:
         self.held = GraspGoal(dict(world.grasp_locs()))
         self.unthreaded = GLSignature.through(list(world.skeleton), [])
         self.signature = world.signature()
-        self.disc_wait = 0
         self.fallen_for = 0
 
     # -- what MPPI aims at -------------------------------------------------------------------------------------------
@@ -217,8 +183,17 @@ class _Threading:
         """No plan: move the MPPI keypoint back along the cable (never behind the held loc)."""
         self.key_loc = max(self.key_loc - self.cfg.scootch, self.held_loc())
 
-    def plan(self, key_loc: float, *, n: int | None = None, lookahead_to: str | None = None) -> GraspPlan:
-        """Hand-over candidates around ``key_loc``, simulated and scored towards the current subgoal."""
+    def plan(
+        self,
+        key_loc: float,
+        *,
+        n: int | None = None,
+        goal_signature: GLSignature | None = None,
+        tamp_horizon: int = 0,
+        lookahead_to: str | None = None,
+    ) -> GraspPlan:
+        """Hand-over candidates around ``key_loc``, simulated and scored (towards ``goal_signature``, or with a
+        look-ahead of ``tamp_horizon`` MPPI steps towards ``lookahead_to``: a fixture, or None for the goal)."""
         w, m = self.world, self.method
         candidates = threading_candidates(
             w.grasp_locs(), key_loc, n=n or self.cfg.candidates, std=self.cfg.loc_std, rng=self.rng
@@ -226,10 +201,8 @@ class _Threading:
         cfg = self.cfg.plan_grasp
         if m.whole_body != cfg.execution.whole_body:
             cfg = replace(cfg, execution=replace(cfg.execution, whole_body=m.whole_body))
-        # after the last fixture (the final hand-over), the signature to keep is the last subgoal's
-        goal_signature = self.subgoals[min(self.stage, len(self.subgoals) - 1)] if m.planner == "signature" else None
-        if m.planner == "tamp":
-            cfg = replace(cfg, tamp_horizon=m.tamp_horizon, tamp_fixture=lookahead_to)
+        if tamp_horizon:
+            cfg = replace(cfg, tamp_horizon=tamp_horizon, tamp_fixture=lookahead_to)
         t0 = time.perf_counter()
         plan = plan_grasp(
             w,
@@ -244,6 +217,21 @@ class _Threading:
         self.record.planning_times_s.append(time.perf_counter() - t0)
         self.record.regrasps.append(regrasp_summary(self.record.iterations, plan))
         return plan
+
+    @property
+    def back_off_distance(self) -> float:
+        """How far behind the held loc the trapped planners hand over (the paper's l - 0.05)."""
+        return self.cfg.back_off
+
+    @property
+    def tool_distance(self) -> float:
+        """Wang et al.'s "a tool is close to the fixture" distance."""
+        return self.cfg.wang_tool_distance
+
+    @property
+    def disc_cooldown(self) -> int:
+        """Iterations without a new plan at the disc after one that executed nothing."""
+        return self.cfg.disc_cooldown
 
     def execute(self, plan: GraspPlan) -> bool:
         """Make the best candidate's end state the world's; False when there is none."""
@@ -317,81 +305,6 @@ class _Threading:
         """The look-ahead's target after the current fixture: the next fixture, or None for the final goal."""
         return self.order[self.stage + 1] if self.stage + 1 < len(self.order) else None
 
-    def on_disc(self) -> bool:
-        """The tip is through the current fixture's disc. Returns whether a grasp change was executed."""
-        m = self.method
-        if m.planner == "wang":
-            plan = self.plan(1.0, n=1)
-            if self.execute(plan):
-                self.advance("hand-over to the tip")
-                return True
-            self.do_scootch()
-            return self.execute(self.plan(max(self.held_loc() - self.cfg.back_off, 0.0), n=1))
-        if m.planner == "tamp":
-            plan = self.plan(1.0, lookahead_to=self.next_target())
-            if self.execute(plan):
-                self.advance("hand-over after penetration")
-                return True
-            self.do_scootch()
-            return False
-        if self.disc_wait > 0:
-            self.disc_wait -= 1
-            return False
-        last = self.stage == len(self.subgoals) - 1
-        plan = self.plan(1.0 if last else 1.0 - m.tip_slack)
-        if plan.best is None:
-            # no hand-over at the tip is feasible (typically: the tip is a few cm from the holding hand, too close
-            # for the other hand): scootch, and hand over behind the held loc for slack, as Wang et al. do
-            self.do_scootch()
-            done = self.back_off()
-        elif plan.best.signature != self.subgoals[self.stage]:
-            done = False  # a grasp that does not thread the fixture: rejected, MPPI goes on
-        else:
-            done = self.execute(plan)
-        if not done:
-            self.disc_wait = self.cfg.disc_cooldown
-        return done
-
-    def on_stuck(self) -> bool:
-        """The controller is trapped. Returns whether a grasp change was executed."""
-        m = self.method
-        key = max(self.held_loc() - self.cfg.back_off, 0.0)
-        if m.planner == "wang":
-            tools = np.array([self.world.tool_position(g.name) for g in self.world.robot.grippers])
-            if np.linalg.norm(tools - self.target(), axis=1).min() > self.cfg.wang_tool_distance:
-                self.do_scootch()
-                return False
-            done = self.execute(self.plan(key, n=1))
-        elif m.planner == "tamp":
-            done = self.execute(self.plan(self.key_loc, lookahead_to=self.fixture))
-        else:
-            done = self.back_off()
-        if not done:
-            self.do_scootch()
-        return done
-
-    def back_off(self) -> bool:
-        """The ``signature`` method's hand-over behind the held loc (l - 0.05), scored towards the subgoal. It is
-        executed unless its signature is farther from the subgoal's than the threading achieved so far: the authors
-        execute the best whatever its signature, which can unthread a fixture. Returns whether it was executed."""
-        plan = self.plan(max(self.held_loc() - self.cfg.back_off, 0.0))
-        goal = self.subgoals[self.stage]
-        best = plan.best
-        if best is None or best.signature is None:
-            return False
-        if signature_distance(best.signature, goal) > signature_distance(self.achieved(), goal):
-            return False
-        return self.execute(plan)
-
-    def on_final(self) -> bool:
-        """Trapped after the last fixture: hand the tip over to the other gripper if that keeps the final signature
-        (:attr:`ThreadingMethod.final_handover`). Returns whether a hand-over was executed."""
-        plan = self.plan(1.0)
-        best = plan.best
-        if best is None or best.end is None or best.signature != self.subgoals[-1]:
-            return False
-        return self.execute(plan)
-
     def advance(self, how: str) -> None:
         self.record.milestones.append(
             {
@@ -409,89 +322,88 @@ class _Threading:
 def threading(
     world: World,
     *,
-    method: ThreadingMethod,
+    method: ThreadingMethod | ThreadingPolicy,
     seed: int,
     config: ThreadingConfig | None = None,
     backend: RolloutBackend | None = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
 ) -> TrialRecord:
-    """Algorithm 2 (or a baseline) on ``world`` (a Threading trial, advanced in place)."""
+    """Algorithm 2 (or a baseline) on ``world`` (a Threading trial, advanced in place), with ``method`` (a built-in
+    method's configuration, or a policy instance, which this trial then owns)."""
     cfg = config or ThreadingConfig()
     scene = world.scene
     if not hasattr(scene, "subgoals"):
         raise ValueError(f"world: the threading task needs a threading scene, got {scene.name!r}")
-    record = TrialRecord.start(world, method.name, seed)
-    pool = (
-        CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed)
-        if cfg.planning_workers > 1
-        else None
-    )
-    state = _Threading(world, method, seed, cfg, pool, record)
-    mppi = MPPI.for_world(world, replace(cfg.mppi, seed=seed))
-    trap = TrapDetector(cfg.trap)
-    own_backend = backend is None
-    rollouts = backend or MujocoRollout()
-    limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
-    final = state.subgoals[-1]
-    t_start, sim_start = time.perf_counter(), world.data.time
-    trapped = False
-    try:
-        for itr in range(limit):
-            record.iterations = itr
-            tip = world.keypoint()
-            live = state.observe()
-            changed = method.planner == "signature" and state.sync(live)
-            record.distances.append(float(np.linalg.norm(tip - state.target())))
-            if not state.threading:
-                # at the goal with another signature (an arm reaching through a fixture), the trial goes on
-                if record.distances[-1] < scene.goal_radius and live == final:
-                    record.success, record.reason = True, "reached"
+    policy = threading_policy(method) if isinstance(method, ThreadingMethod) else method
+    record = TrialRecord.start(world, policy.name, seed)
+    with ExitStack() as resources:
+        pool = None
+        if cfg.planning_workers > 1:
+            pool = resources.enter_context(
+                closing(CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed))
+            )
+        state = Episode(world, policy.method, seed, cfg, pool, record)
+        mppi = MPPI.for_world(world, replace(cfg.mppi, seed=seed))
+        trap = TrapDetector(cfg.trap)
+        rollouts = backend or resources.enter_context(closing(MujocoRollout()))
+        limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
+        final = state.subgoals[-1]
+        t_start, sim_start = time.perf_counter(), world.data.time
+        trapped = False
+        try:
+            for itr in range(limit):
+                record.iterations = itr
+                tip = world.keypoint()
+                live = state.observe()
+                changed = policy.tracks_signature and state.sync(live)
+                record.distances.append(float(np.linalg.norm(tip - state.target())))
+                if not state.threading:
+                    # at the goal with another signature (an arm reaching through a fixture), the trial goes on
+                    if record.distances[-1] < scene.goal_radius and live == final:
+                        record.success, record.reason = True, "reached"
+                        break
+                    if trapped and live == final:
+                        changed = policy.at_final_trap(state) or changed
+                else:
+                    planned = False
+                    if disc_penetrated(tip, world.skeleton[state.fixture]):
+                        planned = policy.at_disc(state)
+                    if trapped and not planned and not changed and state.threading:
+                        planned = policy.at_trap(state)
+                    if planned and policy.tracks_signature:
+                        state.sync(state.signature)  # the executed change's signature may complete the subgoal
+                    changed = changed or planned
+                if changed:
+                    mppi.reset()
+                if changed or trapped:
+                    trap.reset()
+                    trapped = False
+                t0 = time.perf_counter()
+                command = mppi.command(world, state.cost(), rollouts)
+                record.mpc_times_s.append(time.perf_counter() - t0)
+                with phase("physics"):
+                    stepped = world.control_step(command.ctrl, command.duration)
+                if not stepped:
+                    record.reason = f"unstable: {world.instability}"
                     break
-                if method.final_handover and trapped and live == final:
-                    changed = state.on_final() or changed
+                # no grasp dynamics in the threading loop (as in the authors' code): grasps change only by
+                # hand-overs, so a finger that MPPI's noise drifts open never drops the cable
+                mppi.roll()
+                trapped = trap.update(world.trap_state())
+                if on_iteration is not None:
+                    on_iteration(record)
             else:
-                planned = False
-                if disc_penetrated(tip, world.skeleton[state.fixture]):
-                    planned = state.on_disc()
-                if trapped and not planned and not changed and state.threading:
-                    planned = state.on_stuck()
-                if planned and method.planner == "signature":
-                    state.sync(state.signature)  # the executed change's signature may complete the subgoal
-                changed = changed or planned
-            if changed:
-                mppi.reset()
-            if changed or trapped:
-                trap.reset()
-                trapped = False
-            t0 = time.perf_counter()
-            command = mppi.command(world, state.cost(), rollouts)
-            record.mpc_times_s.append(time.perf_counter() - t0)
-            with phase("physics"):
-                stepped = world.control_step(command.ctrl, command.duration)
-            if not stepped:
-                record.reason = f"unstable: {world.instability}"
-                break
-            # no grasp dynamics in the threading loop (as in the authors' code): grasps change only by hand-overs,
-            # so a finger that MPPI's noise drifts open never drops the cable
-            mppi.roll()
-            trapped = trap.update(world.trap_state())
-            if on_iteration is not None:
-                on_iteration(record)
-        else:
-            record.iterations = limit
-            # the signature method counts a fixture when the signature says so; the baselines (as in the paper) when
-            # the tip passes the fixture's disc, which the signature may contradict (a loop threaded backwards)
-            counted = "fixtures threaded" if method.planner == "signature" else "fixture discs passed"
-            where = f"{state.stage} of {len(state.subgoals)} {counted}, signature {state.observe()}"
-            record.reason = f"iteration limit ({where})"
-    finally:
-        if own_backend:
-            rollouts.close()
-        if pool is not None:
-            pool.close()
-        record.sim_time_s = world.data.time - sim_start
-        record.wall_time_s = time.perf_counter() - t_start
+                record.iterations = limit
+                # the signature methods count a fixture when the signature says so; the baselines (as in the paper)
+                # when the tip passes the fixture's disc, which the signature may contradict (a loop threaded
+                # backwards)
+                counted = "fixtures threaded" if policy.tracks_signature else "fixture discs passed"
+                where = f"{state.stage} of {len(state.subgoals)} {counted}, signature {state.observe()}"
+                record.reason = f"iteration limit ({where})"
+        finally:
+            record.sim_time_s = world.data.time - sim_start
+            record.wall_time_s = time.perf_counter() - t_start
     return record
 
 
-__all__ = ["THREADING_METHODS", "ThreadingConfig", "ThreadingMethod", "threading"]
+__all__ = ["THREADING_METHODS", "Episode", "ThreadingConfig", "ThreadingMethod", "threading", "threading_policy"]

@@ -1,15 +1,19 @@
-"""The methods of Alg. 1 as policies: what each does when the controller is trapped.
+"""The methods as policies: what each does when the controller is trapped (and, in Threading, at a fixture's disc).
 
-:class:`RegraspPolicy` is the interface (``base.py``); ours are ``signature.py`` (the paper's method, ropeplan's and
-Always-Blocklist), ``no_signature.py`` and ``tamp.py``; ``plugins.py`` loads a user's from a ``module:Class`` or
+The interfaces are :class:`RegraspPolicy` (Alg. 1: Pulling, Untangle; ``base.py``) and :class:`ThreadingPolicy`
+(Alg. 2; ``threading_base.py``). Ours, one module per method: ``signature.py`` (the paper's method and ropeplan's,
+of both algorithms, and Always-Blocklist), ``no_signature.py``, ``tamp.py`` (TAMP5/TAMP50 of both) and ``wang.py``
+(Wang et al.'s threading). ``plugins.py`` loads a user's Alg. 1 policy from a ``module:Class`` or
 ``file.py:Class`` spec.
 """
 
 from ropeplan.tasks.policies.base import BLOCKLIST_RULES, PointReachingMethod, RegraspPolicy, TrapContext
 from ropeplan.tasks.policies.no_signature import NoSignaturePolicy
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
-from ropeplan.tasks.policies.signature import SignaturePolicy, class_failed
-from ropeplan.tasks.policies.tamp import TampPolicy
+from ropeplan.tasks.policies.signature import SignaturePolicy, SignatureThreading, class_failed
+from ropeplan.tasks.policies.tamp import TampPolicy, TampThreading
+from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
+from ropeplan.tasks.policies.wang import WangThreading
 
 __all__ = [
     "BLOCKLIST_RULES",
@@ -17,8 +21,14 @@ __all__ = [
     "PointReachingMethod",
     "RegraspPolicy",
     "SignaturePolicy",
+    "SignatureThreading",
     "TampPolicy",
+    "TampThreading",
+    "ThreadingEpisode",
+    "ThreadingMethod",
+    "ThreadingPolicy",
     "TrapContext",
+    "WangThreading",
     "class_failed",
     "is_plugin_spec",
     "load_policy",

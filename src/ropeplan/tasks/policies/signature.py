@@ -1,5 +1,6 @@
-"""The G_L-signature methods of Alg. 1: the paper's (``signature-paper``), ropeplan's (``signature``) and the
-Always-Blocklist ablation.
+"""The G_L-signature methods: of Alg. 1, the paper's (``signature-paper``), ropeplan's (``signature``) and the
+Always-Blocklist ablation (:class:`SignaturePolicy`); of Alg. 2, the paper's and ropeplan's
+(:class:`SignatureThreading`).
 
 At a trap, the current signature goes into the blocklist B when no grasp change gets meaningfully closer to the
 keypoint (lines 8-12 of Alg. 1: the best candidate's geodesic distance is not below the current one by 0.025; the
@@ -18,9 +19,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ropeplan.planning.ik import goal_reach
-from ropeplan.planning.plan_grasp import GraspPlan, apply_blocklist_rule, plan_grasp
+from ropeplan.planning.plan_grasp import GraspPlan, apply_blocklist_rule, plan_grasp, signature_distance
 from ropeplan.sim.world import World
 from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
+from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
 
 
 def class_failed(world: World, *, goal: ArrayLike, radius: float, keypoint_loc: float, near_goal: float) -> bool:
@@ -79,4 +81,75 @@ class SignaturePolicy(BuiltinPolicy):
         )
 
 
-__all__ = ["SignaturePolicy", "class_failed"]
+class SignatureThreading(ThreadingPolicy):
+    """Alg. 2 with the G_L-signature (``signature``, ``signature-paper``): every hand-over is scored towards the
+    current subgoal's signature, and a fixture counts when the live signature is its subgoal's.
+
+    - **At the disc**: hand-over candidates at the tip (or ``1 - tip_slack`` before the last fixture); the best is
+      executed only if its signature is the subgoal's. If none is feasible (typically the tip is a few cm from the
+      holding hand, too close for the other one), the MPPI keypoint scootches 5 mm back and the trapped planner's
+      hand-over behind the held loc is tried. After a plan that executed nothing, ``disc_cooldown`` iterations pass
+      before the next one (the authors replan at every iteration).
+    - **At a trap**: hand-overs around ``l - 0.05`` (l: the held loc), executed unless the best would move the
+      signature away from the subgoal, farther than the threading achieved so far (the authors execute it anyway,
+      which can unthread a fixture); if none is executed, scootch.
+    - **After the last fixture** (only with ``final_handover``): a trap hands the tip over to the other gripper if
+      that keeps the final signature.
+    """
+
+    tracks_signature = True
+
+    def __init__(self, method: ThreadingMethod) -> None:
+        super().__init__(method)
+        self.disc_wait = 0
+
+    def _plan(self, episode: ThreadingEpisode, key_loc: float) -> GraspPlan:
+        goal = episode.subgoals[min(episode.stage, len(episode.subgoals) - 1)]  # after the last: keep the final one
+        return episode.plan(key_loc, goal_signature=goal)
+
+    def at_disc(self, episode: ThreadingEpisode) -> bool:
+        if self.disc_wait > 0:
+            self.disc_wait -= 1
+            return False
+        last = episode.stage == len(episode.subgoals) - 1
+        plan = self._plan(episode, 1.0 if last else 1.0 - self.method.tip_slack)
+        if plan.best is None:
+            episode.do_scootch()
+            done = self.back_off(episode)
+        elif plan.best.signature != episode.subgoals[episode.stage]:
+            done = False  # a grasp that does not thread the fixture: rejected, MPPI goes on
+        else:
+            done = episode.execute(plan)
+        if not done:
+            self.disc_wait = episode.disc_cooldown
+        return done
+
+    def at_trap(self, episode: ThreadingEpisode) -> bool:
+        done = self.back_off(episode)
+        if not done:
+            episode.do_scootch()
+        return done
+
+    def back_off(self, episode: ThreadingEpisode) -> bool:
+        """The hand-over behind the held loc (l - 0.05), scored towards the subgoal, executed unless its signature
+        is farther from the subgoal's than the threading achieved so far. Returns whether it was executed."""
+        plan = self._plan(episode, max(episode.held_loc() - episode.back_off_distance, 0.0))
+        goal = episode.subgoals[episode.stage]
+        best = plan.best
+        if best is None or best.signature is None:
+            return False
+        if signature_distance(best.signature, goal) > signature_distance(episode.achieved(), goal):
+            return False
+        return episode.execute(plan)
+
+    def at_final_trap(self, episode: ThreadingEpisode) -> bool:
+        if not self.method.final_handover:
+            return False
+        plan = self._plan(episode, 1.0)
+        best = plan.best
+        if best is None or best.end is None or best.signature != episode.subgoals[-1]:
+            return False
+        return episode.execute(plan)
+
+
+__all__ = ["SignaturePolicy", "SignatureThreading", "class_failed"]

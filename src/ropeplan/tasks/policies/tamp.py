@@ -1,4 +1,5 @@
-"""The TAMP baselines of Alg. 1 (TAMP5, TAMP50): grasp changes chosen by looking ahead, without the signature.
+"""The TAMP baselines (TAMP5, TAMP50): grasp changes chosen by looking ahead, without the signature; of Alg. 1
+(:class:`TampPolicy`) and of Alg. 2 (:class:`TampThreading`).
 
 At a trap, each sampled grasp change that is feasible is also followed by H MPPI steps towards the goal (H = 5 or
 50; the look-ahead's MPPI is seeded with 0, as in the authors' code) and scored by 20 x the keypoint's final distance
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 from ropeplan.planning.plan_grasp import GraspPlan, plan_grasp
 from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
+from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingPolicy
 
 
 class TampPolicy(BuiltinPolicy):
@@ -27,4 +29,28 @@ class TampPolicy(BuiltinPolicy):
         )
 
 
-__all__ = ["TampPolicy"]
+class TampThreading(ThreadingPolicy):
+    """TAMP5/TAMP50 in Threading (facts 8.6): the ``signature`` method's hand-over candidates, each followed by H
+    MPPI steps towards the next target and scored by the keypoint's final distance; no signature terms. At the disc
+    the look-ahead heads for the next fixture (or the goal after the last), and an executed hand-over counts the
+    fixture; at a trap, hand-overs around the MPPI keypoint with the look-ahead towards the current fixture. When
+    nothing is executed, the keypoint scootches back."""
+
+    def _plan(self, episode: ThreadingEpisode, key_loc: float, towards: str | None) -> GraspPlan:
+        return episode.plan(key_loc, tamp_horizon=self.method.tamp_horizon, lookahead_to=towards)
+
+    def at_disc(self, episode: ThreadingEpisode) -> bool:
+        if episode.execute(self._plan(episode, 1.0, episode.next_target())):
+            episode.advance("hand-over after penetration")
+            return True
+        episode.do_scootch()
+        return False
+
+    def at_trap(self, episode: ThreadingEpisode) -> bool:
+        done = episode.execute(self._plan(episode, episode.key_loc, episode.fixture))
+        if not done:
+            episode.do_scootch()
+        return done
+
+
+__all__ = ["TampPolicy", "TampThreading"]

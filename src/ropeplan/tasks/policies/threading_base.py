@@ -1,0 +1,150 @@
+"""What a method of Alg. 2 (Threading) is: a policy the threading loop asks at a fixture's disc and at a trap.
+
+The loop (:func:`ropeplan.tasks.threading.threading`) owns MPPI, the trap detector, the rollout backend, the
+candidate pool and the trial's :class:`ThreadingEpisode` (the stage, the MPPI keypoint loc, the grasps MPPI holds,
+and the planning steps every method shares: hand-over candidates planned and executed, the keypoint scootched
+back, a subgoal counted). At each iteration it asks the method's policy:
+
+- :meth:`ThreadingPolicy.at_disc` when the tip has penetrated the current fixture's disc,
+- :meth:`ThreadingPolicy.at_trap` when the controller is trapped (and nothing was planned at the disc),
+- :meth:`ThreadingPolicy.at_final_trap` when trapped after the last fixture;
+
+each returns whether a grasp change was executed. A policy with ``tracks_signature`` counts a fixture when the live
+G_L-signature says so (the ``signature`` methods); the others when the tip passes the fixture's disc and the
+hand-over that follows works (the baselines, as in the paper).
+
+:class:`ThreadingMethod` is the configuration of the built-in methods, which a record keeps in
+``config["method"]``; their policies are :class:`~ropeplan.tasks.policies.signature.SignatureThreading`,
+:class:`~ropeplan.tasks.policies.wang.WangThreading` and :class:`~ropeplan.tasks.policies.tamp.TampThreading`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ropeplan.planning.plan_grasp import GraspPlan
+from ropeplan.sim.world import World
+from ropeplan.topology import GLSignature
+
+
+@dataclass(frozen=True)
+class ThreadingMethod:
+    """A method of the paper's Threading table.
+
+    Attributes:
+        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs), ``"signature-paper"``
+            (one arm at a time, as the paper), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
+        planner: ``"signature"``, ``"wang"`` or ``"tamp"``.
+        tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
+        whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
+            tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
+        pass_through: MPPI's threading goal lies this far (m) past the fixture's centre along the disc's normal
+            (0: the centre, as the paper), while the held grasp leaves at least ``tip_slack / 2`` of the cable
+            free. Aimed at the centre, the tip stops in the fixture's plane, where no hand-over can thread it:
+            every rope point a free gripper could take is still in front of the fixture.
+        tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
+            geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
+            cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
+            put its own fingers through the next fixture before any other grasp can be past it.
+        final_handover: once every fixture is threaded, a trap hands the tip over to the other gripper (the
+            best hand-over at the tip, executed only if it keeps the final signature). The paper plans nothing
+            after the last fixture; but the goal lies at the far end of the workcell, beyond the left arm's side:
+            of the 50 ``signature`` trials before this, the 45 that ended holding with the left gripper needed
+            5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
+            needed 74 and one stopped 8 cm short at the limit.
+    """
+
+    name: str = "signature"
+    planner: str = "signature"
+    tamp_horizon: int = 0
+    whole_body: bool = True
+    pass_through: float = 0.0
+    tip_slack: float = 0.0
+    final_handover: bool = False
+
+    def __post_init__(self) -> None:
+        if self.planner not in ("signature", "wang", "tamp"):
+            raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
+        if (self.planner == "tamp") != (self.tamp_horizon > 0):
+            raise ValueError(f"tamp_horizon: {self.tamp_horizon} does not fit planner {self.planner!r}")
+        if not 0.0 <= self.pass_through <= 0.5:
+            raise ValueError(f"pass_through: expected a distance in [0, 0.5] m, got {self.pass_through}")
+        if not 0.0 <= self.tip_slack < 1.0:
+            raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
+
+
+class ThreadingEpisode(Protocol):
+    """What a threading policy may use of the trial's episode (:class:`ropeplan.tasks.threading.Episode`)."""
+
+    world: World
+    subgoals: tuple[GLSignature, ...]
+    stage: int
+    key_loc: float
+    signature: GLSignature
+
+    @property
+    def fixture(self) -> str: ...
+
+    @property
+    def back_off_distance(self) -> float: ...
+
+    @property
+    def tool_distance(self) -> float: ...
+
+    @property
+    def disc_cooldown(self) -> int: ...
+
+    def target(self) -> np.ndarray: ...
+
+    def held_loc(self) -> float: ...
+
+    def do_scootch(self) -> None: ...
+
+    def plan(
+        self,
+        key_loc: float,
+        *,
+        n: int | None = None,
+        goal_signature: GLSignature | None = None,
+        tamp_horizon: int = 0,
+        lookahead_to: str | None = None,
+    ) -> GraspPlan: ...
+
+    def execute(self, plan: GraspPlan) -> bool: ...
+
+    def advance(self, how: str) -> None: ...
+
+    def achieved(self) -> GLSignature: ...
+
+    def next_target(self) -> str | None: ...
+
+
+class ThreadingPolicy(ABC):
+    """A method of Alg. 2 (see the module's text); one instance runs one trial."""
+
+    tracks_signature: bool = False
+    """Whether a fixture counts when the live signature says so (else when its disc is passed)."""
+
+    def __init__(self, method: ThreadingMethod) -> None:
+        self.method = method
+        self.name = method.name
+
+    @abstractmethod
+    def at_disc(self, episode: ThreadingEpisode) -> bool:
+        """The tip is through the current fixture's disc. Returns whether a grasp change was executed."""
+
+    @abstractmethod
+    def at_trap(self, episode: ThreadingEpisode) -> bool:
+        """The controller is trapped while a fixture is the target. Returns whether a grasp change was executed."""
+
+    def at_final_trap(self, episode: ThreadingEpisode) -> bool:
+        """Trapped after the last fixture, in its signature. Returns whether a grasp change was executed (by
+        default nothing is planned, as in the paper)."""
+        return False
+
+
+__all__ = ["ThreadingEpisode", "ThreadingMethod", "ThreadingPolicy"]

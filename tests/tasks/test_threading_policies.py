@@ -1,0 +1,133 @@
+"""Each threading policy's decisions, on a stub episode that records what it was asked (no simulation)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from ropeplan.planning.plan_grasp import GraspPlan
+from ropeplan.tasks.policies import SignatureThreading, TampThreading, WangThreading
+from ropeplan.tasks.threading import THREADING_METHODS, threading_policy
+from ropeplan.topology import GLSignature
+
+THREADED_1 = GLSignature.from_elements([(1, 0, 0)])
+UNTHREADED = GLSignature.from_elements([(0, 0, 0)])
+
+
+def _plan(signature: GLSignature | None) -> GraspPlan:
+    """A plan whose best candidate has ``signature`` (None: no feasible candidate)."""
+    if signature is None:
+        return GraspPlan(best=None, results=())
+    best = SimpleNamespace(signature=signature, end=object())
+    return GraspPlan(best=best, results=())  # type: ignore[arg-type]
+
+
+class StubEpisode:
+    """The episode a policy sees, at fixture 1 of 3, holding loc 0.9; plans come from ``plans`` in order."""
+
+    def __init__(self, *plans: GraspPlan, tool_at: float = 0.0, executes: bool = True) -> None:
+        self.plans = list(plans)
+        self.calls: list[tuple] = []
+        self.subgoals = (THREADED_1, GLSignature.from_elements([(1, 1, 0)]), GLSignature.from_elements([(1, 1, 1)]))
+        self.stage, self.key_loc, self.signature = 0, 1.0, UNTHREADED
+        self.fixture, self.back_off_distance, self.tool_distance, self.disc_cooldown = "loop1", 0.05, 0.08, 3
+        self.executes = executes
+        grippers = [SimpleNamespace(name="left"), SimpleNamespace(name="right")]
+        self.world = SimpleNamespace(
+            robot=SimpleNamespace(grippers=grippers),
+            tool_position=lambda name: np.array([tool_at, 0.0, 0.0]) if name == "left" else np.array([1.0, 1.0, 1.0]),
+        )
+
+    def target(self):
+        return np.zeros(3)
+
+    def held_loc(self):
+        return 0.9
+
+    def do_scootch(self):
+        self.calls.append(("scootch",))
+
+    def plan(self, key_loc, **kwargs):
+        self.calls.append(("plan", round(key_loc, 6), kwargs))
+        return self.plans.pop(0)
+
+    def execute(self, plan):
+        ok = plan.best is not None and self.executes
+        self.calls.append(("execute", ok))
+        return ok
+
+    def advance(self, how):
+        self.calls.append(("advance", how))
+
+    def achieved(self):
+        return UNTHREADED
+
+    def next_target(self):
+        return "loop2"
+
+
+def test_each_built_in_method_has_its_policy():
+    kinds = {name: type(threading_policy(m)) for name, m in THREADING_METHODS.items()}
+    assert kinds == {
+        "signature": SignatureThreading,
+        "signature-paper": SignatureThreading,
+        "wang": WangThreading,
+        "tamp5": TampThreading,
+        "tamp50": TampThreading,
+    }
+    assert threading_policy(THREADING_METHODS["signature"]).tracks_signature
+    assert not threading_policy(THREADING_METHODS["wang"]).tracks_signature
+
+
+def test_wang_hands_over_to_the_tip_and_counts_the_fixture_else_backs_off():
+    wang = WangThreading(THREADING_METHODS["wang"])
+    ep = StubEpisode(_plan(UNTHREADED))
+    assert wang.at_disc(ep)  # no signature asked: any executed hand-over at the tip counts
+    assert ep.calls == [("plan", 1.0, {"n": 1}), ("execute", True), ("advance", "hand-over to the tip")]
+    ep = StubEpisode(_plan(None), _plan(UNTHREADED))
+    assert wang.at_disc(ep)
+    assert ep.calls == [("plan", 1.0, {"n": 1}), ("execute", False), ("scootch",), ("plan", 0.85, {"n": 1})] + [
+        ("execute", True)
+    ]
+
+
+def test_wang_regrasps_at_a_trap_only_with_a_tool_near_the_fixture():
+    wang = WangThreading(THREADING_METHODS["wang"])
+    far = StubEpisode(tool_at=0.09)  # 9 cm from the fixture's centre: nothing planned
+    assert not wang.at_trap(far) and far.calls == [("scootch",)]
+    near = StubEpisode(_plan(UNTHREADED), tool_at=0.07)
+    assert wang.at_trap(near) and near.calls == [("plan", 0.85, {"n": 1}), ("execute", True)]
+
+
+def test_tamp_looks_ahead_to_the_next_fixture_at_the_disc_and_to_this_one_at_a_trap():
+    tamp = TampThreading(THREADING_METHODS["tamp5"])
+    ep = StubEpisode(_plan(UNTHREADED))
+    assert tamp.at_disc(ep)
+    assert ep.calls[0] == ("plan", 1.0, {"tamp_horizon": 5, "lookahead_to": "loop2"})
+    assert ep.calls[-1] == ("advance", "hand-over after penetration")
+    ep = StubEpisode(_plan(None))
+    assert not tamp.at_trap(ep)
+    assert ep.calls == [("plan", 1.0, {"tamp_horizon": 5, "lookahead_to": "loop1"}), ("execute", False), ("scootch",)]
+
+
+def test_the_signature_method_executes_only_the_subgoals_signature_and_then_waits():
+    sig = SignatureThreading(THREADING_METHODS["signature"])
+    ep = StubEpisode(_plan(UNTHREADED))  # the best hand-over does not thread fixture 1: rejected
+    assert not sig.at_disc(ep)
+    assert ep.calls == [("plan", 1.0, {"goal_signature": THREADED_1})] and sig.disc_wait == 3
+    assert not any(sig.at_disc(ep) for _ in range(3)) and len(ep.calls) == 1  # three iterations without a plan
+    ep.plans.append(_plan(THREADED_1))
+    assert sig.at_disc(ep) and ep.calls[-1] == ("execute", True)  # counted later, by the live signature
+
+
+def test_the_signature_method_backs_off_unless_that_unthreads_more_than_it_has():
+    sig = SignatureThreading(THREADING_METHODS["signature"])
+    ep = StubEpisode(_plan(UNTHREADED))
+    ep.stage = 1  # at fixture 2 with fixture 1 threaded
+    ep.achieved = lambda: THREADED_1  # type: ignore[method-assign]
+    assert not sig.at_trap(ep)  # (0, 0, 0) is farther from (1, 1, 0) than (1, 0, 0): not executed
+    assert ep.calls == [("plan", 0.85, {"goal_signature": ep.subgoals[1]}), ("scootch",)]
+    ep = StubEpisode(_plan(THREADED_1))
+    assert sig.at_trap(ep) and ep.calls[-1] == ("execute", True)
+    assert not sig.at_final_trap(StubEpisode())  # final_handover is off: nothing planned
