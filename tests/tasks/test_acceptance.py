@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -72,3 +73,26 @@ def test_trap_verdicts_are_run_once_and_then_read_from_the_cache(tmp_path, monke
     assert second.attempts == first.attempts and second.scene == first.scene
     acceptance.make_task_trial(UntangleScene(acceptance="trap", trap_budget=121), 6)
     assert len(runs) == 3 and len(list((tmp_path / "untangle-trap").glob("*.json"))) == 2  # another key
+
+
+def test_a_goal_beyond_the_cables_reach_is_no_trap_and_costs_no_mppi(tmp_path, monkeypatch):
+    # the trap rule's seed 0 before the reach check: the goal 1.096 m from the 1 m cable's wall attachment
+    import numpy as np
+
+    from ropeplan.sim.world import Snapshot, World
+
+    data = np.load(Path(__file__).parent.parent / "data" / "untangle_trap0_iteration147.npz")
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(str(data["scene"])).items()}
+    fields.pop("rope")
+    far = World(UntangleScene(**fields))
+    far.restore(Snapshot(state=data["state"], eq_data=data["eq_data"], instability=None))
+    why = acceptance.out_of_reach(far)
+    assert why == (
+        "out of reach: the goal is 1.096 m from the cable's attachment at loc 0, more than the 0.960 m of cable to "
+        "the keypoint less the goal's radius"
+    )
+    monkeypatch.setenv(acceptance.CACHE_ENV, str(tmp_path))
+    monkeypatch.setattr(acceptance, "mppi_alone", lambda *a, **k: pytest.fail("MPPI ran on an unreachable goal"))
+    assert acceptance.trap_test(far.scene, 0)(far, 1) == why
+    near = make_trial(UNTANGLE_ANY, 0).world  # the old trial 0: its goal 0.873 m away
+    assert acceptance.out_of_reach(near) is None

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -69,7 +72,7 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "tamp5": TampPolicy,
         "tamp50": TampPolicy,
     }
-    # the record keeps the method's settings as before the policies existed: the configuration is the method's
+    # the record keeps the method's settings, as before the policies existed: the configuration is the method's
     assert builtin_policy(METHODS["signature-paper"]).config() == {
         "name": "signature-paper",
         "use_signature": True,
@@ -78,9 +81,62 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "whole_body": False,
         "blocklist_rule": "paper",
         "near_goal": 3.0,
+        "hanging": True,
+        "one_grasp_classes": True,
     }
     # a trial starts with an empty blocklist, whatever the policy's last trial left in it
     policy = builtin_policy(METHODS["signature"])
     policy.blocklist.add(make_trial(UNTANGLE_ANY, 0).signature, {"left": None, "right": 1.0})
     policy.start(make_trial(UNTANGLE_ANY, 0).world)
     assert len(policy.blocklist) == 0
+
+
+# Untangle trap trial 0 (the default trials' seed 0) at iteration 147 of `ropeplan run untangle --seed 0` before the
+# hanging target (MuJoCo 4.1.0): the left gripper alone holds the cable at loc 0.26, in the untangled class, the tip
+# dangling 1.07 m from the goal. The rule fired there, and with the reach test's ball around the goal the untangled
+# class was blocklisted for every grasp (the trial then failed at the limit, 17 cm short).
+TRAP0 = Path(__file__).parent.parent / "data" / "untangle_trap0_iteration147.npz"
+
+
+def test_the_hanging_reach_test_keeps_the_untangled_class_where_the_ball_and_the_paper_drop_it():
+    from ropeplan.planning.ik import goal_reach
+    from ropeplan.sim import UntangleScene
+    from ropeplan.sim.world import Snapshot, World
+    from ropeplan.tasks.policies import class_failed
+
+    data = np.load(TRAP0)
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(str(data["scene"])).items()}
+    fields.pop("rope")
+    scene = UntangleScene(**fields)
+    world = World(scene)
+    world.restore(Snapshot(state=data["state"], eq_data=data["eq_data"], instability=None))
+    assert world.grasp_locs() == {"left": pytest.approx(0.2589, abs=1e-4), "right": None}
+    untangled = world.signature()
+    assert not any(untangled.elements[0])
+    ask = {"goal": scene.goal_point, "radius": scene.goal_radius, "keypoint_loc": 1.0}
+    # the ball: the left tool gets within 3 mm of the goal, inside its 0.74 m of cable + the goal's radius
+    ball = goal_reach(world, scene.goal_point, keypoint_loc=1.0, radius=scene.goal_radius)
+    assert ball.reachable and ball.closest["left"] < 0.01 and ball.slack["left"] == pytest.approx(0.781, abs=1e-3)
+    # hanging: the point 0.74 m above the goal is beyond the left arm (about 6.6 cm short)
+    hang = goal_reach(world, scene.goal_point, keypoint_loc=1.0, radius=scene.goal_radius, hanging=True)
+    assert not hang.reachable and hang.closest["left"] > 0.05
+    assert class_failed(world, near_goal=3.0, hanging=False, **ask)  # the ball: the class failed
+    assert not class_failed(world, near_goal=3.0, hanging=True, **ask)  # hanging: only this grasp did
+    # so the reach rule's entry holds the left gripper alone: the untangled class stays open to the right one;
+    # the paper's rule blocklists it for every grasp
+    ours, paper = METHODS["signature"].blocklist(), METHODS["signature-paper"].blocklist()
+    ours.add(untangled, world.grasp_locs(), any_grasp=class_failed(world, near_goal=3.0, **ask))
+    paper.add(untangled, world.grasp_locs())
+    assert ours.blocks(untangled, {"left": 0.26, "right": None})
+    assert not ours.blocks(untangled, {"left": None, "right": 0.98})
+    assert paper.blocks(untangled, {"left": None, "right": 0.98})
+
+
+def test_a_trap_with_two_grippers_holding_fails_only_its_grasps():
+    from types import SimpleNamespace
+
+    from ropeplan.tasks.policies import class_failed
+
+    # the tip 30 cm from the goal (beyond 3 goal radii), both grippers holding: no IK is asked, the grasps failed
+    world = SimpleNamespace(grasp_locs=lambda: {"left": 0.6, "right": 1.0}, keypoint=lambda: np.array([0.3, 0, 0]))
+    assert not class_failed(world, goal=(0, 0, 0), radius=0.04, keypoint_loc=1.0, near_goal=3.0)  # type: ignore[arg-type]

@@ -308,9 +308,10 @@ class WholeBodyIK(ArmIK):
 class GoalReach:
     """Whether the robot could bring the rope's keypoint to a goal with the grasps it holds (:func:`goal_reach`).
 
-    Attributes: reachable; closest (per grasping gripper: m between its tool and the goal at best, by IK with the
-    torso and its arm); slack (per grasping gripper: m of rope between its grasp and the keypoint, plus the goal's
-    radius: how far from the goal its tool may stay with the keypoint still at the goal)."""
+    Attributes: reachable; closest (per grasping gripper: m between its tool and its target at best, by IK with the
+    torso and its arm: the goal, or the point its rope hangs from); slack (per grasping gripper: how far from that
+    target its tool may stay with the keypoint still at the goal: the rope between its grasp and the keypoint plus
+    the goal's radius, or the goal's radius alone for the hanging target)."""
 
     reachable: bool
     closest: dict[str, float]
@@ -323,27 +324,41 @@ def goal_reach(
     *,
     keypoint_loc: float,
     radius: float,
+    hanging: bool = False,
     config: IKConfig | None = None,
     seed: int = 0,
 ) -> GoalReach:
     """Whether some grasping gripper can bring its tool near enough to ``goal`` for the keypoint to be there.
 
-    For each gripper that holds the rope at loc ``l``, IK (torso and its arm, obstacles avoided, the rope ignored)
-    brings its tool as near to ``goal`` as it can from the current state; the keypoint can be at the goal only if
-    that is within ``|l - keypoint_loc|`` rope lengths plus ``radius`` (the goal's). A robot that fails this for
-    every grasp cannot reach the goal with these grasps whatever the rope does: its trap comes from reach, not from
-    the rope's topology. (The converse does not hold: a reachable goal may still be blocked by the rope.) The IK's
-    restarts draw from a generator of their own (``seed``), so the check does not change the caller's random stream.
+    For each gripper that holds the rope at loc ``l``, with ``d = |l - keypoint_loc|`` rope lengths between its grasp
+    and the keypoint, IK (torso and its arm, obstacles avoided, the rope ignored) brings its tool as near as it can,
+    from the current state, to
+
+    - ``goal`` itself (``hanging=False``): the keypoint can be at the goal only if the tool gets within ``d`` plus
+      ``radius`` (the goal's) of it;
+    - the point ``d`` above ``goal``, against gravity (``hanging=True``): where the tool must be for the rope to hang
+      from it with the keypoint at the goal; within ``radius``. A grasp far from the keypoint is then no longer
+      "in reach" only because its rope is long: its dangling keypoint cannot be placed (Untangle seed 0: a grasp at
+      loc 0.26, 0.74 m of cable from the tip, gets its tool within 3 mm of the goal, but 6.6 cm from the point 0.74 m
+      above it, where its arm ends).
+
+    A robot that fails this for every grasp cannot bring the keypoint to the goal with these grasps whatever the rope
+    does: its trap comes from reach, not from the rope's topology. (The converse does not hold: a reachable goal may
+    still be blocked by the rope.) The IK's restarts draw from a generator of their own (``seed``), so the check does
+    not change the caller's random stream.
     """
     target = as_point(goal, "goal")
     config = dataclasses.replace(config or IKConfig(), n_solutions=1)  # one solution answers the question
     length = world.scene.rope.length
+    gravity = np.asarray(world.model.opt.gravity, dtype=float)
+    up = -gravity / np.linalg.norm(gravity) if np.linalg.norm(gravity) > 0 else np.array([0.0, 0.0, 1.0])
     rng = np.random.default_rng(seed)
     closest, slack = {}, {}
     for name, loc in world.grasp_locs().items():
         if loc is None:
             continue
+        rope = abs(loc - keypoint_loc) * length
         solver = ArmIK(world, name, config, joints=planning_joints(world, name, with_torso=True))
-        closest[name] = solver.solve(world, target, rng).closest
-        slack[name] = abs(loc - keypoint_loc) * length + radius
+        closest[name] = solver.solve(world, target + up * rope if hanging else target, rng).closest
+        slack[name] = radius if hanging else rope + radius
     return GoalReach(any(closest[g] <= slack[g] for g in closest), closest, slack)

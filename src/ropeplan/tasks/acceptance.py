@@ -4,9 +4,10 @@ The authors accepted each generated Untangle state by looking at it ("is this go
 is a cable tangled in the rack so that the robot cannot simply pull the tip to the goal. Without that person, about
 half of the states whose cable runs through the rack's upper level are solved by MPPI alone, with no grasp change,
 by every method, and the methods barely separate (docs/RESULTS.md). The scene's ``acceptance="trap"`` makes the rule
-explicit: a state is a trial when **MPPI alone, holding the start grasp, does not bring the tip to the goal within
-``trap_budget`` iterations** (the point-reaching loop of :func:`~ropeplan.tasks.point_reaching.point_reaching` with
-no PlanGrasp call, seeded with the trial's seed). A rejected state counts as a failed attempt: the trial generator
+explicit: a state is a trial when **the goal is within the cable's reach** (:func:`out_of_reach`) **and MPPI
+alone, holding the start grasp, does not bring the tip to the goal within ``trap_budget`` iterations** (the
+point-reaching loop of :func:`~ropeplan.tasks.point_reaching.point_reaching` with no PlanGrasp call, seeded with the
+trial's seed). A rejected state counts as a failed attempt: the trial generator
 draws the next one from the same seeded generator, so a seed still gives one trial, the same on every machine with
 the same software. The test starts from the restored snapshot of the state, which is the state the trial starts
 from.
@@ -39,6 +40,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ropeplan.provenance import software_versions
 from ropeplan.sim import Trial, World, make_trial
 from ropeplan.sim.trial import Acceptance
@@ -67,9 +70,35 @@ def mppi_alone(world: World, *, seed: int, iterations: int) -> Any:
     return point_reaching(world, method=METHODS["no-signature"], seed=seed, config=config, planning=False)
 
 
+def out_of_reach(world: World) -> str | None:
+    """Why the cable cannot bring its keypoint to the goal whatever the robot does, or None: a point of the cable
+    fixed to the environment (loc ``a``) lies farther from the goal than the cable between it and the keypoint
+    (``|k - a|`` rope lengths), less the goal's radius.
+
+    MPPI alone fails on such a state because no method can succeed, which is no trap. Without this check the rule
+    kept exactly such states: 5 of its trials of seeds 0-24 (seeds 0, 4, 9, 12, 17, all five of its upper-level
+    ones) had the goal 1.00-1.10 m from the 1 m cable's wall attachment; seed 0 (1.10 m), the one that ran, failed
+    with ``signature`` (its tip stopped 17 cm short, also with a revised blocklist rule) and with ``no-signature``.
+    Of the 25 trials of the old distribution (``acceptance="any"``), ``signature`` solved all 24 with the goal
+    0.70-0.96 m away and failed the one at 1.01 m (seed 9). ``L - r`` (0.96 m on Untangle) lies in that gap.
+    """
+    scene = world.scene
+    goal = np.asarray(scene.goal_point, dtype=float)
+    for loc in scene.attachments:
+        cable = abs(scene.keypoint_loc - loc) * scene.rope.length - scene.goal_radius
+        distance = float(np.linalg.norm(goal - world.rope_point(loc)))
+        if distance > cable:
+            return (
+                f"out of reach: the goal is {distance:.3f} m from the cable's attachment at loc {loc:g}, more than the "
+                f"{cable:.3f} m of cable to the keypoint less the goal's radius"
+            )
+    return None
+
+
 def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
-    """The ``accept`` test of :func:`~ropeplan.sim.make_trial` for ``scene``'s ``acceptance="trap"``, with its
-    verdicts cached."""
+    """The ``accept`` test of :func:`~ropeplan.sim.make_trial` for ``scene``'s ``acceptance="trap"``: a state whose
+    goal is out of the cable's reach (:func:`out_of_reach`, checked first) is rejected; otherwise MPPI alone decides,
+    its verdicts cached (the reach check is not: it costs nothing)."""
     from ropeplan.tasks.point_reaching import PointReachingConfig
 
     versions = software_versions()
@@ -85,6 +114,8 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
     path = cache_dir() / "untangle-trap" / f"{digest}.json"
 
     def accept(world: World, attempt: int) -> str | None:
+        if (beyond := out_of_reach(world)) is not None:
+            return beyond
         verdicts = _read(path)
         if str(attempt) not in verdicts:
             record = mppi_alone(world, seed=int(seed), iterations=int(scene.trap_budget))

@@ -25,18 +25,31 @@ from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
 
 
-def class_failed(world: World, *, goal: ArrayLike, radius: float, keypoint_loc: float, near_goal: float) -> bool:
+def class_failed(
+    world: World,
+    *,
+    goal: ArrayLike,
+    radius: float,
+    keypoint_loc: float,
+    near_goal: float,
+    hanging: bool = True,
+    one_grasp: bool = True,
+) -> bool:
     """The reach rule's question at a trap: did the signature class fail, or only the grasps in it?
 
     The class failed when the keypoint was held back short of the goal although the robot could reach it: the
     keypoint is further than ``near_goal`` goal radii from the goal, and some grasping gripper could bring it there
-    (:func:`~ropeplan.planning.ik.goal_reach`). A trap within ``near_goal`` radii, or one where no grasp can reach the
-    goal, is the grasps' failure: the class stays open to other grasps.
+    (:func:`~ropeplan.planning.ik.goal_reach`; with ``hanging``, its tool must reach the point the keypoint would hang
+    from). A trap within ``near_goal`` radii, or one where no grasp can reach the
+    goal, is the grasps' failure: the class stays open to other grasps. So is, with ``one_grasp``, a trap with two or
+    more grippers holding the rope: the grasps themselves can hold the keypoint back.
     """
     target = np.asarray(goal, dtype=float)
+    if one_grasp and sum(loc is not None for loc in world.grasp_locs().values()) > 1:
+        return False
     if float(np.linalg.norm(world.keypoint() - target)) <= near_goal * radius:
         return False
-    return goal_reach(world, target, keypoint_loc=keypoint_loc, radius=radius).reachable
+    return goal_reach(world, target, keypoint_loc=keypoint_loc, radius=radius, hanging=hanging).reachable
 
 
 class SignaturePolicy(BuiltinPolicy):
@@ -67,6 +80,8 @@ class SignaturePolicy(BuiltinPolicy):
                 radius=scene.goal_radius,
                 keypoint_loc=scene.keypoint_loc,
                 near_goal=method.near_goal,
+                hanging=method.hanging,
+                one_grasp=method.one_grasp_classes,
             )
 
         return apply_blocklist_rule(
