@@ -81,9 +81,10 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "whole_body": False,
         "blocklist_rule": "paper",
         "near_goal": 3.0,
-        "hanging": True,
-        "one_grasp_classes": True,
+        "hanging": False,
+        "one_grasp_classes": False,
     }
+    assert METHODS["signature"].hanging and METHODS["signature"].one_grasp_classes  # ropeplan's reach rule
     # a trial starts with an empty blocklist, whatever the policy's last trial left in it
     policy = builtin_policy(METHODS["signature"])
     policy.blocklist.add(make_trial(UNTANGLE_ANY, 0).signature, {"left": None, "right": 1.0})

@@ -38,7 +38,7 @@ from ropeplan.validation import check_fields
 
 PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
-    "signature": PointReachingMethod(),
+    "signature": PointReachingMethod(hanging=True, one_grasp_classes=True),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True),
     "no-signature": PointReachingMethod("no-signature", use_signature=False),

@@ -63,11 +63,11 @@ class PointReachingMethod:
         near_goal: for the reach rule, in goal radii (3: 12 cm on Untangle).
         hanging: for the reach rule, a grasp can bring the keypoint to the goal only if its tool reaches the point
             its rope would hang from, the rope's length between grasp and keypoint above the goal
-            (:func:`~ropeplan.planning.ik.goal_reach` with ``hanging=True``); False: if its tool gets within that
-            length of the goal, which every grasp far from the keypoint does (docs/tasks.md).
+            (:func:`~ropeplan.planning.ik.goal_reach` with ``hanging=True``; ``signature``'s); False: if its tool
+            gets within that length of the goal, which every grasp far from the keypoint does (docs/tasks.md).
         one_grasp_classes: for the reach rule, only a trap with one gripper holding the rope can fail the class; with
             two, the grasps may be what holds the keypoint back (one arm cannot follow the other), so the
-            signature is blocklisted with those grippers only; False: as with one (docs/tasks.md).
+            signature is blocklisted with those grippers only (``signature``'s); False: as with one (docs/tasks.md).
     """
 
     name: str = "signature"
@@ -77,8 +77,8 @@ class PointReachingMethod:
     whole_body: bool = True
     blocklist_rule: str = "reach"
     near_goal: float = 3.0
-    hanging: bool = True
-    one_grasp_classes: bool = True
+    hanging: bool = False
+    one_grasp_classes: bool = False
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
