@@ -9,6 +9,7 @@ import pytest
 
 from ropeplan.planning import ArmIK, MotionConfig, execute_grasp, plan_motion
 from ropeplan.planning.collision import CollisionChecker
+from ropeplan.planning.failures import FailureKind
 from ropeplan.planning.ik import planning_joints
 
 
@@ -67,8 +68,7 @@ import numpy as np
 from ropeplan.planning import ArmIK, plan_motion, seed_ompl
 from ropeplan.planning import motion
 from ropeplan.planning.ik import planning_joints
-from ropeplan.sim import make_trial
-from tests.scenes import UNTANGLE_ANY
+from ropeplan.sim import UntangleScene, make_trial
 
 if sys.argv[1] == "slow":  # a checker 10x slower than MuJoCo's: a wall-clock limit would now stop earlier
     fast = motion.CollisionChecker.valid
@@ -77,7 +77,7 @@ if sys.argv[1] == "slow":  # a checker 10x slower than MuJoCo's: a wall-clock li
         return fast(self, q)
     motion.CollisionChecker.valid = valid
 seed_ompl(3)
-w = make_trial(UNTANGLE_ANY, 0).world
+w = make_trial(UntangleScene(acceptance="any"), 0).world
 joints = planning_joints(w, "left", with_torso=False)
 ik = ArmIK(w, "left").solve(w, w.rope_point(0.2), np.random.default_rng(1))
 cfg = motion.MotionConfig(max_checks=int(sys.argv[2]), time_limit=float(sys.argv[3]))
@@ -160,6 +160,9 @@ def test_failed_grasp_is_reported_not_raised(untangle_trial):
     out = execute_grasp(w, "left", 0.05, rng=np.random.default_rng(0))  # by the wall, 4 cm out of the arm's reach
     assert not out.success
     assert out.reason.startswith(("IK failed", "no motion plan"))
+    # typed: the kind says which, the message is the failure's text (what the trial record keeps)
+    assert out.failure is not None and out.failure.kind in (FailureKind.IK_FAILED, FailureKind.NO_MOTION_PLAN)
+    assert str(out.failure) == out.reason and out.reason.startswith(out.failure.head)
     assert w.grasp_locs()["left"] is None
 
 

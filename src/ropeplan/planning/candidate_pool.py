@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ropeplan.planning.failures import Failure
 from ropeplan.sim.world import SimConfig, Snapshot, World
 from ropeplan.timing import CLOCK
 
@@ -43,6 +44,7 @@ class SimulatedCandidate:
     end_rope: NDArray[np.float64] | None
     lookahead: float | None = None
     phase_times: dict[str, float] = field(default_factory=dict)
+    failure: Failure | None = None
 
 
 def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent: int) -> None:
@@ -66,7 +68,9 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
     CLOCK.reset()
     r = simulate_candidate(world, start, candidate, rng=np.random.default_rng(seed), config=config.execution)
     if not r.feasible:
-        return SimulatedCandidate(False, r.reason, None, None, r.sim_time, None, None, phase_times=CLOCK.totals())
+        return SimulatedCandidate(
+            False, r.reason, None, None, r.sim_time, None, None, phase_times=CLOCK.totals(), failure=r.failure
+        )
     end_qpos = world.data.qpos[world.robot_qpos_index].copy()
     end_rope = world.rope_points()
     ahead = None

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ropeplan.planning.failures import Failure, FailureKind
 from ropeplan.planning.hold import HoldTolerance, ToolPose
 from ropeplan.planning.ik import ArmIK, IKConfig, IKResult, WholeBodyIK, planning_joints
 from ropeplan.planning.motion import MotionConfig, MotionPlan, plan_motion
@@ -99,18 +100,27 @@ class ExecutionConfig:
 
 @dataclass(frozen=True)
 class GraspOutcome:
-    """Attributes: success; reason ("ok" or what failed); gripper; loc; plan (the motion, if one was found);
-    sim_time (s of simulation the execution took); held (the grippers kept in place by a whole-body motion);
-    hold_drift (m, rad: the largest move of a held tool over the physics steps of that motion, or None)."""
+    """Attributes: failure (None when the grasp change worked; :class:`~ropeplan.planning.failures.Failure`);
+    gripper; loc; plan (the motion, if one was found); sim_time (s of simulation the execution took); held (the
+    grippers kept in place by a whole-body motion); hold_drift (m, rad: the largest move of a held tool over the
+    physics steps of that motion, or None). ``success`` and ``reason`` ("ok" or the failure's message) follow
+    from ``failure``."""
 
-    success: bool
-    reason: str
+    failure: Failure | None
     gripper: str
     loc: float | None
     plan: MotionPlan | None
     sim_time: float
     held: tuple[str, ...] = ()
     hold_drift: tuple[float, float] | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.failure is None
+
+    @property
+    def reason(self) -> str:
+        return "ok" if self.failure is None else str(self.failure)
 
 
 class HoldMonitor:
@@ -156,16 +166,16 @@ def _finger_command(world: World, gripper: str, opening: bool, cfg: ExecutionCon
     return True
 
 
-def release(world: World, gripper: str, cfg: ExecutionConfig | None = None) -> tuple[bool, str]:
-    """Open ``gripper``, drop its grasp, and settle."""
+def release(world: World, gripper: str, cfg: ExecutionConfig | None = None) -> Failure | None:
+    """Open ``gripper``, drop its grasp, and settle. Returns None, or the failure (the simulation went unstable)."""
     cfg = cfg or ExecutionConfig()
     world.release(gripper)
     if not _finger_command(world, gripper, True, cfg):
-        return False, f"unstable: {world.instability}"
+        return Failure.unstable(world.instability)
     world.settle(max_time=cfg.settle_time)
     if world.instability is not None:
-        return False, f"unstable: {world.instability}"
-    return True, "ok"
+        return Failure.unstable(world.instability)
+    return None
 
 
 def actuators_of(world: World, joints: tuple[str, ...]) -> list[int]:
@@ -187,14 +197,14 @@ def follow(
     *,
     synchronized: bool = False,
     monitor: HoldMonitor | None = None,
-) -> tuple[bool, str]:
+) -> Failure | None:
     """Track a joint path with a proportional velocity controller, as the paper does.
 
     With ``synchronized``, a command beyond a joint's velocity limit is scaled down as a whole (every joint by the
     same factor) instead of clipped joint by joint, so the robot moves along the straight segment between waypoints:
     what a whole-body path needs, whose holding arm must move in step with the torso. With ``monitor`` (attached to
     the world's step observers for the motion), the motion stops as soon as a held tool has strayed beyond the
-    monitor's tolerance.
+    monitor's tolerance. Returns None, or the failure (stalled, a held tool moved, unstable).
     """
     cfg = cfg or ExecutionConfig()
     acts = actuators_of(world, joints)
@@ -223,19 +233,27 @@ def follow(
                 else:
                     ctrl[acts] = np.clip(command, low, high)
                 if not world.control_step(ctrl, cfg.control_duration):
-                    return False, f"unstable: {world.instability}"
+                    return Failure.unstable(world.instability)
                 if monitor is not None and monitor.violated:
                     p, a = monitor.drift
-                    return False, f"a held tool moved ({p * 100:.1f} cm, {np.rad2deg(a):.1f} deg)"
+                    return Failure(
+                        FailureKind.HELD_TOOL_MOVED,
+                        "a held tool moved",
+                        f" ({p * 100:.1f} cm, {np.rad2deg(a):.1f} deg)",
+                    )
             error = float(np.abs(target - world.joint_positions(joints)).max())
             # the last waypoint may stop short where the hand presses on the rope; within the waypoint tolerance is
             # enough
             if error >= (cfg.waypoint_tolerance if last else 2 * cfg.waypoint_tolerance):
-                return False, f"tracking stalled at waypoint {k + 1} of {len(path)} ({np.rad2deg(error):.1f} deg off)"
+                return Failure(
+                    FailureKind.TRACKING_STALLED,
+                    f"tracking stalled at waypoint {k + 1} of {len(path)}",
+                    f" ({np.rad2deg(error):.1f} deg off)",
+                )
     finally:
         if monitor is not None:
             world.step_observers.remove(monitor)
-    return True, "ok"
+    return None
 
 
 def execute_grasp(
@@ -258,25 +276,27 @@ def execute_grasp(
     plan: MotionPlan | None = None
 
     def outcome(
-        ok: bool, reason: str, held: tuple[str, ...] = (), drift: tuple[float, float] | None = None
+        failure: Failure | None, held: tuple[str, ...] = (), drift: tuple[float, float] | None = None
     ) -> GraspOutcome:
-        return GraspOutcome(ok, reason, gripper, loc, plan, world.data.time - t0, held, drift)
+        return GraspOutcome(failure, gripper, loc, plan, world.data.time - t0, held, drift)
 
-    ok, reason = release(world, gripper, cfg)
-    if not ok:
-        return outcome(False, reason)
+    if (failed := release(world, gripper, cfg)) is not None:
+        return outcome(failed)
     holding = tuple(g for g, at in world.grasp_locs().items() if g != gripper and at is not None)
     target = world.rope_point(loc)
     joints = planning_joints(world, gripper, with_torso=not holding)
     solver = ik if ik is not None and ik.joints == joints else ArmIK(world, gripper, cfg.ik, joints=joints)
     result = solver.solve(world, target, rng)
-    failures = []
+    failure: Failure | None = None
     if result.success:
         plan, reasons = _first_plan(world, joints, result, cfg.motion)
         if plan is None:
-            failures.append(f"no motion plan to any of {len(result.solutions)} IK solutions ({'; '.join(reasons)})")
+            n = len(result.solutions)
+            failure = Failure(
+                FailureKind.NO_MOTION_PLAN, f"no motion plan to any of {n} IK solutions", f" ({'; '.join(reasons)})"
+            )
     else:
-        failures.append(f"IK failed: {result.reason}")
+        failure = Failure(FailureKind.IK_FAILED, "IK failed", f": {result.reason}")
     held: tuple[str, ...] = ()
     if plan is None and cfg.whole_body and holding and _nearer(loc, world, holding, cfg.whole_body_closer_to):
         whole = WholeBodyIK(world, gripper, holding, cfg.ik)
@@ -285,28 +305,37 @@ def execute_grasp(
             plan, reasons = _first_plan(world, whole.joints, wresult, cfg.motion, hold=holding)
             if plan is None:
                 n = len(wresult.solutions)
-                failures.append(f"no motion plan to any of {n} whole-body IK solutions ({'; '.join(reasons)})")
+                more = Failure(
+                    FailureKind.NO_MOTION_PLAN,
+                    f"no motion plan to any of {n} whole-body IK solutions",
+                    f" ({'; '.join(reasons)})",
+                )
+                failure = more if failure is None else failure.then(more)
             held = holding
         else:
-            failures.append(f"whole-body IK failed: {wresult.reason}")
+            more = Failure(FailureKind.IK_FAILED, "whole-body IK failed", f": {wresult.reason}")
+            failure = more if failure is None else failure.then(more)
     if plan is None:
-        # the first failure names the kind (records count outcomes by it); a whole-body failure follows it
-        return outcome(False, "; ".join(failures))
+        # the first failure names the kind (records count outcomes by its head); a whole-body failure follows it
+        assert failure is not None
+        return outcome(failure)
     monitor = HoldMonitor(world, held, cfg.motion.hold) if held else None
-    ok, reason = follow(world, plan.joints, plan.path, cfg, synchronized=bool(held), monitor=monitor)
+    failed = follow(world, plan.joints, plan.path, cfg, synchronized=bool(held), monitor=monitor)
     drift = monitor.drift if monitor is not None else None
-    if not ok:
-        return outcome(False, reason, held, drift)
+    if failed is not None:
+        return outcome(failed, held, drift)
     world.grasp(gripper, loc)
     if not _finger_command(world, gripper, False, cfg):
-        return outcome(False, f"unstable: {world.instability}")
+        return outcome(Failure.unstable(world.instability))
     world.settle(max_time=cfg.settle_time)
     if world.instability is not None:
-        return outcome(False, f"unstable: {world.instability}")
+        return outcome(Failure.unstable(world.instability))
     err = world.grasp_error(gripper)
-    if err is None or err > cfg.hold_tolerance:
-        return outcome(False, f"grasp slipped ({err:.3f} m from the tool)" if err is not None else "grasp lost")
-    return outcome(True, "ok", held, drift)
+    if err is None:
+        return outcome(Failure(FailureKind.GRASP_LOST, "grasp lost"))
+    if err > cfg.hold_tolerance:
+        return outcome(Failure(FailureKind.GRASP_SLIPPED, "grasp slipped", f" ({err:.3f} m from the tool)"))
+    return outcome(None, held, drift)
 
 
 def _nearer(loc: float, world: World, holding: tuple[str, ...], target: float | None) -> bool:

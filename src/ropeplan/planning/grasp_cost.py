@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ropeplan.planning.blocklist import Blocklist
+from ropeplan.planning.failures import Failure
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot
 from ropeplan.topology import GLSignature
@@ -44,7 +45,8 @@ def geodesic(locs: Mapping[str, float | None], keypoint_loc: float) -> float:
 
 @dataclass(frozen=True)
 class CandidateResult:
-    """A simulated candidate: whether it worked, its end state, signature and cost terms."""
+    """A simulated candidate: whether it worked (``reason``: "ok", "unchanged" or the failure's message; ``failure``:
+    the typed failure of an infeasible one), its end state, signature and cost terms."""
 
     candidate: GraspCandidate
     feasible: bool
@@ -53,6 +55,12 @@ class CandidateResult:
     signature: GLSignature | None
     sim_time: float
     terms: dict[str, float] = field(default_factory=dict)
+    failure: Failure | None = None
+
+    @property
+    def outcome(self) -> str:
+        """What the trial record counts this candidate as: the failure's head, or ``reason`` ("ok", "unchanged")."""
+        return self.reason if self.failure is None else self.failure.head
 
     @property
     def cost(self) -> float:

@@ -21,6 +21,7 @@ against the :mod:`ropeplan.planning.blocklist`; their names are re-exported here
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -89,7 +90,7 @@ class GraspPlan:
             if r.signature is not None and "infeasible" not in terms and "unchanged" not in terms:
                 if blocklist.blocks(r.signature, r.candidate.locs):
                     terms["blocklisted"] = weights.blocklisted
-            updated.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
+            updated.append(dataclasses.replace(r, terms=terms))
         return GraspPlan(_best(updated), tuple(updated))
 
 
@@ -139,7 +140,7 @@ def plan_grasp(
         outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg)
         for i, o in zip(todo, outs, strict=True):
             CLOCK.add(o.phase_times)  # the workers' seconds, per phase
-            r = CandidateResult(candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time)
+            r = CandidateResult(candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure)
             simulated[i] = (r, o.end_qpos, o.end_rope)
             if o.lookahead is not None:
                 ahead[i] = o.lookahead
@@ -183,7 +184,7 @@ def plan_grasp(
         )
         if i in ahead and "infeasible" not in terms:
             terms["lookahead"] = cfg.tamp_weight * ahead[i]
-        results.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
+        results.append(dataclasses.replace(r, terms=terms))
     return GraspPlan(_best(results), tuple(results))
 
 

@@ -8,6 +8,7 @@ import numpy as np
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, RolloutBackend
 from ropeplan.control.costs import point_reaching_cost, threading_cost
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
+from ropeplan.planning.failures import Failure
 from ropeplan.planning.grasp_cost import CandidateResult
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot, World
@@ -22,26 +23,24 @@ def simulate_candidate(
     world.restore(start)
     t0 = world.data.time
 
-    def failed(reason: str) -> CandidateResult:
-        return CandidateResult(candidate, False, reason, None, None, world.data.time - t0)
+    def failed(failure: Failure) -> CandidateResult:
+        return CandidateResult(candidate, False, str(failure), None, None, world.data.time - t0, failure=failure)
 
     letting_go = [g for g in candidate.releasing if candidate.strategy[g] is Strategy.RELEASE]
     if not candidate.handover:
         for g in letting_go:
-            ok, reason = release(world, g, config)
-            if not ok:
-                return failed(reason)
+            if (failure := release(world, g, config)) is not None:
+                return failed(failure)
     for g in candidate.moving:
         loc = candidate.locs[g]
         assert loc is not None
         outcome = execute_grasp(world, g, loc, rng=rng, config=config)
-        if not outcome.success:
-            return failed(outcome.reason)
+        if outcome.failure is not None:
+            return failed(outcome.failure)
     if candidate.handover:
         for g in letting_go:
-            ok, reason = release(world, g, config)
-            if not ok:
-                return failed(reason)
+            if (failure := release(world, g, config)) is not None:
+                return failed(failure)
     return CandidateResult(candidate, True, "ok", world.snapshot(), world.signature(), world.data.time - t0)
 
 

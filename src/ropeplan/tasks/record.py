@@ -76,8 +76,7 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
     """What a PlanGrasp call did, for the trial record: candidates, their outcomes by kind, the best cost."""
     reasons: dict[str, int] = {}
     for r in plan.results:
-        key = r.reason.split(" (")[0].split(":")[0]
-        reasons[key] = reasons.get(key, 0) + 1
+        reasons[r.outcome] = reasons.get(r.outcome, 0) + 1
     return {
         "iteration": iteration,
         "candidates": len(plan.results),

@@ -1,0 +1,43 @@
+"""Typed failures: a kind to branch on, and the message the records keep, counted by its head."""
+
+from __future__ import annotations
+
+from ropeplan.planning.failures import Failure, FailureKind
+from ropeplan.planning.grasp_cost import CandidateResult
+from ropeplan.planning.plan_grasp import GraspPlan
+from ropeplan.planning.strategies import GraspCandidate, Strategy
+from ropeplan.tasks.record import regrasp_summary
+
+
+def _result(failure: Failure | None, reason: str = "ok") -> CandidateResult:
+    candidate = GraspCandidate({"left": Strategy.GRASP}, {"left": 0.5})
+    return CandidateResult(
+        candidate, failure is None, str(failure) if failure else reason, None, None, 1.0, failure=failure
+    )
+
+
+def test_a_failure_reads_as_the_message_records_have_always_kept():
+    stalled = Failure(FailureKind.TRACKING_STALLED, "tracking stalled at waypoint 4 of 12", " (3.2 deg off)")
+    assert str(stalled) == "tracking stalled at waypoint 4 of 12 (3.2 deg off)"
+    arm = Failure(FailureKind.IK_FAILED, "IK failed", ": closest 0.090 m")
+    whole = Failure(FailureKind.NO_MOTION_PLAN, "no motion plan to any of 2 whole-body IK solutions", " (a; b)")
+    both = arm.then(whole)  # the arm's attempt names the kind, the whole-body one follows
+    assert both.kind is FailureKind.IK_FAILED and both.head == "IK failed"
+    assert str(both) == "IK failed: closest 0.090 m; no motion plan to any of 2 whole-body IK solutions (a; b)"
+    assert str(Failure.unstable("qacc 1e12 at body 3")) == "unstable: qacc 1e12 at body 3"
+
+
+def test_a_plans_outcomes_are_counted_by_kind_head_as_in_the_records():
+    plan = GraspPlan(
+        best=None,
+        results=(
+            _result(Failure(FailureKind.IK_FAILED, "IK failed", ": closest 0.2 m")),
+            _result(Failure(FailureKind.IK_FAILED, "IK failed", ": closest 0.1 m")),
+            _result(Failure(FailureKind.TRACKING_STALLED, "tracking stalled at waypoint 4 of 12", " (3.0 deg off)")),
+            _result(None),
+            _result(None, "unchanged"),
+        ),
+    )
+    summary = regrasp_summary(7, plan)
+    assert summary["outcomes"] == {"IK failed": 2, "tracking stalled at waypoint 4 of 12": 1, "ok": 1, "unchanged": 1}
+    assert summary["iteration"] == 7 and summary["candidates"] == 5 and summary["best_cost"] is None
