@@ -18,6 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ropeplan.bench.runner import config_differences
 from ropeplan.bench.store import read_record
 
 TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
@@ -25,14 +26,22 @@ TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
 
 
 def differences(old: dict, new: dict) -> list[str]:
-    """The top-level fields (and config keys) in which two records differ, timings left out."""
+    """The top-level fields (and config keys) in which two records differ, timings left out. A setting added to a
+    configuration since the old record was made counts as equal when it has the value that reproduces the old
+    behaviour (:data:`ropeplan.bench.runner.ADDED_SETTINGS`, as a resumed benchmark compares them)."""
     out = []
     for key in sorted(set(old) | set(new)):
         if key in TIMINGS:
             continue
         if key == "config":
             a, b = old.get("config") or {}, new.get("config") or {}
-            out += [f"config.{k}" for k in sorted(set(a) | set(b)) if k not in ("version",) and a.get(k) != b.get(k)]
+            for k in sorted(set(a) | set(b)):
+                if k == "version":
+                    continue
+                if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
+                    out += [f"config.{k}.{name}" for name in config_differences(a[k], b[k])]
+                elif a.get(k) != b.get(k):
+                    out.append(f"config.{k}")
         elif old.get(key) != new.get(key):
             out.append(key)
     return out
