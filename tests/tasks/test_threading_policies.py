@@ -5,6 +5,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from ropeplan.planning.plan_grasp import GraspPlan
 from ropeplan.tasks.policies import SignatureThreading, TampThreading, WangThreading
@@ -86,18 +87,20 @@ def test_wang_hands_over_to_the_tip_and_counts_the_fixture_else_backs_off():
     assert wang.at_disc(ep)  # no signature asked: any executed hand-over at the tip counts
     assert ep.calls == [("plan", 1.0, {"n": 1}), ("execute", True), ("advance", "hand-over to the tip")]
     ep = StubEpisode(_plan(None), _plan(UNTHREADED))
-    assert wang.at_disc(ep)
-    assert ep.calls == [("plan", 1.0, {"n": 1}), ("execute", False), ("scootch",), ("plan", 0.85, {"n": 1})] + [
-        ("execute", True)
-    ]
+    assert wang.at_disc(ep)  # the tip failed: one candidate at exactly l - 0.05 (held 0.9)
+    back = ("plan", 0.85, {"n": 1, "first": 0.85})
+    assert ep.calls == [("plan", 1.0, {"n": 1}), ("execute", False), ("scootch",), back, ("execute", True)]
 
 
-def test_wang_regrasps_at_a_trap_only_with_a_tool_near_the_fixture():
+def test_wang_regrasps_at_a_trap_only_with_a_tool_near_the_fixture_and_keeps_watching():
     wang = WangThreading(THREADING_METHODS["wang"])
-    far = StubEpisode(tool_at=0.09)  # 9 cm from the fixture's centre: nothing planned
-    assert not wang.at_trap(far) and far.calls == [("scootch",)]
+    assert wang.keeps_trap_when_idle  # the detector is not reset: the check repeats at every stuck iteration
+    far = StubEpisode(tool_at=0.09)  # 9 cm from the fixture's centre: nothing planned, nothing moved
+    assert not wang.at_trap(far) and far.calls == []
     near = StubEpisode(_plan(UNTHREADED), tool_at=0.07)
-    assert wang.at_trap(near) and near.calls == [("plan", 0.85, {"n": 1}), ("execute", True)]
+    assert wang.at_trap(near) and near.calls == [("plan", 0.85, {"n": 1, "first": 0.85}), ("execute", True)]
+    failed = StubEpisode(_plan(None), tool_at=0.07)
+    assert not wang.at_trap(failed) and failed.calls[-1] == ("scootch",)
 
 
 def test_tamp_looks_ahead_to_the_next_fixture_at_the_disc_and_to_this_one_at_a_trap():
@@ -107,8 +110,9 @@ def test_tamp_looks_ahead_to_the_next_fixture_at_the_disc_and_to_this_one_at_a_t
     assert ep.calls[0] == ("plan", 1.0, {"tamp_horizon": 5, "lookahead_to": "loop2"})
     assert ep.calls[-1] == ("advance", "hand-over after penetration")
     ep = StubEpisode(_plan(None))
-    assert not tamp.at_trap(ep)
-    assert ep.calls == [("plan", 1.0, {"tamp_horizon": 5, "lookahead_to": "loop1"}), ("execute", False), ("scootch",)]
+    assert not tamp.at_trap(ep)  # around l - 0.05 (held 0.9), as the authors' trapped TAMP planner
+    assert ep.calls == [("plan", 0.85, {"tamp_horizon": 5, "lookahead_to": "loop1"}), ("execute", False), ("scootch",)]
+    assert not tamp.keeps_trap_when_idle and tamp.method.lookahead_noise == pytest.approx(np.deg2rad(1.0))
 
 
 def test_the_signature_method_executes_only_the_subgoals_signature_and_then_waits():
@@ -131,3 +135,15 @@ def test_the_signature_method_backs_off_unless_that_unthreads_more_than_it_has()
     ep = StubEpisode(_plan(THREADED_1))
     assert sig.at_trap(ep) and ep.calls[-1] == ("execute", True)
     assert not sig.at_final_trap(StubEpisode())  # final_handover is off: nothing planned
+
+
+def test_a_single_candidate_is_at_the_loc_asked_for():
+    from ropeplan.planning.strategies import threading_candidates
+
+    rng = np.random.default_rng(0)
+    state = rng.bit_generator.state
+    (only,) = threading_candidates({"left": None, "right": 0.9}, 0.85, n=1, std=0.04, rng=rng, first=0.85)
+    assert only.locs == {"left": 0.85, "right": None} and only.handover
+    assert rng.bit_generator.state == state  # one candidate draws nothing from the trial's generator
+    tip, *_ = threading_candidates({"left": None, "right": 0.9}, 0.85, n=3, std=0.04, rng=rng)
+    assert tip.locs["left"] == 1.0

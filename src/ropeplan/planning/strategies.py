@@ -86,11 +86,18 @@ def sample_candidates(
 
 
 def threading_candidates(
-    current: Mapping[str, float | None], keypoint_loc: float, *, n: int, std: float, rng: np.random.Generator
+    current: Mapping[str, float | None],
+    keypoint_loc: float,
+    *,
+    n: int,
+    std: float,
+    rng: np.random.Generator,
+    first: float = 1.0,
 ) -> list[GraspCandidate]:
     """The threading planner's alternating single-gripper grasps (facts 8.6): the free gripper grasps and the
-    grasping one lets go (a hand-over); with no gripper grasping, every gripper grasps the same loc. ``n`` locs: the
-    tip (1.0) first, then N(keypoint_loc, std) reflected into [0, 1].
+    grasping one lets go (a hand-over); with no gripper grasping, every gripper grasps the same loc. ``n`` locs:
+    ``first`` (the tip, 1.0, for the planners that sample; Wang et al.'s single grasp names its own loc), then
+    N(keypoint_loc, std) reflected into [0, 1].
 
     Raises:
         ValueError: if every gripper holds the rope (there is no free gripper to hand over to).
@@ -101,7 +108,7 @@ def threading_candidates(
     holding = [g for g, loc in current.items() if loc is not None]
     if not free:
         raise ValueError(f"current: every gripper holds the rope ({dict(current)}); a hand-over needs a free one")
-    locs = [1.0] + [_reflect(float(x)) for x in rng.normal(keypoint_loc, std, size=n - 1)]
+    locs = [first] + [_reflect(float(x)) for x in rng.normal(keypoint_loc, std, size=n - 1)]
     out = []
     for loc in locs:
         if holding:

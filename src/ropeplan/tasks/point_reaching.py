@@ -40,7 +40,8 @@ PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
     "signature": PointReachingMethod(hanging=True, one_grasp_classes=True),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
-    "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True),
+    # as the authors: the current signature blocklisted at every trap, whatever grasps it
+    "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True, blocklist_rule="paper"),
     "no-signature": PointReachingMethod("no-signature", use_signature=False),
     "tamp5": PointReachingMethod("tamp5", use_signature=False, tamp_horizon=5),
     "tamp50": PointReachingMethod("tamp50", use_signature=False, tamp_horizon=50),

@@ -56,12 +56,14 @@ from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
 from ropeplan.timing import phase
 from ropeplan.topology import GLSignature
 
+THREADING_NOISE = float(np.deg2rad(1.0))
+"""The paper's MPPI noise for threading (facts 8.6), also the TAMP look-ahead's there (as in the authors' code)."""
 THREADING_METHODS = {
     "signature": ThreadingMethod(),
     "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
     "wang": ThreadingMethod("wang", "wang"),
-    "tamp5": ThreadingMethod("tamp5", "tamp", 5),
-    "tamp50": ThreadingMethod("tamp50", "tamp", 50),
+    "tamp5": ThreadingMethod("tamp5", "tamp", 5, lookahead_noise=THREADING_NOISE),
+    "tamp50": ThreadingMethod("tamp50", "tamp", 50, lookahead_noise=THREADING_NOISE),
 }
 
 
@@ -96,7 +98,7 @@ class ThreadingConfig:
     disc_cooldown: int = 3
     fallback_patience: int = 10
     planning_workers: int = 2
-    mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(noise_variance=float(np.deg2rad(1.0))))
+    mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(noise_variance=THREADING_NOISE))
     trap: TrapConfig = field(default_factory=TrapConfig)
     plan_grasp: PlanGraspConfig = field(
         default_factory=lambda: PlanGraspConfig(weights=GraspCostWeights(goal_signature=200.0))
@@ -191,18 +193,22 @@ class Episode:
         goal_signature: GLSignature | None = None,
         tamp_horizon: int = 0,
         lookahead_to: str | None = None,
+        first: float = 1.0,
     ) -> GraspPlan:
-        """Hand-over candidates around ``key_loc``, simulated and scored (towards ``goal_signature``, or with a
-        look-ahead of ``tamp_horizon`` MPPI steps towards ``lookahead_to``: a fixture, or None for the goal)."""
+        """Hand-over candidates around ``key_loc`` (the first at ``first``), simulated and scored (towards
+        ``goal_signature``, or with a look-ahead of ``tamp_horizon`` MPPI steps towards ``lookahead_to``: a fixture,
+        or None for the goal; its MPPI noise is the method's ``lookahead_noise`` when it has one)."""
         w, m = self.world, self.method
         candidates = threading_candidates(
-            w.grasp_locs(), key_loc, n=n or self.cfg.candidates, std=self.cfg.loc_std, rng=self.rng
+            w.grasp_locs(), key_loc, n=n or self.cfg.candidates, std=self.cfg.loc_std, rng=self.rng, first=first
         )
         cfg = self.cfg.plan_grasp
         if m.whole_body != cfg.execution.whole_body:
             cfg = replace(cfg, execution=replace(cfg.execution, whole_body=m.whole_body))
         if tamp_horizon:
             cfg = replace(cfg, tamp_horizon=tamp_horizon, tamp_fixture=lookahead_to)
+            if m.lookahead_noise is not None:
+                cfg = replace(cfg, tamp_mppi=replace(cfg.tamp_mppi, noise_variance=m.lookahead_noise))
         t0 = time.perf_counter()
         plan = plan_grasp(
             w,
@@ -375,7 +381,9 @@ def threading(
                     changed = changed or planned
                 if changed:
                     mppi.reset()
-                if changed or trapped:
+                # a policy that keeps watching while stuck (Wang et al.'s: regrasp once a tool is near the fixture)
+                # leaves the detector running after a trap at which it did nothing; the others start it afresh
+                if changed or (trapped and not policy.keeps_trap_when_idle):
                     trap.reset()
                     trapped = False
                 t0 = time.perf_counter()

@@ -31,10 +31,13 @@ class TampPolicy(BuiltinPolicy):
 
 class TampThreading(ThreadingPolicy):
     """TAMP5/TAMP50 in Threading (facts 8.6): the ``signature`` method's hand-over candidates, each followed by H
-    MPPI steps towards the next target and scored by the keypoint's final distance; no signature terms. At the disc
-    the look-ahead heads for the next fixture (or the goal after the last), and an executed hand-over counts the
-    fixture; at a trap, hand-overs around the MPPI keypoint with the look-ahead towards the current fixture. When
-    nothing is executed, the keypoint scootches back."""
+    MPPI steps towards the next target (with the threading noise, ``lookahead_noise``) and scored by the keypoint's
+    final distance; no signature terms. At the disc the candidates are around the tip, the look-ahead heads for the
+    next fixture (or the goal after the last), and an executed hand-over counts the fixture; at a trap, they are
+    around ``l - 0.05`` behind the held loc ``l`` (as the authors' code), with the look-ahead towards the current
+    fixture. When nothing is executed, the keypoint scootches back. (Before 2026-12-16 the trap's candidates were
+    around the MPPI keypoint, at or near the tip: 83 % of the MuJoCo 4.0.1 ``tamp5`` grasp changes were at loc
+    0.97 or beyond.)"""
 
     def _plan(self, episode: ThreadingEpisode, key_loc: float, towards: str | None) -> GraspPlan:
         return episode.plan(key_loc, tamp_horizon=self.method.tamp_horizon, lookahead_to=towards)
@@ -47,7 +50,8 @@ class TampThreading(ThreadingPolicy):
         return False
 
     def at_trap(self, episode: ThreadingEpisode) -> bool:
-        done = episode.execute(self._plan(episode, episode.key_loc, episode.fixture))
+        key = max(episode.held_loc() - episode.back_off_distance, 0.0)
+        done = episode.execute(self._plan(episode, key, episode.fixture))
         if not done:
             episode.do_scootch()
         return done

@@ -56,6 +56,8 @@ class ThreadingMethod:
             of the 50 ``signature`` trials before this, the 45 that ended holding with the left gripper needed
             5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
             needed 74 and one stopped 8 cm short at the limit.
+        lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: PlanGrasp's ``tamp_mppi``, 2 degrees);
+            the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
     """
 
     name: str = "signature"
@@ -65,8 +67,11 @@ class ThreadingMethod:
     pass_through: float = 0.0
     tip_slack: float = 0.0
     final_handover: bool = False
+    lookahead_noise: float | None = None
 
     def __post_init__(self) -> None:
+        if self.lookahead_noise is not None and not self.lookahead_noise > 0:
+            raise ValueError(f"lookahead_noise: expected a positive variance or None, got {self.lookahead_noise}")
         if self.planner not in ("signature", "wang", "tamp"):
             raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
         if (self.planner == "tamp") != (self.tamp_horizon > 0):
@@ -112,6 +117,7 @@ class ThreadingEpisode(Protocol):
         goal_signature: GLSignature | None = None,
         tamp_horizon: int = 0,
         lookahead_to: str | None = None,
+        first: float = 1.0,
     ) -> GraspPlan: ...
 
     def execute(self, plan: GraspPlan) -> bool: ...
@@ -128,6 +134,9 @@ class ThreadingPolicy(ABC):
 
     tracks_signature: bool = False
     """Whether a fixture counts when the live signature says so (else when its disc is passed)."""
+    keeps_trap_when_idle: bool = False
+    """Whether the trap detector keeps running after a trap at which the policy executed nothing, so that it is asked
+    again at the next stuck iteration (Wang et al.'s); else the detector starts afresh after every trap."""
 
     def __init__(self, method: ThreadingMethod) -> None:
         self.method = method

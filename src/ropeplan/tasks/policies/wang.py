@@ -1,10 +1,16 @@
 """Wang et al.'s threading baseline (facts 8.6): no sampling, no costs, no signature.
 
 - **At the disc**: hand over to the tip directly (one candidate), and count the fixture as threaded when that
-  works; if it does not, scootch the MPPI keypoint back and hand over behind the held loc (``l - 0.05``: the tip
-  is then usually too close to the holding hand for the other one to take it).
-- **At a trap**: regrasp behind the held loc only if a tool is within 8 cm of the fixture's centre; otherwise, and
-  when the regrasp fails, scootch.
+  works; if it does not, scootch the MPPI keypoint back and hand over at ``l - 0.05`` behind the held loc ``l``
+  (the tip is then usually too close to the holding hand for the other one to take it).
+- **At a trap**: hand over at ``l - 0.05`` only if a tool is within 8 cm of the fixture's centre (scootching when
+  that fails); otherwise do nothing, and the trap detector goes on running, so that the check is made again at the
+  next stuck iteration (as in the authors' code).
+
+Each hand-over is one candidate at exactly the loc named (``Episode.plan(..., n=1, first=loc)``). Before
+2026-12-16 the back-off candidate was the tip itself (the candidate list always starts at 1.0), so no Wang
+hand-over ever moved back along the cable: all 99 grasp changes of the MuJoCo 4.0.1 ``wang`` records are at loc
+1.000 (found by an audit against the authors' code; docs/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -17,21 +23,27 @@ from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingPo
 class WangThreading(ThreadingPolicy):
     """``wang`` (see the module's text)."""
 
+    keeps_trap_when_idle = True
+
+    @staticmethod
+    def _behind(episode: ThreadingEpisode) -> float:
+        return max(episode.held_loc() - episode.back_off_distance, 0.0)
+
     def at_disc(self, episode: ThreadingEpisode) -> bool:
         if episode.execute(episode.plan(1.0, n=1)):
             episode.advance("hand-over to the tip")
             return True
         episode.do_scootch()
-        return episode.execute(episode.plan(max(episode.held_loc() - episode.back_off_distance, 0.0), n=1))
+        key = self._behind(episode)
+        return episode.execute(episode.plan(key, n=1, first=key))
 
     def at_trap(self, episode: ThreadingEpisode) -> bool:
-        key = max(episode.held_loc() - episode.back_off_distance, 0.0)
+        key = self._behind(episode)
         world = episode.world
         tools = np.array([world.tool_position(g.name) for g in world.robot.grippers])
         if np.linalg.norm(tools - episode.target(), axis=1).min() > episode.tool_distance:
-            episode.do_scootch()
             return False
-        done = episode.execute(episode.plan(key, n=1))
+        done = episode.execute(episode.plan(key, n=1, first=key))
         if not done:
             episode.do_scootch()
         return done
