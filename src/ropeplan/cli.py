@@ -124,33 +124,28 @@ def _trial(
 
 
 class _Video:
-    """A video of a world (or nothing, when ``path`` is None): ``frame()`` after each step, ``close()`` at the end."""
+    """A captioned video of a trial (:class:`ropeplan.sim.render.EpisodeVideo`), or nothing when ``path`` is None;
+    a machine without offscreen rendering is exit status 1."""
 
     def __init__(self, world: Any, path: str | None, *, fps: float = 5.0) -> None:
         self.path = path
-        self._renderer = self._recorder = None
+        self.recorder: Any = None
         if path is None:
             return
-        from ropeplan.sim.render import RenderingUnavailable, VideoRecorder, WorldRenderer
+        from ropeplan.sim.render import EpisodeVideo, RenderingUnavailable
 
         try:
-            self._renderer = WorldRenderer(world, width=640, height=480)
+            self.recorder = EpisodeVideo(world, path, fps=fps)
         except RenderingUnavailable as exc:
             raise _Fail(1, str(exc)) from exc
-        self._recorder = VideoRecorder(path, fps=fps)
-        self.frame()
 
-    def frame(self) -> None:
-        if self._renderer is not None and self._recorder is not None:
-            from ropeplan.timing import phase
-
-            with phase("rendering"):
-                self._recorder.add(self._renderer.render())
+    def frame(self, world: Any, caption: str) -> None:
+        if self.recorder is not None:
+            self.recorder.frame(world, caption)
 
     def close(self) -> None:
-        if self._renderer is not None and self._recorder is not None:
-            self._recorder.close()
-            self._renderer.close()
+        if self.recorder is not None:
+            self.recorder.close()
             print(f"wrote {self.path}")
 
 
@@ -264,6 +259,7 @@ def _reach(args: argparse.Namespace) -> int:
         print(f"  signature now {world.signature()}")
     config = ReachConfig(max_steps=args.steps, mppi=MPPIConfig(samples=args.samples, seed=args.seed))
     video = _Video(world, args.video)
+    video.frame(world, "step 0 | reach")
     limit = args.steps or trial.scene.max_iterations
     tty = sys.stdout.isatty()
 
@@ -274,7 +270,7 @@ def _reach(args: argparse.Namespace) -> int:
             f"MPC {s.mpc_time * 1e3:4.0f} ms"
         )
         print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
-        video.frame()
+        video.frame(world, f"step {s.step} | reach | keypoint {s.distance:.3f} m")
 
     try:
         result = reach(world, config=config, on_step=progress)
@@ -347,10 +343,9 @@ def _run(args: argparse.Namespace) -> int:
                 f"signature {rec.signatures[-1]}, grasps {len(rec.grasps) - 1}",
                 flush=True,
             )
-        video.frame()
 
     try:
-        record = run_experiment(spec, trial=trial, on_iteration=progress)
+        record = run_experiment(spec, trial=trial, on_iteration=progress, recorder=video.recorder)
     finally:
         video.close()
     print(

@@ -45,6 +45,7 @@ class SimulatedCandidate:
     lookahead: float | None = None
     phase_times: dict[str, float] = field(default_factory=dict)
     failure: Failure | None = None
+    motion: tuple[Snapshot, ...] = ()
 
 
 def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent: int) -> None:
@@ -66,7 +67,14 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
     world = _WORLD
     assert world is not None, "worker not initialised"
     CLOCK.reset()
-    r = simulate_candidate(world, start, candidate, rng=np.random.default_rng(seed), config=config.execution)
+    r = simulate_candidate(
+        world,
+        start,
+        candidate,
+        rng=np.random.default_rng(seed),
+        config=config.execution,
+        frames_every=config.motion_frames,
+    )
     if not r.feasible:
         return SimulatedCandidate(
             False, r.reason, None, None, r.sim_time, None, None, phase_times=CLOCK.totals(), failure=r.failure
@@ -81,7 +89,16 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
             world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND, fixture=config.tamp_fixture
         )
     return SimulatedCandidate(
-        True, r.reason, r.end, r.signature, r.sim_time, end_qpos, end_rope, ahead, phase_times=CLOCK.totals()
+        True,
+        r.reason,
+        r.end,
+        r.signature,
+        r.sim_time,
+        end_qpos,
+        end_rope,
+        ahead,
+        phase_times=CLOCK.totals(),
+        motion=r.motion,
     )
 
 

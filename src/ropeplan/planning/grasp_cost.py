@@ -56,6 +56,8 @@ class CandidateResult:
     sim_time: float
     terms: dict[str, float] = field(default_factory=dict)
     failure: Failure | None = None
+    motion: tuple[Snapshot, ...] = ()
+    """States along the candidate's simulation, when PlanGrasp was asked to record them (``motion_frames``)."""
 
     @property
     def outcome(self) -> str:

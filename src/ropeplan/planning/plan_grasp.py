@@ -59,7 +59,9 @@ class PlanGraspConfig:
     weights, execution; tamp_horizon (0, or the TAMP baseline's H: that many MPPI steps are run after each
     feasible candidate, and 20 x the final keypoint distance joins its cost), tamp_weight, tamp_mppi (the
     look-ahead's MPPI settings, seed 0 as in the authors' code), tamp_fixture (None: the look-ahead heads for the
-    scene's goal; an obstacle loop's name: for its centre, with the threading cost)."""
+    scene's goal; an obstacle loop's name: for its centre, with the threading cost), motion_frames (0, or the
+    simulated seconds between the states recorded of each candidate's motion, for a video that shows the executed
+    grasp change: :mod:`ropeplan.tasks.recording`; recording changes nothing else)."""
 
     per_strategy: int = 17
     weights: GraspCostWeights = field(default_factory=GraspCostWeights)
@@ -68,10 +70,14 @@ class PlanGraspConfig:
     tamp_weight: float = 20.0
     tamp_mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(seed=0))
     tamp_fixture: str | None = None
+    motion_frames: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(
-            self, non_negative=("tamp_weight",), counts=("per_strategy",), non_negative_counts=("tamp_horizon",)
+            self,
+            non_negative=("tamp_weight", "motion_frames"),
+            counts=("per_strategy",),
+            non_negative_counts=("tamp_horizon",),
         )
 
 
@@ -140,7 +146,9 @@ def plan_grasp(
         outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg)
         for i, o in zip(todo, outs, strict=True):
             CLOCK.add(o.phase_times)  # the workers' seconds, per phase
-            r = CandidateResult(candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure)
+            r = CandidateResult(
+                candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure, motion=o.motion
+            )
             simulated[i] = (r, o.end_qpos, o.end_rope)
             if o.lookahead is not None:
                 ahead[i] = o.lookahead
@@ -149,7 +157,12 @@ def plan_grasp(
         try:
             for i in todo:
                 r = simulate_candidate(
-                    world, start, candidates[i], rng=np.random.default_rng(int(seeds[i])), config=cfg.execution
+                    world,
+                    start,
+                    candidates[i],
+                    rng=np.random.default_rng(int(seeds[i])),
+                    config=cfg.execution,
+                    frames_every=cfg.motion_frames,
                 )
                 end_qpos = world.data.qpos[world.robot_qpos_index].copy() if r.feasible else None
                 end_rope = world.rope_points() if r.feasible else None

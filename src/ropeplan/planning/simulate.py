@@ -3,6 +3,8 @@ serial path and its worker processes (:mod:`ropeplan.planning.candidate_pool`)."
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, RolloutBackend
@@ -15,14 +17,49 @@ from ropeplan.sim.world import Snapshot, World
 from ropeplan.timing import phase
 
 
+class _Frames:
+    """A step observer that keeps the world's state every ``every`` simulated seconds."""
+
+    def __init__(self, every: float) -> None:
+        self.every, self.next = every, -np.inf
+        self.states: list[Snapshot] = []
+
+    def __call__(self, world: World) -> None:
+        if world.data.time >= self.next:
+            self.states.append(world.snapshot())
+            self.next = world.data.time + self.every
+
+
 @phase("candidate_execution")
 def simulate_candidate(
-    world: World, start: Snapshot, candidate: GraspCandidate, *, rng: np.random.Generator, config: ExecutionConfig
+    world: World,
+    start: Snapshot,
+    candidate: GraspCandidate,
+    *,
+    rng: np.random.Generator,
+    config: ExecutionConfig,
+    frames_every: float = 0.0,
 ) -> CandidateResult:
-    """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state)."""
+    """Run a candidate from ``start`` in ``world`` (which is left in the candidate's end state); with
+    ``frames_every`` > 0, the result keeps the state every that many simulated seconds (``motion``)."""
     world.restore(start)
     t0 = world.data.time
+    frames = _Frames(frames_every) if frames_every > 0 else None
+    if frames is not None:
+        world.step_observers.append(frames)
+    try:
+        result = _simulate(world, candidate, rng, config, t0)
+    finally:
+        if frames is not None:
+            world.step_observers.remove(frames)
+    if frames is not None and result.feasible:
+        result = dataclasses.replace(result, motion=tuple(frames.states))
+    return result
 
+
+def _simulate(
+    world: World, candidate: GraspCandidate, rng: np.random.Generator, config: ExecutionConfig, t0: float
+) -> CandidateResult:
     def failed(failure: Failure) -> CandidateResult:
         return CandidateResult(candidate, False, str(failure), None, None, world.data.time - t0, failure=failure)
 

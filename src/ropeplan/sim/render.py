@@ -148,6 +148,54 @@ def _sphere(scene: mujoco.MjvScene, center: NDArray[np.float64], radius: float, 
         )
 
 
+def captioned(image: NDArray[np.uint8], text: str) -> NDArray[np.uint8]:
+    """The picture with ``text`` on a dark band along its top (Pillow's default font)."""
+    from PIL import Image, ImageDraw
+
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture)
+    band = max(14, image.shape[0] // 24)
+    draw.rectangle((0, 0, image.shape[1], band + 4), fill=(20, 20, 20))
+    draw.text((6, 2), text, fill=(255, 255, 255))
+    return np.asarray(picture, dtype=np.uint8)
+
+
+class EpisodeVideo:
+    """A video of a trial as it runs: the episode loops call :meth:`frame` after every control step and for every
+    recorded state of an executed grasp change (:mod:`ropeplan.tasks.recording`), each with its caption (iteration,
+    phase, the live G_L-signature). Use as a context manager or call :meth:`close`.
+
+    Raises:
+        RenderingUnavailable: when offscreen rendering is not available on this machine.
+    """
+
+    def __init__(self, world: World, path: str | Path, *, fps: float = 5.0, width: int = 640, height: int = 480):
+        self.path = Path(path)
+        self._renderer = WorldRenderer(world, width=width, height=height)
+        self._video = VideoRecorder(self.path, fps=fps)
+
+    @property
+    def frames(self) -> int:
+        return self._video.frames
+
+    def frame(self, world: World, caption: str) -> None:
+        from ropeplan.timing import phase
+
+        with phase("rendering"):
+            self._renderer.world = world
+            self._video.add(captioned(self._renderer.render(), caption))
+
+    def close(self) -> None:
+        self._video.close()
+        self._renderer.close()
+
+    def __enter__(self) -> EpisodeVideo:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def save_png(image: NDArray[np.uint8], path: str | Path) -> None:
     from PIL import Image
 

@@ -100,18 +100,25 @@ def run_experiment(
     *,
     trial: Any = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
+    recorder: Any = None,
 ) -> TrialRecord:
     """Run ``spec`` (on ``trial``, from :func:`timed_prepare`, or on a trial prepared here) and return its record
     with the provenance in ``config``: ``version``, ``software``, ``scene`` (the randomised scene as run),
     ``scene_settings`` and, for a robot other than Val, ``robot``, before the method's and the loop's
     configuration; and the seconds per phase since the trial's generation began (:mod:`ropeplan.timing`) in
-    ``phase_times_s``."""
+    ``phase_times_s``. ``recorder``: see :func:`~ropeplan.tasks.registry.run_task`."""
     from ropeplan import __version__
 
     if trial is None:
         trial = timed_prepare(spec)
     record = run_task(
-        trial.world, spec.task, spec.method, seed=spec.seed, max_iterations=spec.iterations, on_iteration=on_iteration
+        trial.world,
+        spec.task,
+        spec.method,
+        seed=spec.seed,
+        max_iterations=spec.iterations,
+        on_iteration=on_iteration,
+        recorder=recorder,
     )
     record.phase_times_s = CLOCK.totals()
     record.config = {

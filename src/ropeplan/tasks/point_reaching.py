@@ -33,6 +33,7 @@ from ropeplan.tasks.policies import (
     TrapContext,
 )
 from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
+from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.timing import phase
 from ropeplan.validation import check_fields
 
@@ -88,10 +89,13 @@ def point_reaching(
     backend: RolloutBackend | None = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
     planning: bool = True,
+    recorder: Recorder | None = None,
 ) -> TrialRecord:
     """Algorithm 1 on ``world`` (advanced in place) towards its scene's goal, with ``method`` (a built-in method's
     configuration, or a policy instance, which this trial then owns); with ``planning=False``, MPPI alone with the
-    grasps the world holds (no policy call: the Untangle trap test, :mod:`ropeplan.tasks.acceptance`)."""
+    grasps the world holds (no policy call: the Untangle trap test, :mod:`ropeplan.tasks.acceptance`). A
+    ``recorder`` gets a frame after every control step and the recorded states of every executed grasp change (give
+    ``config.plan_grasp`` its ``motion_frames``: :func:`ropeplan.tasks.recording.recording`)."""
     cfg = config or PointReachingConfig()
     policy = builtin_policy(method) if isinstance(method, PointReachingMethod) else method
     scene = world.scene
@@ -119,6 +123,8 @@ def point_reaching(
             pool = resources.enter_context(
                 closing(CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed))
             )
+        if recorder is not None:
+            recorder.frame(world, caption(0, "start", world))
         try:
             for itr in range(limit):
                 record.iterations = itr
@@ -135,6 +141,7 @@ def point_reaching(
                     _record_blocklist(record, policy)
                     record.regrasps.append(regrasp_summary(itr, plan))
                     if plan.best is not None and plan.best.end is not None:
+                        show_grasp_change(recorder, world, plan.best, itr, "grasp change")
                         world.restore(plan.best.end)
                         held = GraspGoal(dict(world.grasp_locs()))
                         cost = cost_for(held)
@@ -155,6 +162,8 @@ def point_reaching(
                 world.update_grasps()
                 mppi.roll()
                 trapped = trap.update(world.trap_state())
+                if recorder is not None:
+                    recorder.frame(world, caption(itr, "MPPI", world))
                 if on_iteration is not None:
                     on_iteration(record)
             else:

@@ -12,6 +12,7 @@ from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS, method_names
 from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
 from ropeplan.tasks.record import TrialRecord
+from ropeplan.tasks.recording import Recorder, recording
 from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
 
 
@@ -90,18 +91,25 @@ def run_task(
     seed: int,
     max_iterations: int | None = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
+    recorder: Recorder | None = None,
 ) -> TrialRecord:
-    """Run ``method`` on ``world`` (a trial of ``task``); the record's ``config`` holds the method and settings."""
+    """Run ``method`` on ``world`` (a trial of ``task``); the record's ``config`` holds the method and settings.
+    With a ``recorder`` (:mod:`ropeplan.tasks.recording`), PlanGrasp also records the states of each candidate's
+    motion (its ``motion_frames`` in the record), so that the executed grasp changes are shown."""
     check_method(task, method)
     if task == "threading":
         tcfg = ThreadingConfig(max_iterations=max_iterations)
+        tcfg = dataclasses.replace(tcfg, plan_grasp=recording(tcfg.plan_grasp, recorder))
         m = THREADING_METHODS[method]
-        record = threading(world, method=m, seed=seed, config=tcfg, on_iteration=on_iteration)
+        record = threading(world, method=m, seed=seed, config=tcfg, on_iteration=on_iteration, recorder=recorder)
         settings = {"threading": dataclasses.asdict(tcfg)}
     else:
         pcfg = PointReachingConfig(max_iterations=max_iterations)
+        pcfg = dataclasses.replace(pcfg, plan_grasp=recording(pcfg.plan_grasp, recorder))
         policy = make_policy(method) if is_plugin_spec(method) else METHODS[method]
-        record = point_reaching(world, method=policy, seed=seed, config=pcfg, on_iteration=on_iteration)
+        record = point_reaching(
+            world, method=policy, seed=seed, config=pcfg, on_iteration=on_iteration, recorder=recorder
+        )
         settings = {"point_reaching": dataclasses.asdict(pcfg)}
     record.config = {"method": method_config(task, method), **settings}
     return record

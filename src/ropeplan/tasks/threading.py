@@ -53,6 +53,7 @@ from ropeplan.tasks.policies.signature import SignatureThreading
 from ropeplan.tasks.policies.tamp import TampThreading
 from ropeplan.tasks.policies.wang import WangThreading
 from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
+from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.timing import phase
 from ropeplan.topology import GLSignature
 
@@ -140,8 +141,13 @@ class Episode:
         self.unthreaded = GLSignature.through(list(world.skeleton), [])
         self.signature = world.signature()
         self.fallen_for = 0
+        self.recorder: Recorder | None = None
 
     # -- what MPPI aims at -------------------------------------------------------------------------------------------
+    def phase(self) -> str:
+        """What MPPI does now, for a video's caption."""
+        return f"MPPI to {self.fixture}" if self.threading else "MPPI to the goal"
+
     @property
     def threading(self) -> bool:
         return self.stage < len(self.subgoals)
@@ -240,10 +246,12 @@ class Episode:
         return self.cfg.disc_cooldown
 
     def execute(self, plan: GraspPlan) -> bool:
-        """Make the best candidate's end state the world's; False when there is none."""
+        """Make the best candidate's end state the world's (shown to the recorder first); False when there is
+        none."""
         best = plan.best
         if best is None or best.end is None:
             return False
+        show_grasp_change(self.recorder, self.world, best, self.record.iterations, "hand-over")
         self.world.restore(best.end)
         self.held = GraspGoal(dict(self.world.grasp_locs()))
         self.signature = self.world.signature()
@@ -333,9 +341,11 @@ def threading(
     config: ThreadingConfig | None = None,
     backend: RolloutBackend | None = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
+    recorder: Recorder | None = None,
 ) -> TrialRecord:
     """Algorithm 2 (or a baseline) on ``world`` (a Threading trial, advanced in place), with ``method`` (a built-in
-    method's configuration, or a policy instance, which this trial then owns)."""
+    method's configuration, or a policy instance, which this trial then owns); ``recorder`` as for
+    :func:`~ropeplan.tasks.point_reaching.point_reaching`."""
     cfg = config or ThreadingConfig()
     scene = world.scene
     if not hasattr(scene, "subgoals"):
@@ -349,6 +359,7 @@ def threading(
                 closing(CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed))
             )
         state = Episode(world, policy.method, seed, cfg, pool, record)
+        state.recorder = recorder
         mppi = MPPI.for_world(world, replace(cfg.mppi, seed=seed))
         trap = TrapDetector(cfg.trap)
         rollouts = backend or resources.enter_context(closing(MujocoRollout()))
@@ -356,6 +367,8 @@ def threading(
         final = state.subgoals[-1]
         t_start, sim_start = time.perf_counter(), world.data.time
         trapped = False
+        if recorder is not None:
+            recorder.frame(world, caption(0, "start", world))
         try:
             for itr in range(limit):
                 record.iterations = itr
@@ -398,6 +411,8 @@ def threading(
                 # hand-overs, so a finger that MPPI's noise drifts open never drops the cable
                 mppi.roll()
                 trapped = trap.update(world.trap_state())
+                if recorder is not None:
+                    recorder.frame(world, caption(itr, state.phase(), world))
                 if on_iteration is not None:
                     on_iteration(record)
             else:
