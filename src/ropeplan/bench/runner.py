@@ -249,6 +249,7 @@ ADDED_SETTINGS: dict[str, Any] = {
     "hanging": False,
     "one_grasp_classes": False,
     "lookahead_noise": None,
+    "plan_grasp.motion_frames": 0.0,
 }
 """Settings added to a configuration after records were made without them, each with the value that reproduces
 the behaviour from before it existed (checked by a person: ``whole_body_closer_to`` = None is the unrestricted
@@ -256,7 +257,8 @@ whole-body planner that Threading has always used; a Threading method's ``pass_t
 centre, ``tip_slack`` = 0 hands over at the tip and ``final_handover`` = False plans nothing after the last fixture,
 as before they existed; an Alg. 1 method's ``hanging`` = False is the reach rule's ball around the goal and
 ``one_grasp_classes`` = False lets a two-gripper trap fail its class, as before either existed; a Threading
-method's ``lookahead_noise`` = None is PlanGrasp's look-ahead noise, as before). A record that
+method's ``lookahead_noise`` = None is PlanGrasp's look-ahead noise, as before; ``plan_grasp.motion_frames`` = 0
+records no motion for a video, which never changed a trial). A record that
 lacks one of these is compared as if it had that value; any other missing, extra or different setting makes it
 another experiment."""
 
