@@ -12,6 +12,7 @@ from ropeplan.control.costs import (
 )
 from ropeplan.control.mppi import MPPI, MPPICommand, MPPIConfig
 from ropeplan.control.rollout import MujocoRollout, RolloutBackend, RolloutResult
+from ropeplan.control.step import MPCStep, mpc_step
 from ropeplan.control.trap import TrapConfig, TrapDetector
 
 __all__ = [
@@ -19,6 +20,7 @@ __all__ = [
     "Cost",
     "CostTerm",
     "GraspGoal",
+    "MPCStep",
     "MPPICommand",
     "MPPIConfig",
     "MujocoRollout",
@@ -29,6 +31,7 @@ __all__ = [
     "TrapDetector",
     "disc_penetrated",
     "field_angle",
+    "mpc_step",
     "point_reaching_cost",
     "threading_cost",
 ]

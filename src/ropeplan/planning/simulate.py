@@ -9,6 +9,7 @@ import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, RolloutBackend
 from ropeplan.control.costs import point_reaching_cost, threading_cost
+from ropeplan.control.step import mpc_step
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
 from ropeplan.planning.failures import Failure
 from ropeplan.planning.grasp_cost import CandidateResult
@@ -107,11 +108,8 @@ def lookahead(
         )
     controller = MPPI.for_world(world, mppi)
     for _ in range(horizon):
-        command = controller.command(world, cost, backend)
-        if not world.control_step(command.ctrl, command.duration):
+        if not mpc_step(world, controller, cost, backend).stepped:
             return float("inf")
-        world.update_grasps()
-        controller.roll()
     return float(np.linalg.norm(world.keypoint() - goal))
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
+from ropeplan.control.step import mpc_step
 from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.plan_grasp import PlanGraspConfig
 from ropeplan.sim.world import World
@@ -34,7 +35,6 @@ from ropeplan.tasks.policies import (
 )
 from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
-from ropeplan.timing import phase
 from ropeplan.validation import check_fields
 
 PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
@@ -151,16 +151,11 @@ def point_reaching(
                     # with no feasible change, as in the authors' code, MPPI goes on and the detector may fire again
                     trap.reset()
                     trapped = False
-                t0 = time.perf_counter()
-                command = mppi.command(world, cost, rollouts)
-                record.mpc_times_s.append(time.perf_counter() - t0)
-                with phase("physics"):
-                    stepped = world.control_step(command.ctrl, command.duration)
-                if not stepped:
+                step = mpc_step(world, mppi, cost, rollouts)
+                record.mpc_times_s.append(step.mpc_time)
+                if not step.stepped:
                     record.reason = f"unstable: {world.instability}"
                     break
-                world.update_grasps()
-                mppi.roll()
                 trapped = trap.update(world.trap_state())
                 if recorder is not None:
                     recorder.frame(world, caption(itr, "MPPI", world))

@@ -11,6 +11,7 @@ import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
+from ropeplan.control.step import mpc_step
 from ropeplan.sim.world import World
 from ropeplan.validation import check_fields
 
@@ -99,14 +100,12 @@ def reach(
             if distances[-1] < scene.goal_radius:
                 reason = "reached"
                 break
-            t0 = time.perf_counter()
-            command = mppi.command(world, cost, rollouts)
-            mpc_times.append(time.perf_counter() - t0)
-            if not world.control_step(command.ctrl, command.duration):
+            done = mpc_step(world, mppi, cost, rollouts)
+            command = done.command
+            mpc_times.append(done.mpc_time)
+            if not done.stepped:
                 reason = f"unstable: {world.instability}"
                 break
-            world.update_grasps()
-            mppi.roll()
             trapped = trap.update(world.trap_state())
             distances.append(float(np.linalg.norm(world.keypoint() - goal)))
             if on_step is not None:

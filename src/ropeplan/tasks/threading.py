@@ -38,6 +38,7 @@ import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import Cost, disc_penetrated, point_reaching_cost, threading_cost
+from ropeplan.control.step import mpc_step
 from ropeplan.planning.candidate_pool import CandidatePool
 from ropeplan.planning.plan_grasp import (
     Blocklist,
@@ -54,7 +55,6 @@ from ropeplan.tasks.policies.tamp import TampThreading
 from ropeplan.tasks.policies.wang import WangThreading
 from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
-from ropeplan.timing import phase
 from ropeplan.topology import GLSignature
 
 THREADING_NOISE = float(np.deg2rad(1.0))
@@ -399,17 +399,13 @@ def threading(
                 if changed or (trapped and not policy.keeps_trap_when_idle):
                     trap.reset()
                     trapped = False
-                t0 = time.perf_counter()
-                command = mppi.command(world, state.cost(), rollouts)
-                record.mpc_times_s.append(time.perf_counter() - t0)
-                with phase("physics"):
-                    stepped = world.control_step(command.ctrl, command.duration)
-                if not stepped:
-                    record.reason = f"unstable: {world.instability}"
-                    break
                 # no grasp dynamics in the threading loop (as in the authors' code): grasps change only by
                 # hand-overs, so a finger that MPPI's noise drifts open never drops the cable
-                mppi.roll()
+                step = mpc_step(world, mppi, state.cost(), rollouts, grasp_dynamics=False)
+                record.mpc_times_s.append(step.mpc_time)
+                if not step.stepped:
+                    record.reason = f"unstable: {world.instability}"
+                    break
                 trapped = trap.update(world.trap_state())
                 if recorder is not None:
                     recorder.frame(world, caption(itr, state.phase(), world))
