@@ -13,13 +13,13 @@ from ropeplan.planning.plan_grasp import (
     GraspPlan,
     Strategy,
     _best,
-    apply_blocklist_rule,
     geodesic,
     sample_candidates,
     score,
     signature_distance,
     strategies,
 )
+from ropeplan.tasks.policies.signature import apply_blocklist_rule
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.topology import GLSignature
 from tests.scenes import UNTANGLE_ANY

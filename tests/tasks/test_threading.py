@@ -7,9 +7,10 @@ import pytest
 
 from ropeplan.control.costs import disc_penetrated, threading_cost
 from ropeplan.control.rollout import RolloutResult
-from ropeplan.planning.plan_grasp import GraspPlan, Strategy, threading_candidates
+from ropeplan.planning.plan_grasp import GraspPlan, Strategy
 from ropeplan.sim import ThreadingScene, UntangleScene, make_world
 from ropeplan.sim.robot import GripperDescription
+from ropeplan.tasks.handovers import threading_candidates
 from ropeplan.tasks.policies import SignatureThreading
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import check_method, methods_for

@@ -138,7 +138,7 @@ def test_the_signature_method_backs_off_unless_that_unthreads_more_than_it_has()
 
 
 def test_a_single_candidate_is_at_the_loc_asked_for():
-    from ropeplan.planning.strategies import threading_candidates
+    from ropeplan.tasks.handovers import threading_candidates
 
     rng = np.random.default_rng(0)
     state = rng.bit_generator.state

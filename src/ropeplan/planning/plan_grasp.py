@@ -22,7 +22,7 @@ against the :mod:`ropeplan.planning.blocklist`; their names are re-exported here
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,7 +45,6 @@ from ropeplan.planning.strategies import (
     Strategy,
     sample_candidates,
     strategies,
-    threading_candidates,
 )
 from ropeplan.sim.world import World
 from ropeplan.timing import CLOCK
@@ -123,7 +122,7 @@ def plan_grasp(
     With a :class:`~ropeplan.planning.candidate_pool.CandidatePool` the candidates are simulated in parallel in its
     worker processes; without one, one after another in ``world``. Each candidate gets its own generator seed from
     ``rng`` either way. ``candidates`` replaces the sampled point-reaching candidates (e.g. with
-    :func:`threading_candidates`).
+    :func:`ropeplan.tasks.handovers.threading_candidates`).
     """
     cfg = config or PlanGraspConfig()
     start = world.snapshot()
@@ -201,33 +200,6 @@ def plan_grasp(
     return GraspPlan(_best(results), tuple(results))
 
 
-def apply_blocklist_rule(
-    plan: GraspPlan,
-    *,
-    current: GLSignature,
-    current_locs: Mapping[str, float | None],
-    keypoint_loc: float,
-    blocklist: Blocklist,
-    weights: GraspCostWeights,
-    improvement: float = 0.025,
-    whole_class: Callable[[], bool] | None = None,
-) -> GraspPlan:
-    """Alg. 1 lines 8-12: when the best candidate cannot get meaningfully closer to the keypoint than the current
-    grasps (its geodesic distance is not below the current one minus ``improvement``), blocklist the current
-    signature and re-score the same candidates. Returns the (possibly re-scored) plan.
-
-    For a per-grasp blocklist the entry holds the current grasps, unless ``whole_class()`` (asked only when the rule
-    fires) says the signature itself failed: then it is blocklisted whatever grasps it, as by the paper's rule.
-    """
-    d0 = geodesic(current_locs, keypoint_loc)
-    best = plan.best
-    if best is None or not geodesic(best.candidate.locs, keypoint_loc) < d0 - improvement:
-        every = blocklist.per_grasp and whole_class is not None and whole_class()
-        if blocklist.add(current, current_locs, any_grasp=every):
-            return plan.rescore(blocklist, weights)
-    return plan
-
-
 __all__ = [
     "Blocklist",
     "CandidateResult",
@@ -236,7 +208,6 @@ __all__ = [
     "GraspPlan",
     "PlanGraspConfig",
     "Strategy",
-    "apply_blocklist_rule",
     "geodesic",
     "lookahead",
     "plan_grasp",
@@ -245,5 +216,4 @@ __all__ = [
     "signature_distance",
     "simulate_candidate",
     "strategies",
-    "threading_candidates",
 ]

@@ -46,9 +46,9 @@ from ropeplan.planning.plan_grasp import (
     GraspPlan,
     PlanGraspConfig,
     plan_grasp,
-    threading_candidates,
 )
 from ropeplan.sim.world import World
+from ropeplan.tasks.handovers import threading_candidates
 from ropeplan.tasks.policies import ThreadingMethod, ThreadingPolicy
 from ropeplan.tasks.policies.signature import SignatureThreading
 from ropeplan.tasks.policies.tamp import TampThreading

@@ -15,14 +15,19 @@ class itself and forces the planner back into the tangled one; ropeplan's keeps 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ropeplan.planning.blocklist import Blocklist
+from ropeplan.planning.grasp_cost import GraspCostWeights, geodesic
 from ropeplan.planning.ik import goal_reach
-from ropeplan.planning.plan_grasp import GraspPlan, apply_blocklist_rule, plan_grasp, signature_distance
+from ropeplan.planning.plan_grasp import GraspPlan, plan_grasp, signature_distance
 from ropeplan.sim.world import World
 from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
+from ropeplan.topology import GLSignature
 
 
 def class_failed(
@@ -50,6 +55,33 @@ def class_failed(
     if float(np.linalg.norm(world.keypoint() - target)) <= near_goal * radius:
         return False
     return goal_reach(world, target, keypoint_loc=keypoint_loc, radius=radius, hanging=hanging).reachable
+
+
+def apply_blocklist_rule(
+    plan: GraspPlan,
+    *,
+    current: GLSignature,
+    current_locs: Mapping[str, float | None],
+    keypoint_loc: float,
+    blocklist: Blocklist,
+    weights: GraspCostWeights,
+    improvement: float = 0.025,
+    whole_class: Callable[[], bool] | None = None,
+) -> GraspPlan:
+    """Alg. 1 lines 8-12: when the best candidate cannot get meaningfully closer to the keypoint than the current
+    grasps (its geodesic distance is not below the current one minus ``improvement``), blocklist the current
+    signature and re-score the same candidates. Returns the (possibly re-scored) plan.
+
+    For a per-grasp blocklist the entry holds the current grasps, unless ``whole_class()`` (asked only when the rule
+    fires) says the signature itself failed: then it is blocklisted whatever grasps it, as by the paper's rule.
+    """
+    d0 = geodesic(current_locs, keypoint_loc)
+    best = plan.best
+    if best is None or not geodesic(best.candidate.locs, keypoint_loc) < d0 - improvement:
+        every = blocklist.per_grasp and whole_class is not None and whole_class()
+        if blocklist.add(current, current_locs, any_grasp=every):
+            return plan.rescore(blocklist, weights)
+    return plan
 
 
 class SignaturePolicy(BuiltinPolicy):
@@ -167,4 +199,4 @@ class SignatureThreading(ThreadingPolicy):
         return episode.execute(plan)
 
 
-__all__ = ["SignaturePolicy", "SignatureThreading", "class_failed"]
+__all__ = ["SignaturePolicy", "SignatureThreading", "apply_blocklist_rule", "class_failed"]
