@@ -7,7 +7,7 @@ wins, whatever loop it makes (the paper's ablation "No signature", facts 8.6).
 
 from __future__ import annotations
 
-from ropeplan.planning.plan_grasp import GraspPlan, plan_grasp
+from ropeplan.planning.plan_grasp import GraspPlan
 from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
 
 
@@ -15,14 +15,8 @@ class NoSignaturePolicy(BuiltinPolicy):
     """``no-signature`` (see the module's text)."""
 
     def at_trap(self, context: TrapContext) -> GraspPlan:
-        return plan_grasp(
-            context.world,
-            keypoint_loc=context.world.scene.keypoint_loc,
-            blocklist=self.method.blocklist(),  # always empty: no signature is ever blocklisted
-            rng=context.rng,
-            config=self.plan_config(context),
-            pool=context.pool,
-        )
+        # an empty blocklist: no signature is ever blocklisted
+        return context.plan(blocklist=self.method.blocklist(), config=self.plan_config(context))
 
 
 __all__ = ["NoSignaturePolicy"]

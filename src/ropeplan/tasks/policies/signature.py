@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from ropeplan.planning.blocklist import Blocklist
 from ropeplan.planning.grasp_cost import GraspCostWeights, geodesic
 from ropeplan.planning.ik import goal_reach
-from ropeplan.planning.plan_grasp import GraspPlan, plan_grasp, signature_distance
+from ropeplan.planning.plan_grasp import GraspPlan, signature_distance
 from ropeplan.sim.world import World
 from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
@@ -94,14 +94,7 @@ class SignaturePolicy(BuiltinPolicy):
         locs = world.grasp_locs()
         if method.always_blocklist:
             blocklist.add(current, locs)
-        plan = plan_grasp(
-            world,
-            keypoint_loc=scene.keypoint_loc,
-            blocklist=blocklist,
-            rng=context.rng,
-            config=self.plan_config(context),
-            pool=context.pool,
-        )
+        plan = context.plan(blocklist=blocklist, config=self.plan_config(context))
         if method.always_blocklist:
             return plan
 

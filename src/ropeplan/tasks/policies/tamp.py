@@ -10,7 +10,7 @@ candidate workers when there are some).
 
 from __future__ import annotations
 
-from ropeplan.planning.plan_grasp import GraspPlan, plan_grasp
+from ropeplan.planning.plan_grasp import GraspPlan
 from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingPolicy
 
@@ -19,14 +19,9 @@ class TampPolicy(BuiltinPolicy):
     """``tamp5`` and ``tamp50`` (see the module's text); the horizon is the method's ``tamp_horizon``."""
 
     def at_trap(self, context: TrapContext) -> GraspPlan:
-        return plan_grasp(
-            context.world,
-            keypoint_loc=context.world.scene.keypoint_loc,
-            blocklist=self.method.blocklist(),  # always empty: TAMP has no signature terms
-            rng=context.rng,
-            config=self.plan_config(context, tamp_horizon=self.method.tamp_horizon),
-            pool=context.pool,
-        )
+        # an empty blocklist: TAMP has no signature terms
+        config = self.plan_config(context, tamp_horizon=self.method.tamp_horizon)
+        return context.plan(blocklist=self.method.blocklist(), config=config)
 
 
 class TampThreading(ThreadingPolicy):
