@@ -335,7 +335,8 @@ def _run(args: argparse.Namespace) -> int:
             print(f"  iteration {m['iteration']:4d}: {m['fixture']} threaded ({m['how']}), signature {m['signature']}")
         shown["milestones"] = len(rec.milestones)
         for e in rec.events[shown["events"] :]:
-            print(f"  iteration {e['iteration']:4d}: {e['what']} -> {e['to']}")
+            rest = ", ".join(f"{k} {v}" for k, v in e.items() if k not in ("iteration", "what"))
+            print(f"  iteration {e['iteration']:4d}: {e['what']}" + (f" ({rest})" if rest else ""))
         shown["events"] = len(rec.events)
         if rec.iterations % 10 == 0:
             print(

@@ -83,8 +83,13 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "near_goal": 3.0,
         "hanging": False,
         "one_grasp_classes": False,
+        "unlinked_open": False,
+        "reach_moves": False,
+        "reach_gain": 0.05,
+        "reach_attempts": 3,
     }
-    assert METHODS["signature"].hanging and METHODS["signature"].one_grasp_classes  # ropeplan's reach rule
+    signature = METHODS["signature"]  # ropeplan's reach rule
+    assert signature.hanging and signature.one_grasp_classes and signature.unlinked_open
     # a trial starts with an empty blocklist, whatever the policy's last trial left in it
     policy = builtin_policy(METHODS["signature"])
     policy.blocklist.add(make_trial(UNTANGLE_ANY, 0).signature, {"left": None, "right": 1.0})
@@ -99,18 +104,25 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
 TRAP0 = Path(__file__).parent.parent / "data" / "untangle_trap0_iteration147.npz"
 
 
-def test_the_hanging_reach_test_keeps_the_untangled_class_where_the_ball_and_the_paper_drop_it():
-    from ropeplan.planning.ik import goal_reach
+def _trap_world(path: Path):
+    """The world of a captured trap state (its scene's settings, MuJoCo state and equality data)."""
     from ropeplan.sim import UntangleScene
     from ropeplan.sim.world import Snapshot, World
-    from ropeplan.tasks.policies import class_failed
 
-    data = np.load(TRAP0)
+    data = np.load(path)
     fields = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(str(data["scene"])).items()}
     fields.pop("rope")
-    scene = UntangleScene(**fields)
-    world = World(scene)
+    world = World(UntangleScene(**fields))
     world.restore(Snapshot(state=data["state"], eq_data=data["eq_data"], instability=None))
+    return world
+
+
+def test_the_hanging_reach_test_keeps_the_untangled_class_where_the_ball_and_the_paper_drop_it():
+    from ropeplan.planning.ik import goal_reach
+    from ropeplan.tasks.policies import class_failed
+
+    world = _trap_world(TRAP0)
+    scene = world.scene
     assert world.grasp_locs() == {"left": pytest.approx(0.2589, abs=1e-4), "right": None}
     untangled = world.signature()
     assert not any(untangled.elements[0])
@@ -121,8 +133,10 @@ def test_the_hanging_reach_test_keeps_the_untangled_class_where_the_ball_and_the
     # hanging: the point 0.74 m above the goal is beyond the left arm (about 6.6 cm short)
     hang = goal_reach(world, scene.goal_point, keypoint_loc=1.0, radius=scene.goal_radius, hanging=True)
     assert not hang.reachable and hang.closest["left"] > 0.05
-    assert class_failed(world, near_goal=3.0, hanging=False, **ask)  # the ball: the class failed
-    assert not class_failed(world, near_goal=3.0, hanging=True, **ask)  # hanging: only this grasp did
+    assert class_failed(world, near_goal=3.0, hanging=False, unlinked_open=False, **ask)  # the ball: the class failed
+    assert not class_failed(world, near_goal=3.0, hanging=True, unlinked_open=False, **ask)  # hanging: this grasp did
+    # and the untangled class, whose loop links nothing, fails only its grasps whatever the reach test says
+    assert not class_failed(world, near_goal=3.0, hanging=False, **ask)
     # so the reach rule's entry holds the left gripper alone: the untangled class stays open to the right one;
     # the paper's rule blocklists it for every grasp
     ours, paper = METHODS["signature"].blocklist(), METHODS["signature-paper"].blocklist()
@@ -141,3 +155,67 @@ def test_a_trap_with_two_grippers_holding_fails_only_its_grasps():
     # the tip 30 cm from the goal (beyond 3 goal radii), both grippers holding: no IK is asked, the grasps failed
     world = SimpleNamespace(grasp_locs=lambda: {"left": 0.6, "right": 1.0}, keypoint=lambda: np.array([0.3, 0, 0]))
     assert not class_failed(world, goal=(0, 0, 0), radius=0.04, keypoint_loc=1.0, near_goal=3.0)  # type: ignore[arg-type]
+
+
+# Untangle trap trial 6 at iteration 150 of `ropeplan run untangle --seed 6` before reach moves (MuJoCo 4.1.0): the
+# left gripper holds the tip in the untangled class, 0.90 m from the goal, for 60 iterations. Nothing touches (no
+# contact at all): MPPI's samples, which move the tool straight at the goal above, do not find the way out from under
+# the rack's shelf. The trial then failed at the limit.
+TRAP6 = Path(__file__).parent.parent / "data" / "untangle_trap6_iteration150.npz"
+
+
+_REACH_MOVE = """
+import json, sys
+import numpy as np
+from ropeplan.planning import seed_ompl
+from ropeplan.planning.plan_grasp import PlanGraspConfig
+from ropeplan.tasks.point_reaching import METHODS, builtin_policy
+from ropeplan.tasks.policies import TrapContext
+from tests.tasks.test_point_reaching import TRAP6, _trap_world
+
+assert seed_ompl(0)
+world = _trap_world(TRAP6)
+goal = np.asarray(world.scene.goal_point)
+out = {"before": float(np.linalg.norm(world.keypoint() - goal)), "locs": world.grasp_locs()}
+out["unlinked"] = world.signature().unlinked
+policy = builtin_policy(METHODS["signature"])
+policy.start(world)
+context = TrapContext(world, 150, np.random.default_rng(0), PlanGraspConfig(), 0.025, None)
+start = world.data.qpos.copy()
+move = policy.reach_move(context)
+out["left_alone"] = bool(np.array_equal(world.data.qpos, start))
+out["feasible"], out["reason"] = move.feasible, move.reason
+out["term"] = move.terms.get("reach move")
+if move.end is not None:
+    world.restore(move.end)
+    out["after"] = float(np.linalg.norm(world.keypoint() - goal))
+    out["locs_after"] = world.grasp_locs()
+out["again"] = policy.reach_move(context) is None
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_a_reach_move_takes_the_tip_out_from_under_the_shelf_where_mppi_stayed():
+    import subprocess
+    import sys
+
+    # in a process of its own: OMPL's generator can be seeded once per process, and its paths decide where the cable
+    # catches (the same state, other seeds: a move ending 0.35 m farther from the goal, or 0.54 m from it)
+    root = Path(__file__).parent.parent.parent
+    run = subprocess.run([sys.executable, "-c", _REACH_MOVE], capture_output=True, text=True, cwd=root, check=True)
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    assert out["locs"] == {"left": 1.0, "right": None} and out["unlinked"]
+    assert out["before"] == pytest.approx(0.904, abs=1e-3)
+    assert out["left_alone"]  # the trapped state is left as it was
+    # the move is kept as a candidate: the tip at least reach_gain nearer the goal, no grasp changed
+    assert out["feasible"] and out["reason"] == "reach move"
+    assert out["after"] == pytest.approx(out["term"], abs=0.002)  # the restored state, as the move measured it
+    assert out["after"] < out["before"] - METHODS["signature"].reach_gain
+    assert out["locs_after"] == {"left": 1.0, "right": None}
+    assert out["again"]  # once per grasp: the same grasp is not tried again in this trial
+
+
+def test_reach_moves_are_the_signature_methods_own():
+    assert METHODS["signature"].reach_moves
+    assert not any(m.reach_moves for name, m in METHODS.items() if name != "signature")

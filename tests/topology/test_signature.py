@@ -34,6 +34,13 @@ def test_empty_signature():
     assert empty.describe() == "no grasp loop"
 
 
+def test_unlinked_means_no_loop_links_an_obstacle_loop():
+    assert GLSignature.from_elements([(0, 0, 0), (0, 0, 0)]).unlinked
+    assert GLSignature().unlinked  # no grasp loop links nothing
+    assert not GLSignature.from_elements([(0, 0, 0), (0, 1, 0)]).unlinked  # one linked loop is enough
+    assert not GLSignature.from_elements([(2, 0)]).unlinked
+
+
 def test_through_builds_threading_subgoals():
     names = ["loop1", "loop2", "loop3"]
     assert GLSignature.through(names, ["loop1", "loop2"]) == GLSignature.from_elements([(1, 1, 0)])

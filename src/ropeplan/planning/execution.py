@@ -13,6 +13,7 @@ strays beyond ``MotionConfig.hold``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -336,6 +337,62 @@ def execute_grasp(
     if err > cfg.hold_tolerance:
         return outcome(Failure(FailureKind.GRASP_SLIPPED, "grasp slipped", f" ({err:.3f} m from the tool)"))
     return outcome(None, held, drift)
+
+
+def reach_towards(
+    world: World,
+    gripper: str,
+    target: np.ndarray,
+    *,
+    rng: np.random.Generator,
+    config: ExecutionConfig | None = None,
+    tolerance: float | None = None,
+) -> GraspOutcome:
+    """Move ``gripper``'s tool, with the rope it holds, to ``target`` along a collision-free plan, changing no grasp:
+    IK (torso and arm when no other gripper holds the rope, the arm alone otherwise) to within ``tolerance`` (None:
+    the IK's), a motion plan to the first reachable solution, tracking, settling; then the grasp must still hold.
+
+    Tracking that stalls ends the motion where it stopped (not a failure: the caller judges the state it reached).
+    MPPI's samples see a few seconds ahead and move the tool straight at the goal; an arm under a shelf of the
+    obstacle, with the goal above it, must first move away from the goal, which a motion planner finds and MPPI
+    does not. The rope is not in the planner's collision model: where it catches, the simulation shows it."""
+    cfg = config or ExecutionConfig()
+    t0 = world.data.time
+    plan: MotionPlan | None = None
+    loc = world.grasp_locs()[gripper]
+    if loc is None:
+        raise ValueError(f"gripper: {gripper!r} holds no rope to move")
+
+    def outcome(failure: Failure | None) -> GraspOutcome:
+        return GraspOutcome(failure, gripper, loc, plan, world.data.time - t0)
+
+    holding = tuple(g for g, at in world.grasp_locs().items() if g != gripper and at is not None)
+    joints = planning_joints(world, gripper, with_torso=not holding)
+    ik = cfg.ik if tolerance is None else dataclasses.replace(cfg.ik, tolerance=tolerance)
+    result = ArmIK(world, gripper, ik, joints=joints).solve(world, target, rng)
+    if not result.success:
+        return outcome(Failure(FailureKind.IK_FAILED, "IK failed", f": {result.reason}"))
+    plan, reasons = _first_plan(world, joints, result, cfg.motion)
+    if plan is None:
+        n = len(result.solutions)
+        return outcome(
+            Failure(
+                FailureKind.NO_MOTION_PLAN, f"no motion plan to any of {n} IK solutions", f" ({'; '.join(reasons)})"
+            )
+        )
+    failed = follow(world, plan.joints, plan.path, cfg)
+    if failed is not None and failed.kind is not FailureKind.TRACKING_STALLED:
+        return outcome(failed)
+    # a stall (the rope or a contact holds the arm back) ends the motion where it got to: the caller judges that
+    world.settle(max_time=cfg.settle_time)
+    if world.instability is not None:
+        return outcome(Failure.unstable(world.instability))
+    err = world.grasp_error(gripper)
+    if err is None:
+        return outcome(Failure(FailureKind.GRASP_LOST, "grasp lost"))
+    if err > cfg.hold_tolerance:
+        return outcome(Failure(FailureKind.GRASP_SLIPPED, "grasp slipped", f" ({err:.3f} m from the tool)"))
+    return outcome(None)
 
 
 def _nearer(loc: float, world: World, holding: tuple[str, ...], target: float | None) -> bool:

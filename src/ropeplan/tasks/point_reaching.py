@@ -39,7 +39,7 @@ from ropeplan.validation import check_fields
 
 PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
-    "signature": PointReachingMethod(hanging=True, one_grasp_classes=True),
+    "signature": PointReachingMethod(hanging=True, one_grasp_classes=True, unlinked_open=True, reach_moves=True),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     # as the authors: the current signature blocklisted at every trap, whatever grasps it
     "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True, blocklist_rule="paper"),
@@ -140,13 +140,24 @@ def point_reaching(
                     record.planning_times_s.append(time.perf_counter() - t0)
                     _record_blocklist(record, policy)
                     record.regrasps.append(regrasp_summary(itr, plan))
-                    if plan.best is not None and plan.best.end is not None:
-                        show_grasp_change(recorder, world, plan.best, itr, "grasp change")
-                        world.restore(plan.best.end)
+                    best = plan.best
+                    if best is not None and best.end is not None:
+                        regrasp = bool(best.candidate.moving or best.candidate.releasing)
+                        show_grasp_change(recorder, world, best, itr, "grasp change" if regrasp else best.reason)
+                        world.restore(best.end)
                         held = GraspGoal(dict(world.grasp_locs()))
                         cost = cost_for(held)
-                        record.grasps.append(dict(held.locs))
-                        record.signatures.append(elements_of(world.signature()))
+                        if regrasp:
+                            record.grasps.append(dict(held.locs))
+                            record.signatures.append(elements_of(world.signature()))
+                        else:  # a motion with the grasps kept (a reach move): an event, not a grasp change
+                            record.events.append(
+                                {
+                                    "iteration": itr,
+                                    "what": best.reason,
+                                    "distance": float(best.terms.get(best.reason, 0.0)),
+                                }
+                            )
                         mppi.reset()
                     # with no feasible change, as in the authors' code, MPPI goes on and the detector may fire again
                     trap.reset()

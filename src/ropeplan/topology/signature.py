@@ -104,6 +104,12 @@ class GLSignature:
     def elements(self) -> tuple[HSig, ...]:
         return self._elements
 
+    @property
+    def unlinked(self) -> bool:
+        """Whether no grasp loop links any obstacle loop (every element is all zeros; no grasp loop at all counts).
+        The untangled class of Untangle, and every class of a scene without obstacle loops."""
+        return not any(any(h) for h in self._elements)
+
     def counts(self) -> Counter[HSig]:
         """The multiset as element -> multiplicity."""
         return Counter(self._elements)

@@ -68,6 +68,16 @@ class PointReachingMethod:
         one_grasp_classes: for the reach rule, only a trap with one gripper holding the rope can fail the class; with
             two, the grasps may be what holds the keypoint back (one arm cannot follow the other), so the
             signature is blocklisted with those grippers only (``signature``'s); False: as with one (docs/tasks.md).
+        unlinked_open: for the reach rule, a class whose grasp loops link no obstacle loop (the untangled class) is
+            never blocklisted for every grasp, only with the grippers that failed in it (``signature``'s); False: it
+            can fail as any other class (docs/tasks.md).
+        reach_moves: at a trap in a class whose grasp loops link no obstacle loop, with one gripper holding the
+            rope, first try a planned motion of that gripper to where the keypoint would be at the goal
+            (:func:`~ropeplan.planning.execution.reach_towards`: IK, OMPL, tracking, no grasp change), once per
+            grasp; it is kept when the keypoint ends at least ``reach_gain`` m nearer the goal (``signature``'s;
+            docs/tasks.md). False: the trap goes to PlanGrasp at once, as in the paper.
+        reach_gain: m, see ``reach_moves``.
+        reach_attempts: motions tried per reach move (each planned afresh by OMPL); the best is kept.
     """
 
     name: str = "signature"
@@ -79,11 +89,15 @@ class PointReachingMethod:
     near_goal: float = 3.0
     hanging: bool = False
     one_grasp_classes: bool = False
+    unlinked_open: bool = False
+    reach_moves: bool = False
+    reach_gain: float = 0.05
+    reach_attempts: int = 3
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
             raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
-        check_fields(self, non_negative=("near_goal",))
+        check_fields(self, non_negative=("near_goal", "reach_gain"), counts=("reach_attempts",))
 
     def blocklist(self) -> Blocklist:
         """An empty blocklist with this method's rule."""

@@ -15,17 +15,21 @@ class itself and forces the planner back into the tangled one; ropeplan's keeps 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ropeplan.planning.blocklist import Blocklist
-from ropeplan.planning.grasp_cost import GraspCostWeights, geodesic
+from ropeplan.planning.execution import reach_towards
+from ropeplan.planning.failures import Failure, FailureKind
+from ropeplan.planning.grasp_cost import CandidateResult, GraspCostWeights, geodesic
 from ropeplan.planning.ik import goal_reach
 from ropeplan.planning.plan_grasp import GraspPlan, signature_distance
-from ropeplan.sim.world import World
-from ropeplan.tasks.policies.base import BuiltinPolicy, TrapContext
+from ropeplan.planning.strategies import GraspCandidate, Strategy
+from ropeplan.sim.world import Snapshot, World
+from ropeplan.tasks.policies.base import BuiltinPolicy, PointReachingMethod, TrapContext
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
 from ropeplan.topology import GLSignature
 
@@ -39,6 +43,7 @@ def class_failed(
     near_goal: float,
     hanging: bool = True,
     one_grasp: bool = True,
+    unlinked_open: bool = True,
 ) -> bool:
     """The reach rule's question at a trap: did the signature class fail, or only the grasps in it?
 
@@ -47,10 +52,15 @@ def class_failed(
     (:func:`~ropeplan.planning.ik.goal_reach`; with ``hanging``, its tool must reach the point the keypoint would hang
     from). A trap within ``near_goal`` radii, or one where no grasp can reach the
     goal, is the grasps' failure: the class stays open to other grasps. So is, with ``one_grasp``, a trap with two or
-    more grippers holding the rope: the grasps themselves can hold the keypoint back.
+    more grippers holding the rope: the grasps themselves can hold the keypoint back; and so is, with
+    ``unlinked_open``, a trap in a class whose grasp loops link no obstacle loop
+    (:attr:`~ropeplan.topology.GLSignature.unlinked`): what holds the keypoint back there is not the rope's topology
+    but the geometry (an arm under a shelf, a cable on a corner), which another grasp in the class may not meet.
     """
     target = np.asarray(goal, dtype=float)
     if one_grasp and sum(loc is not None for loc in world.grasp_locs().values()) > 1:
+        return False
+    if unlinked_open and world.signature().unlinked:
         return False
     if float(np.linalg.norm(world.keypoint() - target)) <= near_goal * radius:
         return False
@@ -87,14 +97,30 @@ def apply_blocklist_rule(
 class SignaturePolicy(BuiltinPolicy):
     """``signature``, ``signature-paper`` and ``always-blocklist`` (see the module's text)."""
 
+    def __init__(self, method: PointReachingMethod) -> None:
+        super().__init__(method)
+        self._reach_tried: set[tuple[str, float]] = set()
+
+    def start(self, world: World) -> None:
+        super().start(world)
+        self._reach_tried = set()
+
     def at_trap(self, context: TrapContext) -> GraspPlan:
         world, method, blocklist = context.world, self.method, self.blocklist
         scene = world.scene
         current = world.signature()
         locs = world.grasp_locs()
+        tried: tuple[CandidateResult, ...] = ()
+        if method.reach_moves and current.unlinked:
+            move = self.reach_move(context)
+            if move is not None and move.feasible:
+                return GraspPlan(move, (move,))
+            tried = () if move is None else (move,)
         if method.always_blocklist:
             blocklist.add(current, locs)
         plan = context.plan(blocklist=blocklist, config=self.plan_config(context))
+        if tried:
+            plan = GraspPlan(plan.best, tried + plan.results)
         if method.always_blocklist:
             return plan
 
@@ -107,6 +133,7 @@ class SignaturePolicy(BuiltinPolicy):
                 near_goal=method.near_goal,
                 hanging=method.hanging,
                 one_grasp=method.one_grasp_classes,
+                unlinked_open=method.unlinked_open,
             )
 
         return apply_blocklist_rule(
@@ -119,6 +146,68 @@ class SignaturePolicy(BuiltinPolicy):
             improvement=context.improvement,
             whole_class=whole_class if method.blocklist_rule == "reach" else None,
         )
+
+    def reach_move(self, context: TrapContext) -> CandidateResult | None:
+        """The reach move of ``reach_moves`` (:class:`~ropeplan.tasks.policies.base.PointReachingMethod`): with one
+        gripper holding the rope, a planned motion of its tool to the point the keypoint would hang at the goal
+        from (the goal itself when it holds the keypoint), simulated from the trapped state, which the world is
+        left in; up to ``reach_attempts`` motions (OMPL's paths differ, and with them where the cable catches),
+        the one that ends with the keypoint nearest the goal kept. Returns None when there is nothing to try (two
+        grippers or none hold the rope, or this grasp was tried already), else the move as a candidate result:
+        feasible (reason ``"reach move"``, its end state, the keypoint's final distance as its one cost term) when
+        it brought the keypoint ``reach_gain`` nearer the goal, infeasible with the reason otherwise."""
+        world, scene = context.world, context.world.scene
+        locs = world.grasp_locs()
+        holders = [g for g, loc in locs.items() if loc is not None]
+        if len(holders) != 1:
+            return None
+        gripper = holders[0]
+        loc = float(locs[gripper])  # type: ignore[arg-type]
+        key = (gripper, round(loc, 3))
+        if key in self._reach_tried:
+            return None
+        self._reach_tried.add(key)
+        goal = np.asarray(scene.goal_point, dtype=float)
+        gravity = np.asarray(world.model.opt.gravity, dtype=float)
+        up = -gravity / np.linalg.norm(gravity) if np.linalg.norm(gravity) > 0 else np.array([0.0, 0.0, 1.0])
+        target = goal + up * abs(loc - scene.keypoint_loc) * scene.rope.length
+        before = float(np.linalg.norm(world.keypoint() - goal))
+        start = world.snapshot()
+        candidate = GraspCandidate(dict.fromkeys(locs, Strategy.STAY), dict(locs))
+        best: tuple[float, Snapshot, GLSignature] | None = None
+        sim_time = 0.0
+        last: Failure | None = None
+        for _ in range(self.method.reach_attempts):  # OMPL's paths differ: where the cable catches differs with them
+            world.restore(start)
+            t0 = world.data.time
+            outcome = reach_towards(
+                world,
+                gripper,
+                target,
+                rng=context.rng,
+                config=self.plan_config(context).execution,
+                tolerance=scene.goal_radius / 2,
+            )
+            sim_time += world.data.time - t0
+            if outcome.failure is not None:
+                last = outcome.failure
+                if outcome.failure.kind in (FailureKind.IK_FAILED, FailureKind.NO_MOTION_PLAN):
+                    break  # the same query again finds nothing new
+                continue
+            after = float(np.linalg.norm(world.keypoint() - goal))
+            if best is None or after < best[0]:
+                best = (after, world.snapshot(), world.signature())
+            if after < scene.goal_radius:
+                break
+        world.restore(start)
+        if best is not None and best[0] <= before - self.method.reach_gain:
+            return CandidateResult(candidate, True, "reach move", best[1], best[2], sim_time, {"reach move": best[0]})
+        if best is not None:
+            reason = f"reach move: {before - best[0]:.3f} m nearer"
+            return CandidateResult(candidate, False, reason, None, None, sim_time)
+        assert last is not None
+        failure = dataclasses.replace(last, head=f"reach move: {last.head}")
+        return CandidateResult(candidate, False, str(failure), None, None, sim_time, failure=failure)
 
 
 class SignatureThreading(ThreadingPolicy):
