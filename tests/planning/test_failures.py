@@ -41,3 +41,20 @@ def test_a_plans_outcomes_are_counted_by_kind_head_as_in_the_records():
     summary = regrasp_summary(7, plan)
     assert summary["outcomes"] == {"IK failed": 2, "tracking stalled at waypoint 4 of 12": 1, "ok": 1, "unchanged": 1}
     assert summary["iteration"] == 7 and summary["candidates"] == 5 and summary["best_cost"] is None
+
+
+def test_a_reach_move_needs_a_gripper_that_holds_the_rope(untangle_trial):
+    import numpy as np
+    import pytest
+
+    from ropeplan.planning.execution import reach_towards
+
+    world = untangle_trial.world
+    assert world.grasp_locs() == {"left": None, "right": 1.0}
+    with pytest.raises(ValueError, match="gripper: 'left' holds no rope to move"):
+        reach_towards(world, "left", np.zeros(3), rng=np.random.default_rng(0))
+    # a target beyond every reach fails as IK, and the world is not moved
+    before = world.data.qpos.copy()
+    out = reach_towards(world, "right", np.array([0.0, -5.0, 0.5]), rng=np.random.default_rng(0))
+    assert not out.success and out.failure is not None and out.failure.kind is FailureKind.IK_FAILED
+    np.testing.assert_array_equal(world.data.qpos, before)
