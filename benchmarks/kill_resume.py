@@ -30,8 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ropeplan.bench.runner import PARENT_ENV
 from ropeplan.bench.store import TRIAL_DIR_PREFIX, read_record
+from ropeplan.process import PARENT_ENV
 
 SIGNALS = (signal.SIGKILL, signal.SIGTERM, signal.SIGINT)
 

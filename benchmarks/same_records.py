@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ropeplan.bench.runner import config_differences
+from ropeplan.bench.resume import config_differences
 from ropeplan.bench.store import read_record
 
 TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
@@ -28,7 +28,7 @@ TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
 def differences(old: dict, new: dict) -> list[str]:
     """The top-level fields (and config keys) in which two records differ, timings left out. A setting added to a
     configuration since the old record was made counts as equal when it has the value that reproduces the old
-    behaviour (:data:`ropeplan.bench.runner.ADDED_SETTINGS`, as a resumed benchmark compares them)."""
+    behaviour (:data:`ropeplan.bench.resume.ADDED_SETTINGS`, as a resumed benchmark compares them)."""
     out = []
     for key in sorted(set(old) | set(new)):
         if key in TIMINGS:

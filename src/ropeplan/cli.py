@@ -403,7 +403,8 @@ def _writable_dir(path: str, option: str) -> None:
 
 def _bench(args: argparse.Namespace) -> int:
     from ropeplan.bench import Progress, TrialSpec, run_trials
-    from ropeplan.bench.runner import Interrupted, records_software
+    from ropeplan.bench.report import records_software
+    from ropeplan.bench.runner import Interrupted
     from ropeplan.tasks.registry import check_method
 
     if args.trials is not None:
@@ -491,7 +492,7 @@ def _table(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from ropeplan.bench.runner import filled_document, report, stages, summarize, table
+    from ropeplan.bench.report import filled_document, report, stages, summarize, table
     from ropeplan.bench.stats import paired_rows
     from ropeplan.bench.store import RecordError, load_records
 

@@ -22,8 +22,9 @@ import pytest
 
 from ropeplan.bench import TrialSpec
 from ropeplan.bench import runner as runner_module
-from ropeplan.bench.runner import PARENT_ENV, TrialProcesses, run_trial
+from ropeplan.bench.runner import TrialProcesses, run_trial
 from ropeplan.bench.store import TRIAL_DIR_PREFIX
+from ropeplan.process import PARENT_ENV
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="process groups and /proc: Linux")
 

@@ -10,8 +10,10 @@ import tempfile
 import pytest
 
 from ropeplan.bench import TrialSpec, failed_record, report, summarize
+from ropeplan.bench import resume as resume_module
 from ropeplan.bench import runner as runner_module
-from ropeplan.bench.runner import resume_conflict, run_trials
+from ropeplan.bench.resume import resume_conflict
+from ropeplan.bench.runner import run_trials
 from ropeplan.bench.store import RecordError, load_records, read_record, remove_stale, write_record
 from ropeplan.cli import main
 
@@ -110,7 +112,7 @@ def _fake_trials(monkeypatch, ran):
 
 
 def test_a_resume_moves_a_corrupt_record_aside_and_runs_its_trial_again(tmp_path, monkeypatch):
-    _store(tmp_path, _record(seed=0, software=runner_module.software_versions()))
+    _store(tmp_path, _record(seed=0, software=resume_module.software_versions()))
     bad = tmp_path / "untangle" / "signature" / "seed_1.json"
     _write_bad(bad, "truncated")
     ran: list[int] = []
@@ -150,7 +152,7 @@ def test_a_resume_refuses_records_made_with_other_settings(tmp_path, monkeypatch
 
 def test_a_record_of_another_method_configuration_is_refused():
     pytest.importorskip("mujoco")
-    now = runner_module.method_config("untangle", "signature")
+    now = resume_module.method_config("untangle", "signature")
     assert now is not None and now["whole_body"] is True
     spec = TrialSpec("untangle", "signature", 0)
     assert resume_conflict(_record(**{"config_method": now}), spec, None) is None
@@ -182,8 +184,8 @@ def test_what_killed_runs_left_behind_is_removed(tmp_path):
 def test_a_record_of_another_loop_configuration_is_refused_unless_a_setting_was_only_added_since():
     pytest.importorskip("mujoco")
     spec = TrialSpec("threading", "signature", 0)
-    now = runner_module.loop_config("threading", None)
-    method = runner_module.method_config("threading", "signature")
+    now = resume_module.loop_config("threading", None)
+    method = resume_module.method_config("threading", "signature")
     record = _record(task="threading", **{"config_method": method, "threading": now})
     assert resume_conflict(record, spec, None) is None
     # a record made before whole_body_closer_to existed: the setting's listed value (None) is today's, so it is

@@ -59,7 +59,7 @@ def test_the_phase_clock_counts_each_second_once_under_the_innermost_phase(monke
 def test_a_record_says_where_its_time_went(tmp_path):
     import json
 
-    from ropeplan.bench.runner import phase_table, phases
+    from ropeplan.bench.report import phase_table, phases
 
     spec = ExperimentSpec("untangle", "signature", 0, scene_settings=ANY, iterations=2)
     record = run_experiment(spec)
@@ -76,7 +76,8 @@ def test_a_record_says_where_its_time_went(tmp_path):
 
 def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
     from ropeplan.bench import TrialSpec, failed_record
-    from ropeplan.bench.runner import resume_conflict, trial_command
+    from ropeplan.bench.resume import resume_conflict
+    from ropeplan.bench.runner import trial_command
 
     with pytest.raises(ValueError, match=r"robot: expected one of \['val', 'openarm'\], got 'ur5'"):
         ExperimentSpec("untangle", "signature", 0, robot="ur5")

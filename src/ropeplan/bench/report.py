@@ -1,0 +1,424 @@
+"""The paper's tables from a directory of trial records: success with Wilson intervals, times, grasp changes, the
+Threading stages, where the time went, the paired comparison with ``signature``; Markdown, CSV, plots, and the
+blocks of a document that ``ropeplan report --into`` fills."""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from ropeplan.bench.stats import paired_rows, paired_table, wilson_interval
+from ropeplan.bench.store import (
+    RecordError,
+    load_records,
+)
+
+
+def software_summary(records: Iterable[dict[str, Any]]) -> str:
+    """One line on which MuJoCo and OMPL versions made ``records``, with counts, e.g. ``"mujoco 4.1.0, ompl
+    2.0.1: 25 records"``; records from before versions were recorded count as ``"not recorded"``."""
+    counts: dict[str, int] = {}
+    for r in records:
+        sw = (r.get("config") or {}).get("software")
+        key = f"mujoco {sw.get('mujoco')}, ompl {sw.get('ompl')}" if sw else "not recorded"
+        counts[key] = counts.get(key, 0) + 1
+    return "; ".join(f"{key}: {n} record{'s' if n != 1 else ''}" for key, n in sorted(counts.items()))
+
+
+def records_software(out: str | Path) -> str:
+    """:func:`software_summary` of the valid records under ``out``."""
+    return software_summary(r for recs in load_records(out).values() for r in recs)
+
+
+def invalid_seeds(out: str | Path) -> dict[str, list[int]]:
+    """Per task, the seeds whose records say they gave no valid trial (:func:`no_trial_record`), for any method."""
+    seeds: dict[str, set[int]] = {}
+    for (task, _), recs in load_records(out, invalid=True).items():
+        seeds.setdefault(task, set()).update(int(r["seed"]) for r in recs)
+    return {task: sorted(v) for task, v in sorted(seeds.items())}
+
+
+def _mean_std(values: Sequence[float]) -> tuple[float, float]:
+    if not values:
+        return float("nan"), float("nan")
+    mean = sum(values) / len(values)
+    var = sum((v - mean) ** 2 for v in values) / (len(values) - 1) if len(values) > 1 else 0.0
+    return mean, math.sqrt(var)
+
+
+def summarize(
+    out: str | Path, by: str | None = None, *, skipped: list[RecordError] | None = None
+) -> list[dict[str, Any]]:
+    """One row per (task, method) over the records under ``out``, as in the paper's tables: successes out of
+    trials with the 95 % Wilson interval of the rate, and mean and std of wall time and simulated time (minutes)
+    and of grasp changes; also the median wall time.
+
+    With ``by`` (a scene setting of the records, e.g. ``"route_level"``), one row per (task, method, value), the
+    value in ``row["group"]`` and the setting's name in ``row["by"]``; a record without it (a trial that crashed
+    before its scene was made) is grouped under ``None``.
+
+    Files that are not valid records are left out (and appended to ``skipped`` when it is given).
+    """
+    rows = []
+    for (task, method), all_recs in load_records(out, skipped=skipped).items():
+        for group, recs in _grouped(all_recs, by):
+            row = {"task": task, "method": method, **({} if by is None else {"by": by, "group": group})}
+            rows.append({**row, **_summary(recs)})
+    return rows
+
+
+def _grouped(recs: list[dict[str, Any]], by: str | None) -> list[tuple[Any, list[dict[str, Any]]]]:
+    if by is None:
+        return [(None, recs)]
+    groups: dict[str, tuple[Any, list[dict[str, Any]]]] = {}
+    for r in recs:
+        value = ((r.get("config") or {}).get("scene") or {}).get(by)
+        groups.setdefault(json.dumps(value), (value, []))[1].append(r)
+    return [groups[k] for k in sorted(groups)]
+
+
+def _summary(recs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The numbers of one row of :func:`summarize`."""
+    ok = sum(bool(r["success"]) for r in recs)
+    lo, hi = wilson_interval(ok, len(recs))
+    wall = [r["wall_time_s"] / 60 for r in recs]
+    row: dict[str, Any] = {"success": ok, "trials": len(recs)}
+    row["rate_low"], row["rate_high"] = lo, hi
+    row["wall_mean"], row["wall_std"] = _mean_std(wall)
+    row["wall_median"] = statistics.median(wall)
+    row["sim_mean"], row["sim_std"] = _mean_std([r["sim_time_s"] / 60 for r in recs])
+    row["grasps_mean"], row["grasps_std"] = _mean_std([max(len(r["grasps"]) - 1, 0) for r in recs])
+    return row
+
+
+def _subgoal_elements(scene: dict[str, Any]) -> list[list[list[int]]]:
+    """The elements of each threading subgoal's signature, from a record's scene settings.
+
+    A Threading scene's obstacle loops are ``loop1 .. loopN``, one per fixture in the order of ``fixtures``
+    (``ThreadingScene.skeleton``); subgoal k links the first k + 1 names of ``threading_order`` once each.
+    """
+    names = [f"loop{k}" for k in range(1, len(scene["fixtures"]) + 1)]
+    order = list(scene["threading_order"])
+    return [[[1 if n in order[: k + 1] else 0 for n in names]] for k in range(len(order))]
+
+
+def stages(out: str | Path) -> list[dict[str, Any]]:
+    """Per threading (task, method) and fixture, over the records under ``out``: how many trials reached that
+    stage (a milestone for the fixture) and in how many the first such milestone had the subgoal's signature
+    (the fixture really threaded, the earlier ones still threaded). Records of tasks without fixtures are skipped.
+
+    This is where Wang et al.'s and TAMP's hand-overs go wrong: they count a fixture as done when the hand-over
+    at the tip works, whatever the signature.
+    """
+    rows = []
+    for (task, method), recs in load_records(out).items():
+        scenes = [(r.get("config") or {}).get("scene") or {} for r in recs]
+        known = [sc for sc in scenes if "threading_order" in sc and "fixtures" in sc]
+        if not known:
+            continue
+        order = list(known[0]["threading_order"])
+        counts = [{"reached": 0, "threaded": 0} for _ in order]
+        for rec, sc in zip(recs, scenes, strict=True):
+            if sc not in known:
+                continue  # a trial that crashed before it started: it reached no stage
+            goals = _subgoal_elements(sc)
+            first: dict[int, dict[str, Any]] = {}
+            for m in rec.get("milestones", []):
+                first.setdefault(int(m["subgoal"]), m)
+            for k, m in first.items():
+                if 0 <= k < len(counts):
+                    counts[k]["reached"] += 1
+                    counts[k]["threaded"] += sorted(m["signature"]) == goals[k]
+        for k, c in enumerate(counts):
+            rows.append({"task": task, "method": method, "stage": k + 1, "fixture": order[k], "trials": len(recs), **c})
+    return rows
+
+
+def phases(out: str | Path) -> list[dict[str, Any]]:
+    """Per (task, method), over the records under ``out`` that keep them (``phase_times_s``, since 2026-12-16): the
+    mean seconds of work per phase (:mod:`ropeplan.timing`) and the mean wall time of a trial."""
+    from ropeplan.timing import PHASES
+
+    rows = []
+    for (task, method), recs in load_records(out).items():
+        timed = [r for r in recs if isinstance(r.get("phase_times_s"), dict) and r["phase_times_s"]]
+        if not timed:
+            continue
+        names = [p for p in PHASES if any(p in r["phase_times_s"] for r in timed)]
+        mean = {p: sum(float(r["phase_times_s"].get(p, 0.0)) for r in timed) / len(timed) for p in names}
+        wall = sum(float(r["wall_time_s"]) for r in timed) / len(timed)
+        rows.append({"task": task, "method": method, "trials": len(timed), "of": len(recs), "wall": wall, **mean})
+    return rows
+
+
+def phase_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`phases` rows (seconds per trial, means)."""
+    from ropeplan.timing import PHASES
+
+    names = [p for p in PHASES if any(p in r for r in rows)]
+    lines = [
+        "| task | method | trials | wall (s) | " + " | ".join(n.replace("_", " ") for n in names) + " |",
+        "|---|---|---|---|" + "---|" * len(names),
+    ]
+    for r in rows:
+        cells = " | ".join(f"{r[n]:.1f}" if n in r else "-" for n in names)
+        lines.append(f"| {r['task']} | {r['method']} | {r['trials']}/{r['of']} | {r['wall']:.1f} | {cells} |")
+    return "\n".join(lines)
+
+
+def stage_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`stages` rows."""
+    lines = [
+        "| task | method | stage | fixture | trials that reached it | of which threaded (subgoal signature) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['task']} | {r['method']} | {r['stage']} | {r['fixture']} | {r['reached']}/{r['trials']} | "
+            f"{r['threaded']}/{r['reached']} |"
+        )
+    return "\n".join(lines)
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`summarize` rows, in the paper's format."""
+    by = next((r["by"] for r in rows if "by" in r), None)
+    lines = [
+        f"| task | method |{f' {by} |' if by else ''} success | 95 % interval | wall time (min) | median wall (min) "
+        "| sim time (min) | grasp changes |",
+        "|---|---|---|---|---|---|---|---|" + ("---|" if by else ""),
+    ]
+    for r in rows:
+        group = f" {json.dumps(r.get('group'))} |" if by else ""
+        lines.append(
+            f"| {r['task']} | {r['method']} |{group} {r['success']}/{r['trials']} | "
+            f"{100 * r['rate_low']:.0f}-{100 * r['rate_high']:.0f} % | {r['wall_mean']:.1f} ({r['wall_std']:.1f}) | "
+            f"{r['wall_median']:.1f} | {r['sim_mean']:.1f} ({r['sim_std']:.1f}) | "
+            f"{r['grasps_mean']:.1f} ({r['grasps_std']:.1f}) |"
+        )
+    return "\n".join(lines)
+
+
+CSV_COLUMNS = (
+    "task",
+    "method",
+    "success",
+    "trials",
+    "rate_low",
+    "rate_high",
+    "wall_mean",
+    "wall_std",
+    "wall_median",
+    "sim_mean",
+    "sim_std",
+    "grasps_mean",
+    "grasps_std",
+)
+
+
+def csv_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The :func:`summarize` rows as CSV (times in minutes)."""
+    lines = [",".join(CSV_COLUMNS)]
+    for r in rows:
+        lines.append(",".join(str(r[c]) if isinstance(r[c], str | int) else f"{r[c]:.4f}" for c in CSV_COLUMNS))
+    return "\n".join(lines) + "\n"
+
+
+def plots(out: str | Path, dest: str | Path) -> list[Path]:
+    """Per task, two PNGs in ``dest``: the success rate per method with its 95 % interval, and the wall-time
+    distribution per method. Needs matplotlib (``pip install 'ropeplan[report]'``)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise ValueError(f"plots need matplotlib ({exc}): pip install 'ropeplan[report]'") from None
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    groups = load_records(out)
+    rows = summarize(out)
+    written = []
+    for task in sorted({t for t, _ in groups}):
+        task_rows = [r for r in rows if r["task"] == task]
+        names = [r["method"] for r in task_rows]
+        rate = [r["success"] / r["trials"] for r in task_rows]
+        err = [
+            [max(0.0, p - r["rate_low"]) for p, r in zip(rate, task_rows, strict=True)],
+            [max(0.0, r["rate_high"] - p) for p, r in zip(rate, task_rows, strict=True)],
+        ]
+        fig, ax = plt.subplots(figsize=(max(3.6, 1.2 + 1.1 * len(names)), 3.2))
+        ax.bar(names, rate, yerr=err, capsize=4, color="#4a7ab0")
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel("success rate (95 % interval)")
+        ax.set_title(f"{task}: success per method")
+        for i, r in enumerate(task_rows):
+            ax.text(i, 0.02, f"{r['success']}/{r['trials']}", ha="center", color="white")
+        fig.tight_layout()
+        path = dest / f"{task}_success.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+        fig, ax = plt.subplots(figsize=(max(3.6, 1.2 + 1.1 * len(names)), 3.2))
+        walls = [[r["wall_time_s"] / 60 for r in groups[(task, m)]] for m in names]
+        ax.boxplot(walls, showmeans=True)
+        ax.set_xticks(range(1, len(names) + 1), names)
+        ax.set_ylabel("wall time per trial (min)")
+        ax.set_title(f"{task}: wall time per method")
+        fig.tight_layout()
+        path = dest / f"{task}_wall_time.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+        pairs = [r for r in paired_rows(groups) if r["task"] == task]
+        if pairs:
+            written.append(_paired_plot(plt, task, pairs, dest / f"{task}_paired.png"))
+    return written
+
+
+def _paired_plot(plt: Any, task: str, pairs: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Per baseline, the seeds the reference won and lost against it, with the exact McNemar p-value."""
+    fig, ax = plt.subplots(figsize=(max(3.6, 1.2 + 1.4 * len(pairs)), 3.2))
+    x = range(len(pairs))
+    ax.bar([i - 0.2 for i in x], [r["wins"] for r in pairs], width=0.4, color="#4a9a5a", label="wins")
+    ax.bar([i + 0.2 for i in x], [r["losses"] for r in pairs], width=0.4, color="#b04a4a", label="losses")
+    labels = [f"{r['method']}\np = {r['p_value']:.2g} ({r['seeds']} seeds)" for r in pairs]
+    ax.set_xticks(list(x), labels, fontsize=8)
+    ax.set_ylabel("seeds")
+    ax.set_title(f"{task}: {pairs[0]['reference']}, paired", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def update_table(
+    path: str | Path,
+    rows: Sequence[dict[str, Any]],
+    stage_rows: Sequence[dict[str, Any]] = (),
+    *,
+    block: str | None = None,
+    pair_rows: Sequence[dict[str, Any]] = (),
+) -> None:
+    """Replace the table between the ``<!-- ropeplan report -->`` and ``<!-- /ropeplan report -->`` lines of a
+    Markdown file with :func:`table` of ``rows``; and, when the file also has ``<!-- ropeplan stages -->`` ...
+    ``<!-- /ropeplan stages -->`` lines, the table between those with :func:`stage_table` of ``stage_rows``; and
+    likewise between ``<!-- ropeplan paired -->`` lines the :func:`~ropeplan.bench.stats.paired_table` of
+    ``pair_rows``.
+
+    With ``block``, the markers carry that name (``<!-- ropeplan report NAME -->`` ... ``<!-- /ropeplan report
+    NAME -->``), so one document can hold the tables of several result directories.
+
+    Raises:
+        ValueError: if the file lacks the report markers, or ``block`` is not a plain name.
+    """
+    path = Path(path)
+    text = filled_document(path.read_text(), rows, stage_rows, block=block, name=str(path), pair_rows=pair_rows)
+    path.write_text(text)
+
+
+def filled_document(
+    text: str,
+    rows: Sequence[dict[str, Any]],
+    stage_rows: Sequence[dict[str, Any]] = (),
+    *,
+    block: str | None = None,
+    name: str = "document",
+    pair_rows: Sequence[dict[str, Any]] = (),
+) -> str:
+    """The Markdown ``text`` with its report (and stages, paired) blocks filled, as :func:`update_table` writes
+    it."""
+    if block is not None and (not block or not all(c.isalnum() or c in "-_" for c in block)):
+        raise ValueError(f"block: expected a name of letters, digits, '-' or '_', got {block!r}")
+    tag = "" if block is None else f" {block}"
+    report_start, report_end = f"<!-- ropeplan report{tag} -->", f"<!-- /ropeplan report{tag} -->"
+    stages_start, stages_end = f"<!-- ropeplan stages{tag} -->", f"<!-- /ropeplan stages{tag} -->"
+    start, end = text.find(report_start), text.find(report_end)
+    if start < 0 or end < start:
+        raise ValueError(f"{name}: no '{report_start}' ... '{report_end}' block to put the table in")
+    text = text[: start + len(report_start)] + "\n" + table(rows) + "\n" + text[end:]
+    start, end = text.find(stages_start), text.find(stages_end)
+    if 0 <= start < end:
+        text = text[: start + len(stages_start)] + "\n" + stage_table(stage_rows) + "\n" + text[end:]
+    paired_start, paired_end = f"<!-- ropeplan paired{tag} -->", f"<!-- /ropeplan paired{tag} -->"
+    start, end = text.find(paired_start), text.find(paired_end)
+    if 0 <= start < end:
+        text = text[: start + len(paired_start)] + "\n" + paired_table(pair_rows) + "\n" + text[end:]
+    return text
+
+
+def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool = True) -> list[Path]:
+    """Write ``report.md``, ``report.csv`` and (with matplotlib) the plots for the results under ``out`` into
+    ``dest`` (default: ``out``); returns the written paths."""
+    not_records: list[RecordError] = []
+    # before anything is written: a wrong directory raises and leaves no trace
+    rows = summarize(out, skipped=not_records)
+    if not rows:
+        raise ValueError(f"{out}: no records (<task>/<method>/seed_<S>.json) to report")
+    dest = Path(dest or out)
+    dest.mkdir(parents=True, exist_ok=True)
+    md = dest / "report.md"
+    text = (
+        "Success k/N with the 95 % Wilson interval of the rate; times in minutes, mean (std); grasp changes per "
+        "trial, mean (std).\n\n" + table(rows) + "\n"
+    )
+    skipped = invalid_seeds(out)
+    if skipped:
+        listed = "; ".join(f"{task}: {', '.join(map(str, seeds))}" for task, seeds in skipped.items())
+        text += f"\nSeeds that gave no valid trial, left out of the table (the same for every method): {listed}.\n"
+    if not_records:
+        listed = "; ".join(f"{e.path} ({e.reason})" for e in not_records)
+        text += f"\n{len(not_records)} file(s) in the directory are not valid records and are left out: {listed}.\n"
+    text += f"\nSoftware of the records: {records_software(out)}.\n"
+    phase_rows = phases(out)
+    if phase_rows:
+        text += (
+            "\n## Where the time goes\n\nSeconds of work per trial and phase, means over the records that keep them "
+            "(the candidate workers' seconds included, so phases can add up to more than the wall time; each second "
+            "counted under the innermost phase: docs of ropeplan.timing).\n\n" + phase_table(phase_rows) + "\n"
+        )
+    pair_rows = paired_rows(load_records(out))
+    if pair_rows:
+        text += (
+            "\n## Paired comparison with signature\n\nEvery method runs the same trials (the seed makes the trial), so "
+            "each baseline is compared with `signature` seed by seed on the seeds both ran: wins (signature solved "
+            "it, the baseline did not), losses, ties, and the exact two-sided McNemar p-value (a sign test on the "
+            "wins and losses; docs of ropeplan.bench.stats).\n\n" + paired_table(pair_rows) + "\n"
+        )
+    stage_rows = stages(out)
+    if stage_rows:
+        text += (
+            "\n## Threading stages\n\nPer fixture: the trials whose method counted it as done (a milestone), and "
+            "how many of those had the subgoal's signature at that moment.\n\n" + stage_table(stage_rows) + "\n"
+        )
+    md.write_text(text)
+    csv = dest / "report.csv"
+    csv.write_text(csv_table(rows))
+    written = [md, csv]
+    if with_plots:
+        written += plots(out, dest)
+    return written
+
+
+__all__ = [
+    "CSV_COLUMNS",
+    "csv_table",
+    "filled_document",
+    "invalid_seeds",
+    "phase_table",
+    "phases",
+    "plots",
+    "records_software",
+    "report",
+    "software_summary",
+    "stage_table",
+    "stages",
+    "summarize",
+    "table",
+    "update_table",
+]

@@ -1,0 +1,140 @@
+"""Whether a kept record may stand beside the trials a benchmark runs now: the same scene settings, iteration
+limit, method and loop configuration (a setting added since counts with the value that reproduces the old
+behaviour: :data:`ADDED_SETTINGS`) and MuJoCo/OMPL/mink versions."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Any
+
+from ropeplan.bench.spec import TrialSpec
+from ropeplan.provenance import software_versions
+
+
+def record_settings(record: dict[str, Any]) -> dict[str, Any]:
+    """The scene settings a record was made with (``{}``: the task's defaults)."""
+    return dict((record.get("config") or {}).get("scene_settings") or {})
+
+
+def method_config(task: str, method: str) -> dict[str, Any] | None:
+    """The configuration of ``method`` as a record stores it (``config["method"]``), or None for a method this
+    installation does not know."""
+    from ropeplan.tasks.registry import method_config as configured
+
+    try:
+        return json.loads(json.dumps(configured(task, method)))
+    except ValueError:
+        return None
+
+
+ADDED_SETTINGS: dict[str, Any] = {
+    "plan_grasp.execution.whole_body_closer_to": None,
+    "pass_through": 0.0,
+    "tip_slack": 0.0,
+    "final_handover": False,
+    "hanging": False,
+    "one_grasp_classes": False,
+    "unlinked_open": False,
+    "reach_moves": False,
+    "reach_gain": 0.05,
+    "reach_attempts": 3,
+    "lookahead_noise": None,
+    "plan_grasp.motion_frames": 0.0,
+}
+"""Settings added to a configuration after records were made without them, each with the value that reproduces
+the behaviour from before it existed (checked by a person: ``whole_body_closer_to`` = None is the unrestricted
+whole-body planner that Threading has always used; a Threading method's ``pass_through`` = 0 aims at the fixture's
+centre, ``tip_slack`` = 0 hands over at the tip and ``final_handover`` = False plans nothing after the last fixture,
+as before they existed; an Alg. 1 method's ``hanging`` = False is the reach rule's ball around the goal and
+``one_grasp_classes`` = False lets a two-gripper trap fail its class, as before either existed, and ``unlinked_open`` =
+False lets the untangled class fail as any other and ``reach_moves`` = False plans no reach move (its ``reach_gain``
+and ``reach_attempts`` then never matter), as before they existed; a Threading
+method's ``lookahead_noise`` = None is PlanGrasp's look-ahead noise, as before; ``plan_grasp.motion_frames`` = 0
+records no motion for a video, which never changed a trial). A record that
+lacks one of these is compared as if it had that value; any other missing, extra or different setting makes it
+another experiment."""
+
+
+def config_differences(made: dict[str, Any], now: dict[str, Any], prefix: str = "") -> list[str]:
+    """The (dotted) settings in which a record's configuration ``made`` differs from ``now``'s (see
+    :data:`ADDED_SETTINGS` for settings a record may lack)."""
+    out = []
+    for key in sorted(set(made) | set(now)):
+        name = prefix + key
+        if key not in made:
+            if not (name in ADDED_SETTINGS and now[key] == ADDED_SETTINGS[name]):
+                out.append(name)
+        elif key not in now:
+            out.append(name)
+        elif isinstance(made[key], dict) and isinstance(now[key], dict):
+            out += config_differences(made[key], now[key], f"{name}.")
+        elif made[key] != now[key]:
+            out.append(name)
+    return out
+
+
+def loop_config(task: str, iterations: int | None) -> dict[str, Any] | None:
+    """The configuration of ``task``'s loop (Alg. 1 or 2, with PlanGrasp's, IK's and the motion planner's settings)
+    as a record stores it, for a run with ``iterations``; None for a task this installation does not know."""
+    from ropeplan.tasks.point_reaching import PointReachingConfig
+    from ropeplan.tasks.threading import ThreadingConfig
+
+    if task == "threading":
+        made: Any = ThreadingConfig(max_iterations=iterations)
+    elif task in ("pulling", "untangle"):
+        made = PointReachingConfig(max_iterations=iterations)
+    else:
+        return None
+    return json.loads(json.dumps(dataclasses.asdict(made), default=str))
+
+
+COMPARED_SOFTWARE = ("mujoco", "ompl", "mink")
+"""The software whose versions must match for a resumed benchmark to add to a directory's records: a trial's course
+changes between their releases."""
+
+
+def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | None) -> str | None:
+    """Why the kept ``record`` cannot stand beside new trials of ``spec`` run with ``iterations`` (None: it can).
+
+    A record made with other scene settings, another iteration limit, another configuration of its method, or other
+    versions of :data:`COMPARED_SOFTWARE` than this run would use describes a different experiment. A failure
+    record without a configuration (a crash before its trial started) is compared on its scene settings only.
+    """
+    config = record.get("config") or {}
+    if (made := record_settings(record)) != spec.settings:
+        return f"scene settings {made}, not {spec.settings}"
+    if (robot := config.get("robot", "val")) != spec.robot:
+        return f"the robot {robot!r}, not {spec.robot!r}"
+    loop = config.get("threading") or config.get("point_reaching")
+    if isinstance(loop, dict) and loop.get("max_iterations") != iterations:
+        return f"{_limit(loop.get('max_iterations'))}, not {_limit(iterations)}"
+    method = config.get("method")
+    if isinstance(method, dict) and (now := method_config(spec.task, spec.method)) is not None:
+        if changed := config_differences(method, now):
+            return f"another configuration of {spec.label} (differing in {', '.join(changed)})"
+    if isinstance(loop, dict) and (now_loop := loop_config(spec.task, iterations)) is not None:
+        if changed := config_differences(loop, now_loop):
+            return f"another configuration of the {spec.task} loop (differing in {', '.join(changed)})"
+    if isinstance(sw := config.get("software"), dict):
+        here = software_versions()
+        diff = [f"{k} {sw.get(k)}" for k in COMPARED_SOFTWARE if sw.get(k) != here.get(k)]
+        if diff:
+            installed = ", ".join(f"{k} {here.get(k)}" for k in COMPARED_SOFTWARE)
+            return f"{', '.join(diff)} (installed here: {installed})"
+    return None
+
+
+def _limit(n: Any) -> str:
+    return "the paper's iteration limit" if n is None else f"--iterations {n}"
+
+
+__all__ = [
+    "ADDED_SETTINGS",
+    "COMPARED_SOFTWARE",
+    "config_differences",
+    "loop_config",
+    "method_config",
+    "record_settings",
+    "resume_conflict",
+]
