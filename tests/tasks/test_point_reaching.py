@@ -180,9 +180,10 @@ out = {"before": float(np.linalg.norm(world.keypoint() - goal)), "locs": world.g
 out["unlinked"] = world.signature().unlinked
 policy = builtin_policy(METHODS["signature"])
 policy.start(world)
-context = TrapContext(world, 150, np.random.default_rng(0), PlanGraspConfig(), 0.025, None)
+context = TrapContext(world, 150, np.random.default_rng(0), PlanGraspConfig(motion_frames=0.2), 0.025, None)
 start = world.data.qpos.copy()
 move = policy.reach_move(context)
+out["frames"] = len(move.motion)
 out["left_alone"] = bool(np.array_equal(world.data.qpos, start))
 out["feasible"], out["reason"] = move.feasible, move.reason
 out["term"] = move.terms.get("reach move")
@@ -213,6 +214,7 @@ def test_a_reach_move_takes_the_tip_out_from_under_the_shelf_where_mppi_stayed()
     assert out["after"] == pytest.approx(out["term"], abs=0.002)  # the restored state, as the move measured it
     assert out["after"] < out["before"] - METHODS["signature"].reach_gain
     assert out["locs_after"] == {"left": 1.0, "right": None}
+    assert out["frames"] > 10  # a video shows the motion: a state every 0.2 s of it (seconds of motion)
     assert out["again"]  # once per grasp: the same grasp is not tried again in this trial
 
 

@@ -18,7 +18,7 @@ from ropeplan.sim.world import Snapshot, World
 from ropeplan.timing import phase
 
 
-class _Frames:
+class MotionFrames:
     """A step observer that keeps the world's state every ``every`` simulated seconds."""
 
     def __init__(self, every: float) -> None:
@@ -45,7 +45,7 @@ def simulate_candidate(
     ``frames_every`` > 0, the result keeps the state every that many simulated seconds (``motion``)."""
     world.restore(start)
     t0 = world.data.time
-    frames = _Frames(frames_every) if frames_every > 0 else None
+    frames = MotionFrames(frames_every) if frames_every > 0 else None
     if frames is not None:
         world.step_observers.append(frames)
     try:
@@ -113,4 +113,4 @@ def lookahead(
     return float(np.linalg.norm(world.keypoint() - goal))
 
 
-__all__ = ["lookahead", "simulate_candidate"]
+__all__ = ["MotionFrames", "lookahead", "simulate_candidate"]

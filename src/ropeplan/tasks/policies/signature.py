@@ -27,6 +27,7 @@ from ropeplan.planning.failures import Failure, FailureKind
 from ropeplan.planning.grasp_cost import CandidateResult, GraspCostWeights, geodesic
 from ropeplan.planning.ik import goal_reach
 from ropeplan.planning.plan_grasp import GraspPlan, signature_distance
+from ropeplan.planning.simulate import MotionFrames
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot, World
 from ropeplan.tasks.policies.base import BuiltinPolicy, PointReachingMethod, TrapContext
@@ -174,20 +175,28 @@ class SignaturePolicy(BuiltinPolicy):
         before = float(np.linalg.norm(world.keypoint() - goal))
         start = world.snapshot()
         candidate = GraspCandidate(dict.fromkeys(locs, Strategy.STAY), dict(locs))
-        best: tuple[float, Snapshot, GLSignature] | None = None
+        best: tuple[float, Snapshot, GLSignature, tuple[Snapshot, ...]] | None = None
         sim_time = 0.0
         last: Failure | None = None
+        every = context.plan_grasp.motion_frames
         for _ in range(self.method.reach_attempts):  # OMPL's paths differ: where the cable catches differs with them
             world.restore(start)
             t0 = world.data.time
-            outcome = reach_towards(
-                world,
-                gripper,
-                target,
-                rng=context.rng,
-                config=self.plan_config(context).execution,
-                tolerance=scene.goal_radius / 2,
-            )
+            frames = MotionFrames(every) if every > 0 else None  # for a video: the states along the motion
+            if frames is not None:
+                world.step_observers.append(frames)
+            try:
+                outcome = reach_towards(
+                    world,
+                    gripper,
+                    target,
+                    rng=context.rng,
+                    config=self.plan_config(context).execution,
+                    tolerance=scene.goal_radius / 2,
+                )
+            finally:
+                if frames is not None:
+                    world.step_observers.remove(frames)
             sim_time += world.data.time - t0
             if outcome.failure is not None:
                 last = outcome.failure
@@ -196,12 +205,13 @@ class SignaturePolicy(BuiltinPolicy):
                 continue
             after = float(np.linalg.norm(world.keypoint() - goal))
             if best is None or after < best[0]:
-                best = (after, world.snapshot(), world.signature())
+                best = (after, world.snapshot(), world.signature(), () if frames is None else tuple(frames.states))
             if after < scene.goal_radius:
                 break
         world.restore(start)
         if best is not None and best[0] <= before - self.method.reach_gain:
-            return CandidateResult(candidate, True, "reach move", best[1], best[2], sim_time, {"reach move": best[0]})
+            terms = {"reach move": best[0]}
+            return CandidateResult(candidate, True, "reach move", best[1], best[2], sim_time, terms, motion=best[3])
         if best is not None:
             reason = f"reach move: {before - best[0]:.3f} m nearer"
             return CandidateResult(candidate, False, reason, None, None, sim_time)
