@@ -328,14 +328,8 @@ def execute_grasp(
     world.grasp(gripper, loc)
     if not _finger_command(world, gripper, False, cfg):
         return outcome(Failure.unstable(world.instability))
-    world.settle(max_time=cfg.settle_time)
-    if world.instability is not None:
-        return outcome(Failure.unstable(world.instability))
-    err = world.grasp_error(gripper)
-    if err is None:
-        return outcome(Failure(FailureKind.GRASP_LOST, "grasp lost"))
-    if err > cfg.hold_tolerance:
-        return outcome(Failure(FailureKind.GRASP_SLIPPED, "grasp slipped", f" ({err:.3f} m from the tool)"))
+    if (failed := _settled_hold(world, gripper, cfg)) is not None:
+        return outcome(failed)
     return outcome(None, held, drift)
 
 
@@ -384,15 +378,20 @@ def reach_towards(
     if failed is not None and failed.kind is not FailureKind.TRACKING_STALLED:
         return outcome(failed)
     # a stall (the rope or a contact holds the arm back) ends the motion where it got to: the caller judges that
+    return outcome(_settled_hold(world, gripper, cfg))
+
+
+def _settled_hold(world: World, gripper: str, cfg: ExecutionConfig) -> Failure | None:
+    """Settle the world, then check that ``gripper`` still holds the rope within ``cfg.hold_tolerance``."""
     world.settle(max_time=cfg.settle_time)
     if world.instability is not None:
-        return outcome(Failure.unstable(world.instability))
+        return Failure.unstable(world.instability)
     err = world.grasp_error(gripper)
     if err is None:
-        return outcome(Failure(FailureKind.GRASP_LOST, "grasp lost"))
+        return Failure(FailureKind.GRASP_LOST, "grasp lost")
     if err > cfg.hold_tolerance:
-        return outcome(Failure(FailureKind.GRASP_SLIPPED, "grasp slipped", f" ({err:.3f} m from the tool)"))
-    return outcome(None)
+        return Failure(FailureKind.GRASP_SLIPPED, "grasp slipped", f" ({err:.3f} m from the tool)")
+    return None
 
 
 def _nearer(loc: float, world: World, holding: tuple[str, ...], target: float | None) -> bool:
