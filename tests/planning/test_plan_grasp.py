@@ -12,7 +12,7 @@ from ropeplan.planning.plan_grasp import (
     GraspCostWeights,
     GraspPlan,
     Strategy,
-    _best,
+    best_feasible,
     geodesic,
     sample_candidates,
     score,
@@ -93,7 +93,7 @@ def _scored(results, blocklist, goal=None, start_locs=None):
             weights=w,
         )
         out.append(CandidateResult(r.candidate, r.feasible, r.reason, r.end, r.signature, r.sim_time, terms))
-    return GraspPlan(_best(out), tuple(out))
+    return GraspPlan(best_feasible(out), tuple(out))
 
 
 def test_grasp_cost_prefers_the_goal_signature():

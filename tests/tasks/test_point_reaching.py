@@ -87,9 +87,11 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "reach_moves": False,
         "reach_gain": 0.05,
         "reach_attempts": 3,
+        "reach_cost": 0.0,
     }
     signature = METHODS["signature"]  # ropeplan's reach rule
     assert signature.hanging and signature.one_grasp_classes and signature.unlinked_open
+    assert signature.reach_moves and signature.reach_cost == 30.0
     # a trial starts with an empty blocklist, whatever the policy's last trial left in it
     policy = builtin_policy(METHODS["signature"])
     policy.blocklist.add(make_trial(UNTANGLE_ANY, 0).signature, {"left": None, "right": 1.0})
@@ -145,6 +147,34 @@ def test_the_hanging_reach_test_keeps_the_untangled_class_where_the_ball_and_the
     assert ours.blocks(untangled, {"left": 0.26, "right": None})
     assert not ours.blocks(untangled, {"left": None, "right": 0.98})
     assert paper.blocks(untangled, {"left": None, "right": 0.98})
+
+
+def test_the_reach_term_prices_an_untangled_grasp_whose_arm_cannot_reach_the_point_the_tip_hangs_from():
+    from ropeplan.planning.grasp_cost import CandidateResult
+    from ropeplan.planning.plan_grasp import GraspPlan
+    from ropeplan.planning.strategies import GraspCandidate, Strategy
+    from ropeplan.tasks.policies.signature import REACH_TERM, reach_scored
+    from ropeplan.topology import GLSignature
+
+    # the captured state of the test above: the left grasp at loc 0.26, in the untangled class, gets its tool
+    # within 1 cm of the goal (the ball) but 6.6 cm short of the point 0.74 m above it (hanging)
+    world = _trap_world(TRAP0)
+    end, untangled = world.snapshot(), world.signature()
+    linked = GLSignature([[1] + [0] * (len(untangled.elements[0]) - 1)])
+    candidate = GraspCandidate({"left": Strategy.STAY, "right": Strategy.STAY}, world.grasp_locs())
+    near = CandidateResult(candidate, True, "ok", end, untangled, 0.0, {"geodesic": 5.0})
+    tangled = CandidateResult(candidate, True, "ok", end, linked, 0.0, {"geodesic": 20.0})
+    failed = CandidateResult(candidate, False, "IK failed", None, None, 0.0, {"infeasible": 1000.0})
+    plan = GraspPlan(near, (near, tangled, failed))
+    qpos = world.data.qpos.copy()
+    hanging = reach_scored(plan, world, weight=30.0, hanging=True)
+    assert np.array_equal(world.data.qpos, qpos)  # the world is left where it was
+    # only the feasible untangled candidate is asked, and its arm cannot reach: 5 + 30 against the linked one's 20
+    assert [r.terms.get(REACH_TERM) for r in hanging.results] == [30.0, None, None]
+    assert hanging.best is hanging.results[1]
+    # with the ball (its tool within the 0.74 m of cable of the goal) the same grasp is in reach: nothing is added
+    ball = reach_scored(plan, world, weight=30.0, hanging=False)
+    assert [r.terms for r in ball.results] == [r.terms for r in plan.results] and ball.best is ball.results[0]
 
 
 def test_a_trap_with_two_grippers_holding_fails_only_its_grasps():

@@ -39,6 +39,7 @@ ADDED_SETTINGS: dict[str, Any] = {
     "reach_moves": False,
     "reach_gain": 0.05,
     "reach_attempts": 3,
+    "reach_cost": 0.0,
     "lookahead_noise": None,
     "plan_grasp.motion_frames": 0.0,
 }
@@ -49,7 +50,8 @@ centre, ``tip_slack`` = 0 hands over at the tip and ``final_handover`` = False p
 as before they existed; an Alg. 1 method's ``hanging`` = False is the reach rule's ball around the goal and
 ``one_grasp_classes`` = False lets a two-gripper trap fail its class, as before either existed, and ``unlinked_open`` =
 False lets the untangled class fail as any other and ``reach_moves`` = False plans no reach move (its ``reach_gain``
-and ``reach_attempts`` then never matter), as before they existed; a Threading
+and ``reach_attempts`` then never matter) and ``reach_cost`` = 0 adds no reach term to the grasp cost, as before they
+existed; a Threading
 method's ``lookahead_noise`` = None is PlanGrasp's look-ahead noise, as before; ``plan_grasp.motion_frames`` = 0
 records no motion for a video, which never changed a trial). A record that
 lacks one of these is compared as if it had that value; any other missing, extra or different setting makes it

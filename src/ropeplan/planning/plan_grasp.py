@@ -96,10 +96,11 @@ class GraspPlan:
                 if blocklist.blocks(r.signature, r.candidate.locs):
                     terms["blocklisted"] = weights.blocklisted
             updated.append(dataclasses.replace(r, terms=terms))
-        return GraspPlan(_best(updated), tuple(updated))
+        return GraspPlan(best_feasible(updated), tuple(updated))
 
 
-def _best(results: Sequence[CandidateResult]) -> CandidateResult | None:
+def best_feasible(results: Sequence[CandidateResult]) -> CandidateResult | None:
+    """The cheapest feasible, changed candidate (the first of equal costs), or None."""
     feasible = [r for r in results if r.feasible and "unchanged" not in r.terms]
     if not feasible:
         return None
@@ -197,7 +198,7 @@ def plan_grasp(
         if i in ahead and "infeasible" not in terms:
             terms["lookahead"] = cfg.tamp_weight * ahead[i]
         results.append(dataclasses.replace(r, terms=terms))
-    return GraspPlan(_best(results), tuple(results))
+    return GraspPlan(best_feasible(results), tuple(results))
 
 
 __all__ = [
@@ -208,6 +209,7 @@ __all__ = [
     "GraspPlan",
     "PlanGraspConfig",
     "Strategy",
+    "best_feasible",
     "geodesic",
     "lookahead",
     "plan_grasp",

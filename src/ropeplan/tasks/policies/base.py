@@ -78,6 +78,11 @@ class PointReachingMethod:
             docs/tasks.md). False: the trap goes to PlanGrasp at once, as in the paper.
         reach_gain: m, see ``reach_moves``.
         reach_attempts: motions tried per reach move (each planned afresh by OMPL); the best is kept.
+        reach_cost: added to the cost of every feasible candidate that ends in a class whose grasp loops link no
+            obstacle loop while no gripper it leaves holding the rope could bring the keypoint to the goal
+            (:func:`~ropeplan.planning.ik.goal_reach`, its ``hanging`` target; ``signature``'s: 30, the geodesic
+            term of a whole rope length); 0: the paper's cost, which does not know which arm can reach the goal
+            (docs/tasks.md).
     """
 
     name: str = "signature"
@@ -93,11 +98,12 @@ class PointReachingMethod:
     reach_moves: bool = False
     reach_gain: float = 0.05
     reach_attempts: int = 3
+    reach_cost: float = 0.0
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
             raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
-        check_fields(self, non_negative=("near_goal", "reach_gain"), counts=("reach_attempts",))
+        check_fields(self, non_negative=("near_goal", "reach_gain", "reach_cost"), counts=("reach_attempts",))
 
     def blocklist(self) -> Blocklist:
         """An empty blocklist with this method's rule."""

@@ -26,7 +26,7 @@ from ropeplan.planning.execution import reach_towards
 from ropeplan.planning.failures import Failure, FailureKind
 from ropeplan.planning.grasp_cost import CandidateResult, GraspCostWeights, geodesic
 from ropeplan.planning.ik import goal_reach
-from ropeplan.planning.plan_grasp import GraspPlan, signature_distance
+from ropeplan.planning.plan_grasp import GraspPlan, best_feasible, signature_distance
 from ropeplan.planning.simulate import MotionFrames
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot, World
@@ -66,6 +66,41 @@ def class_failed(
     if float(np.linalg.norm(world.keypoint() - target)) <= near_goal * radius:
         return False
     return goal_reach(world, target, keypoint_loc=keypoint_loc, radius=radius, hanging=hanging).reachable
+
+
+REACH_TERM = "goal out of reach"
+"""The cost term of :func:`reach_scored`."""
+
+
+def reach_scored(plan: GraspPlan, world: World, *, weight: float, hanging: bool = True) -> GraspPlan:
+    """``plan`` with ``weight`` added (term :data:`REACH_TERM`) to every feasible candidate that ends in a class whose
+    grasp loops link no obstacle loop (:attr:`~ropeplan.topology.GLSignature.unlinked`) while no gripper it leaves
+    holding the rope can bring the keypoint to the goal from its end state (:func:`~ropeplan.planning.ik.goal_reach`,
+    the ``hanging`` target). In that class nothing topological holds the keypoint back, so what decides is whether
+    the arm that holds the rope reaches the goal; the paper's cost prefers the grasp nearest the keypoint whichever
+    arm makes it (Untangle seed 14: the left arm grasps mid-cable, cannot reach the point the tip would hang from,
+    and the right arm, which could, is never chosen). The world is left in the state it was in; goal_reach draws
+    from a generator of its own, so the trial's random stream does not change."""
+    scene = world.scene
+    start = world.snapshot()
+    updated: list[CandidateResult] = []
+    try:
+        for r in plan.results:
+            if r.feasible and r.end is not None and r.signature is not None and r.signature.unlinked:
+                world.restore(r.end)
+                reach = goal_reach(
+                    world,
+                    scene.goal_point,
+                    keypoint_loc=scene.keypoint_loc,
+                    radius=scene.goal_radius,
+                    hanging=hanging,
+                )
+                if not reach.reachable:
+                    r = dataclasses.replace(r, terms={**r.terms, REACH_TERM: weight})
+            updated.append(r)
+    finally:
+        world.restore(start)
+    return GraspPlan(best_feasible(updated), tuple(updated))
 
 
 def apply_blocklist_rule(
@@ -120,6 +155,8 @@ class SignaturePolicy(BuiltinPolicy):
         if method.always_blocklist:
             blocklist.add(current, locs)
         plan = context.plan(blocklist=blocklist, config=self.plan_config(context))
+        if method.reach_cost > 0:
+            plan = reach_scored(plan, world, weight=method.reach_cost, hanging=method.hanging)
         if tried:
             plan = GraspPlan(plan.best, tried + plan.results)
         if method.always_blocklist:
@@ -291,4 +328,11 @@ class SignatureThreading(ThreadingPolicy):
         return episode.execute(plan)
 
 
-__all__ = ["SignaturePolicy", "SignatureThreading", "apply_blocklist_rule", "class_failed"]
+__all__ = [
+    "REACH_TERM",
+    "SignaturePolicy",
+    "SignatureThreading",
+    "apply_blocklist_rule",
+    "class_failed",
+    "reach_scored",
+]
