@@ -20,6 +20,7 @@ from pathlib import Path
 
 from ropeplan.bench.resume import config_differences
 from ropeplan.bench.store import read_record
+from ropeplan.tasks.record import TrialEnd
 
 TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
 """The fields that measure the machine, not the trial."""
@@ -28,7 +29,8 @@ TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
 def differences(old: dict, new: dict) -> list[str]:
     """The top-level fields (and config keys) in which two records differ, timings left out. A setting added to a
     configuration since the old record was made counts as equal when it has the value that reproduces the old
-    behaviour (:data:`ropeplan.bench.resume.ADDED_SETTINGS`, as a resumed benchmark compares them)."""
+    behaviour (:data:`ropeplan.bench.resume.ADDED_SETTINGS`, as a resumed benchmark compares them), and a record
+    made before the ``end`` field existed has the end its reason names (:meth:`ropeplan.tasks.record.TrialEnd.of`)."""
     out = []
     for key in sorted(set(old) | set(new)):
         if key in TIMINGS:
@@ -42,6 +44,9 @@ def differences(old: dict, new: dict) -> list[str]:
                     out += [f"config.{k}.{name}" for name in config_differences(a[k], b[k])]
                 elif a.get(k) != b.get(k):
                     out.append(f"config.{k}")
+        elif key == "end":  # a record made before ``end`` existed has the end its reason names
+            if TrialEnd.of(old) != TrialEnd.of(new):
+                out.append(key)
         elif old.get(key) != new.get(key):
             out.append(key)
     return out

@@ -29,6 +29,7 @@ from ropeplan.bench import (
     wilson_interval,
 )
 from ropeplan.bench.runner import trial_command
+from ropeplan.tasks.record import TrialEnd
 from tests.scenes import ANY
 
 
@@ -279,7 +280,7 @@ def test_threading_stages_count_milestones_with_the_subgoal_signature(tmp_path):
     _threading_record(tmp_path, "wang", 1, [(0, [[0, 0, 0]])])
     _threading_record(tmp_path, "wang", 2, [(0, [[-1, 0, 0]]), (0, [[1, 0, 0]])])
     _record(tmp_path, "signature", 0, True, 60, 30, 1)  # an Untangle record has no stages
-    crashed = failed_record(TrialSpec("threading", "wang", 3), "crashed (exit 1): boom", 1.0)
+    crashed = failed_record(TrialSpec("threading", "wang", 3), TrialEnd.CRASHED, " (exit 1): boom", 1.0)
     (tmp_path / "threading" / "wang" / "seed_3.json").write_text(json.dumps(crashed))
     rows = stages(tmp_path)
     got = [(r["method"], r["fixture"], r["reached"], r["threaded"], r["trials"]) for r in rows]
@@ -314,18 +315,18 @@ def test_scene_settings_travel_with_the_trial_and_a_directory_keeps_one_set(tmp_
         "iterations": None,
         "robot": "val",
     }
-    crashed = failed_record(spec, "crashed (exit 1): boom")
+    crashed = failed_record(spec, TrialEnd.CRASHED, " (exit 1): boom")
     assert record_settings(crashed) == {"route_levels": [1]}
     assert record_settings({"task": "untangle"}) == {}
     # a record made with other settings is not silently mixed in: nothing runs, nothing is overwritten
     plain = TrialSpec("untangle", "signature", 4)
     plain.path(tmp_path).parent.mkdir(parents=True)
-    plain.path(tmp_path).write_text(json.dumps({**failed_record(plain, "x"), "config": {}}))
+    plain.path(tmp_path).write_text(json.dumps({**failed_record(plain, TrialEnd.CRASHED), "config": {}}))
     before = plain.path(tmp_path).read_text()
     with pytest.raises(ValueError, match=r"made with scene settings \{\}, not \{'route_levels': \[1\]\}"):
         run_trials([spec], tmp_path)
     assert plain.path(tmp_path).read_text() == before
-    assert run_trials([plain], tmp_path)[0]["reason"] == "x"  # the same settings: kept
+    assert run_trials([plain], tmp_path)[0]["reason"] == "crashed"  # the same settings: kept
 
 
 def test_summaries_by_a_scene_setting(tmp_path):

@@ -16,6 +16,7 @@ from ropeplan.bench.resume import resume_conflict
 from ropeplan.bench.runner import run_trials
 from ropeplan.bench.store import RecordError, load_records, read_record, remove_stale, write_record
 from ropeplan.cli import main
+from ropeplan.tasks.record import TrialEnd
 
 
 def _record(task="untangle", method="signature", seed=0, *, success=True, **config):
@@ -160,7 +161,7 @@ def test_a_record_of_another_method_configuration_is_refused():
     why = resume_conflict(_record(**{"config_method": old}), spec, None)
     assert why == "another configuration of signature (differing in blocklist_rule, whole_body)"
     # a crash record has no configuration to compare: its scene settings decide
-    assert resume_conflict(failed_record(spec, "crashed (exit 1): boom"), spec, 5) is None
+    assert resume_conflict(failed_record(spec, TrialEnd.CRASHED, " (exit 1): boom"), spec, 5) is None
 
 
 def test_what_killed_runs_left_behind_is_removed(tmp_path):

@@ -78,6 +78,7 @@ def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
     from ropeplan.bench import TrialSpec, failed_record
     from ropeplan.bench.resume import resume_conflict
     from ropeplan.bench.runner import trial_command
+    from ropeplan.tasks.record import TrialEnd
 
     with pytest.raises(ValueError, match=r"robot: expected one of \['val', 'openarm'\], got 'ur5'"):
         ExperimentSpec("untangle", "signature", 0, robot="ur5")
@@ -85,9 +86,12 @@ def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
     import json
 
     assert json.loads(trial_command(spec, "t.json")[3])["robot"] == "openarm"
-    made_with_val = {**failed_record(TrialSpec("untangle", "signature", 3), "x"), "config": {"scene_settings": {}}}
+    made_with_val = {
+        **failed_record(TrialSpec("untangle", "signature", 3), TrialEnd.CRASHED),
+        "config": {"scene_settings": {}},
+    }
     assert resume_conflict(made_with_val, spec, None) == "the robot 'val', not 'openarm'"
-    assert resume_conflict(failed_record(spec, "x"), spec, None) is None
+    assert resume_conflict(failed_record(spec, TrialEnd.CRASHED), spec, None) is None
 
 
 def test_a_trial_runs_on_openarm():
@@ -97,3 +101,31 @@ def test_a_trial_runs_on_openarm():
     )
     assert record.config["robot"] == "openarm" and record.iterations == 2
     assert record.config["scene"]["name"] == "untangle"
+
+
+def test_a_trial_end_is_typed_and_old_records_get_theirs_from_their_reason():
+    from ropeplan.tasks.record import TrialEnd, TrialRecord
+
+    record = TrialRecord("untangle", "signature", 0)
+    record.finish(TrialEnd.ITERATION_LIMIT, " (2 of 3 fixtures threaded)")
+    assert (record.success, record.end, record.reason) == (
+        False,
+        "iteration limit",
+        "iteration limit (2 of 3 fixtures threaded)",
+    )
+    record.finish(TrialEnd.REACHED)
+    assert (record.success, record.end, record.reason) == (True, "reached", "reached")
+    again = TrialRecord.from_dict(record.to_dict())
+    assert again == record and TrialEnd.of(again.to_dict()) is TrialEnd.REACHED
+    # a record written before `end` existed (every record in docs/results/ of 2026-12-16): its reason names the end
+    old = {k: v for k, v in record.to_dict().items() if k != "end"}
+    for reason, end in [
+        ("unstable: mjWARN_BADQACC", TrialEnd.UNSTABLE),
+        ("iteration limit", TrialEnd.ITERATION_LIMIT),
+        ("timed out after 3 s", TrialEnd.TIMED_OUT),
+        ("crashed (exit 1): boom", TrialEnd.CRASHED),
+        ("no valid trial: 15 attempts", TrialEnd.NO_TRIAL),
+    ]:
+        assert TrialEnd.of({**old, "reason": reason}) is end
+        assert TrialRecord.from_dict({**old, "reason": reason, "success": False}).end == end.value
+    assert TrialEnd.of({"reason": ""}) is None  # a trial still running names none

@@ -44,6 +44,7 @@ from ropeplan.bench.store import (
     write_record,
 )
 from ropeplan.process import NO_TRIAL_EXIT, PARENT_ENV
+from ropeplan.tasks.record import TrialEnd
 
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
@@ -138,7 +139,7 @@ def run_trial(
                 proc.communicate()
                 if processes.stopped:
                     return None
-                return failed_record(spec, f"timed out after {timeout:.0f} s", time.perf_counter() - t0)
+                return failed_record(spec, TrialEnd.TIMED_OUT, f" after {timeout:.0f} s", time.perf_counter() - t0)
         finally:
             processes.end(proc)
         if out_file.exists():
@@ -149,7 +150,7 @@ def run_trial(
         if proc.returncode == NO_TRIAL_EXIT:
             return no_trial_record(spec, tail[0].removeprefix("error: "))
         how = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
-        return failed_record(spec, f"crashed ({how}): {tail[0]}", time.perf_counter() - t0)
+        return failed_record(spec, TrialEnd.CRASHED, f" ({how}): {tail[0]}", time.perf_counter() - t0)
 
 
 class Interrupted(Exception):
@@ -308,21 +309,23 @@ def _run_on_ray(
                 try:
                     record = ray.get(ref)
                 except ray.exceptions.RayError as exc:  # the worker died (twice) or the task could not run
-                    record = failed_record(spec, f"crashed (Ray worker lost): {type(exc).__name__}")
+                    record = failed_record(spec, TrialEnd.CRASHED, f" (Ray worker lost): {type(exc).__name__}")
                 done(spec, record)
     finally:
         for ref in pending:  # stopped: the remaining tasks are cancelled, their trials killed with their workers
             ray.cancel(ref, force=True)
 
 
-def failed_record(spec: TrialSpec, reason: str, wall_time: float = 0.0) -> dict[str, Any]:
-    """The record of a trial that produced none of its own."""
+def failed_record(spec: TrialSpec, end: TrialEnd, detail: str = "", wall_time: float = 0.0) -> dict[str, Any]:
+    """The record of a trial that produced none of its own: it ended with ``end`` (``reason``: its words, then
+    ``detail``)."""
     return {
         "task": spec.task,
         "method": spec.label,
         "seed": spec.seed,
         "success": False,
-        "reason": reason,
+        "reason": f"{end.value}{detail}",
+        "end": end.value,
         "iterations": 0,
         "sim_time_s": 0.0,
         "wall_time_s": wall_time,
@@ -335,7 +338,7 @@ def no_trial_record(spec: TrialSpec, reason: str) -> dict[str, Any]:
     """The record of a seed that gives no valid trial (``ropeplan run`` exit status 3): kept, so that a resumed
     benchmark does not try again, but marked ``"valid": False``, which leaves it out of every summary (it says
     nothing about the method; the same seed has no trial for any method)."""
-    return {**failed_record(spec, f"no valid trial: {reason}"), "valid": False}
+    return {**failed_record(spec, TrialEnd.NO_TRIAL, f": {reason}"), "valid": False}
 
 
 class Progress:

@@ -33,7 +33,7 @@ from ropeplan.tasks.policies import (
     TampPolicy,
     TrapContext,
 )
-from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
+from ropeplan.tasks.record import TrialEnd, TrialRecord, elements_of, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.validation import check_fields
 
@@ -133,7 +133,7 @@ def point_reaching(
                 distance = float(np.linalg.norm(world.keypoint() - goal))
                 record.distances.append(distance)
                 if distance < scene.goal_radius:
-                    record.success, record.reason = True, "reached"
+                    record.finish(TrialEnd.REACHED)
                     break
                 if planning and (trapped or all(loc is None for loc in world.grasp_locs().values())):
                     t0 = time.perf_counter()
@@ -167,7 +167,7 @@ def point_reaching(
                 step = mpc_step(world, mppi, cost, rollouts)
                 record.mpc_times_s.append(step.mpc_time)
                 if not step.stepped:
-                    record.reason = f"unstable: {world.instability}"
+                    record.finish(TrialEnd.UNSTABLE, f": {world.instability}")
                     break
                 trapped = trap.update(world.trap_state())
                 if recorder is not None:
@@ -176,7 +176,7 @@ def point_reaching(
                     on_iteration(record)
             else:
                 record.iterations = limit
-                record.reason = "iteration limit"
+                record.finish(TrialEnd.ITERATION_LIMIT)
         finally:
             record.sim_time_s = world.data.time - sim_start
             record.wall_time_s = time.perf_counter() - t_start

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
+from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
 from ropeplan.topology import GLSignature
@@ -17,6 +18,34 @@ def elements_of(signature: GLSignature) -> list[list[int]]:
     return [list(e) for e in signature.elements]
 
 
+class TrialEnd(StrEnum):
+    """How a trial ended: a record's ``end`` (its ``reason`` says the same in words, with the details: the
+    instability, the fixtures threaded, the crash's last line).
+
+    A trial's own loop ends it with ``REACHED`` (the only success), ``ITERATION_LIMIT`` or ``UNSTABLE``; the
+    benchmark's runner records ``NO_TRIAL`` (the seed gives no valid trial, for any method), ``TIMED_OUT`` and
+    ``CRASHED`` for a trial that produced no record of its own.
+    """
+
+    REACHED = "reached"
+    ITERATION_LIMIT = "iteration limit"
+    UNSTABLE = "unstable"
+    NO_TRIAL = "no valid trial"
+    TIMED_OUT = "timed out"
+    CRASHED = "crashed"
+
+    @classmethod
+    def of(cls, record: dict[str, Any]) -> TrialEnd | None:
+        """The end of a record (a JSON object): its ``end``; for a record written before ``end`` existed, the
+        member its ``reason`` starts with (they began with the member's words then too); None for a trial still
+        running or a reason that names none."""
+        stored = record.get("end")
+        if stored:
+            return cls(stored)
+        reason = str(record.get("reason", ""))
+        return next((e for e in cls if reason.startswith(e.value)), None)
+
+
 @dataclass
 class TrialRecord:
     """What happened in a trial (JSON-ready with :meth:`to_dict`).
@@ -28,7 +57,8 @@ class TrialRecord:
     call; ``milestones`` the threading subgoals reached (iteration, fixture, how); ``events`` what else changed the
     course of a trial (a signature change without a grasp change, a subgoal lost); ``phase_times_s`` the seconds
     of work per phase (:mod:`ropeplan.timing`; filled by :func:`ropeplan.tasks.experiment.run_experiment`, the
-    candidate workers' seconds included).
+    candidate workers' seconds included); ``end`` how it ended (a :class:`TrialEnd` value, set with
+    :meth:`finish`) and ``reason`` the same in words.
     """
 
     task: str
@@ -36,6 +66,7 @@ class TrialRecord:
     seed: int
     success: bool = False
     reason: str = ""
+    end: str = ""
     iterations: int = 0
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
@@ -63,12 +94,24 @@ class TrialRecord:
         record.signatures.append(elements_of(world.signature()))
         return record
 
+    def finish(self, end: TrialEnd, detail: str = "") -> None:
+        """End the trial: ``end``, success exactly when it is :attr:`TrialEnd.REACHED`, and the reason in words
+        (the end's, followed by ``detail``: e.g. ``"unstable: qacc"``, ``"iteration limit (2 of 3 ...)"``)."""
+        self.end = TrialEnd(end).value
+        self.success = end is TrialEnd.REACHED
+        self.reason = f"{end.value}{detail}"
+
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrialRecord:
+        """A record from its JSON object, losslessly (:meth:`to_dict`'s inverse); one written before ``end``
+        existed, without the key, gets it from :meth:`TrialEnd.of`."""
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:
             raise ValueError(f"trial record: unknown keys {sorted(unknown)}")
+        if "end" not in data:
+            end = TrialEnd.of(data)
+            data = {**data, "end": "" if end is None else end.value}
         return cls(**data)
 
 
@@ -88,4 +131,4 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
     }
 
 
-__all__ = ["TrialRecord", "elements_of", "regrasp_summary"]
+__all__ = ["TrialEnd", "TrialRecord", "elements_of", "regrasp_summary"]

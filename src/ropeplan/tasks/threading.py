@@ -53,7 +53,7 @@ from ropeplan.tasks.policies import ThreadingMethod, ThreadingPolicy
 from ropeplan.tasks.policies.signature import SignatureThreading
 from ropeplan.tasks.policies.tamp import TampThreading
 from ropeplan.tasks.policies.wang import WangThreading
-from ropeplan.tasks.record import TrialRecord, elements_of, regrasp_summary
+from ropeplan.tasks.record import TrialEnd, TrialRecord, elements_of, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.topology import GLSignature
 
@@ -379,7 +379,7 @@ def threading(
                 if not state.threading:
                     # at the goal with another signature (an arm reaching through a fixture), the trial goes on
                     if record.distances[-1] < scene.goal_radius and live == final:
-                        record.success, record.reason = True, "reached"
+                        record.finish(TrialEnd.REACHED)
                         break
                     if trapped and live == final:
                         changed = policy.at_final_trap(state) or changed
@@ -404,7 +404,7 @@ def threading(
                 step = mpc_step(world, mppi, state.cost(), rollouts, grasp_dynamics=False)
                 record.mpc_times_s.append(step.mpc_time)
                 if not step.stepped:
-                    record.reason = f"unstable: {world.instability}"
+                    record.finish(TrialEnd.UNSTABLE, f": {world.instability}")
                     break
                 trapped = trap.update(world.trap_state())
                 if recorder is not None:
@@ -418,7 +418,7 @@ def threading(
                 # backwards)
                 counted = "fixtures threaded" if policy.tracks_signature else "fixture discs passed"
                 where = f"{state.stage} of {len(state.subgoals)} {counted}, signature {state.observe()}"
-                record.reason = f"iteration limit ({where})"
+                record.finish(TrialEnd.ITERATION_LIMIT, f" ({where})")
         finally:
             record.sim_time_s = world.data.time - sim_start
             record.wall_time_s = time.perf_counter() - t_start
