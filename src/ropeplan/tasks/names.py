@@ -16,9 +16,10 @@ POINT_REACHING_METHODS = ("signature", "signature-paper", "always-blocklist", "n
 """Alg. 1's methods (Pulling, Untangle), in the paper's table order (:data:`ropeplan.tasks.point_reaching.METHODS`)."""
 THREADING_METHODS = ("signature", "signature-paper", "wang", "tamp5", "tamp50")
 """Alg. 2's methods (:data:`ropeplan.tasks.threading.THREADING_METHODS`)."""
-POLICY_TASKS = ("pulling", "untangle", "point_reaching")
+POLICY_TASKS = ("pulling", "untangle", "point_reaching", "threading")
 """The tasks whose methods are policies (:mod:`ropeplan.tasks.policies`), so that a plug-in method can run on them:
-Alg. 1's (a scene file's task is ``point_reaching``). Threading's methods are not policies yet."""
+Alg. 1's (a scene file's task is ``point_reaching``) with a ``RegraspPolicy``, Threading with a
+``ThreadingPolicy``."""
 
 
 def method_names(task: str) -> tuple[str, ...]:
@@ -27,10 +28,10 @@ def method_names(task: str) -> tuple[str, ...]:
     Raises:
         ValueError: for an unknown task.
     """
-    if task in POLICY_TASKS:
-        return POINT_REACHING_METHODS
     if task == "threading":
         return THREADING_METHODS
+    if task in POLICY_TASKS:
+        return POINT_REACHING_METHODS
     raise ValueError(f"task: unknown task {task!r}; known tasks are {list(TASKS)}")
 
 

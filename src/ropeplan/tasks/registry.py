@@ -9,11 +9,13 @@ from typing import Any
 from ropeplan.sim.scene_file import FILE_TASKS
 from ropeplan.sim.world import World
 from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS, method_names
-from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
+from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, PointReachingMethod, point_reaching
+from ropeplan.tasks.policies.base import RegraspPolicy
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
+from ropeplan.tasks.policies.threading_base import ThreadingPolicy
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.recording import Recorder, recording
-from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
+from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, threading
 
 
 def robot_model(name: str) -> Any:
@@ -53,10 +55,15 @@ def check_method(task: str, method: str) -> None:
     known = methods_for(task)
     if is_plugin_spec(method):
         if task not in POLICY_TASKS:
+            raise ValueError(f"method: {method!r}: plug-in methods run on {list(POLICY_TASKS)}, not {task}")
+        cls = load_policy(method)
+        base = ThreadingPolicy if task == "threading" else RegraspPolicy
+        if not issubclass(cls, base):
             raise ValueError(
-                f"method: {method!r}: plug-in methods run on {list(POLICY_TASKS[:2])} (Alg. 1's policies), not {task}"
+                f"method: {method!r}: the methods of {task} are ropeplan.tasks.policies.{base.__name__} "
+                f"subclasses, {cls.__name__} is not"
             )
-        name = load_policy(method).name
+        name = cls.name
         if name in known:
             raise ValueError(f"method: {method!r} is named {name!r}, the name of a built-in method; rename it")
         return
@@ -100,13 +107,19 @@ def run_task(
     if task == "threading":
         tcfg = ThreadingConfig(max_iterations=max_iterations)
         tcfg = dataclasses.replace(tcfg, plan_grasp=recording(tcfg.plan_grasp, recorder))
-        m = THREADING_METHODS[method]
+        m: ThreadingMethod | ThreadingPolicy | RegraspPolicy = (
+            make_policy(method) if is_plugin_spec(method) else THREADING_METHODS[method]
+        )
+        assert not isinstance(m, RegraspPolicy)  # check_method refused an Alg. 1 policy here
         record = threading(world, method=m, seed=seed, config=tcfg, on_iteration=on_iteration, recorder=recorder)
         settings = {"threading": dataclasses.asdict(tcfg)}
     else:
         pcfg = PointReachingConfig(max_iterations=max_iterations)
         pcfg = dataclasses.replace(pcfg, plan_grasp=recording(pcfg.plan_grasp, recorder))
-        policy = make_policy(method) if is_plugin_spec(method) else METHODS[method]
+        policy: PointReachingMethod | RegraspPolicy | ThreadingPolicy = (
+            make_policy(method) if is_plugin_spec(method) else METHODS[method]
+        )
+        assert not isinstance(policy, ThreadingPolicy)  # check_method refused a Threading policy here
         record = point_reaching(
             world, method=policy, seed=seed, config=pcfg, on_iteration=on_iteration, recorder=recorder
         )

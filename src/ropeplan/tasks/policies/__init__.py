@@ -3,8 +3,8 @@
 The interfaces are :class:`RegraspPolicy` (Alg. 1: Pulling, Untangle; ``base.py``) and :class:`ThreadingPolicy`
 (Alg. 2; ``threading_base.py``). Ours, one module per method: ``signature.py`` (the paper's method and ropeplan's,
 of both algorithms, and Always-Blocklist), ``no_signature.py``, ``tamp.py`` (TAMP5/TAMP50 of both) and ``wang.py``
-(Wang et al.'s threading). ``plugins.py`` loads a user's Alg. 1 policy from a ``module:Class`` or
-``file.py:Class`` spec.
+(Wang et al.'s threading). ``plugins.py`` loads a user's policy (of either algorithm) from a ``module:Class``
+or ``file.py:Class`` spec.
 """
 
 from ropeplan.tasks.policies.base import BLOCKLIST_RULES, PointReachingMethod, RegraspPolicy, TrapContext

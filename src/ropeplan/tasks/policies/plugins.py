@@ -1,4 +1,5 @@
-"""A method of one's own: a :class:`~ropeplan.tasks.policies.base.RegraspPolicy` subclass named by a spec.
+"""A method of one's own: a :class:`~ropeplan.tasks.policies.base.RegraspPolicy` (Pulling, Untangle) or
+:class:`~ropeplan.tasks.policies.threading_base.ThreadingPolicy` (Threading) subclass named by a spec.
 
 A spec is ``module:Class`` (an importable module, e.g. ``mypkg.mymethod:MyPolicy``) or ``path/to/file.py:Class`` (a
 Python file, relative to the working directory or absolute). :func:`load_policy` imports it and checks that it is a
@@ -22,6 +23,7 @@ import sys
 from pathlib import Path
 
 from ropeplan.tasks.policies.base import RegraspPolicy
+from ropeplan.tasks.policies.threading_base import ThreadingPolicy
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 
@@ -56,12 +58,13 @@ def _module(target: str, spec: str):
         raise ValueError(f"method: {spec!r}: cannot import {target!r} ({exc})") from None
 
 
-def load_policy(spec: str) -> type[RegraspPolicy]:
+def load_policy(spec: str) -> type[RegraspPolicy] | type[ThreadingPolicy]:
     """The policy class a spec names (see the module's text).
 
     Raises:
         ValueError: naming the spec, for a malformed spec, a module or file that cannot be imported, a missing
-            class, a class that is not a :class:`RegraspPolicy`, or one without a valid ``name``.
+            class, a class that is neither a :class:`RegraspPolicy` nor a :class:`ThreadingPolicy`, or one without
+            a valid ``name``.
     """
     target, sep, cls_name = spec.rpartition(":")
     if not sep or not target or not cls_name.isidentifier():
@@ -70,8 +73,10 @@ def load_policy(spec: str) -> type[RegraspPolicy]:
     cls = getattr(module, cls_name, None)
     if cls is None:
         raise ValueError(f"method: {spec!r}: {target!r} has no {cls_name!r}")
-    if not (isinstance(cls, type) and issubclass(cls, RegraspPolicy)):
-        raise ValueError(f"method: {spec!r}: {cls_name} is not a ropeplan.tasks.policies.RegraspPolicy subclass")
+    if not (isinstance(cls, type) and issubclass(cls, RegraspPolicy | ThreadingPolicy)):
+        raise ValueError(
+            f"method: {spec!r}: {cls_name} is not a ropeplan.tasks.policies.RegraspPolicy or ThreadingPolicy subclass"
+        )
     name = getattr(cls, "name", "")
     if not isinstance(name, str) or not NAME.fullmatch(name):
         raise ValueError(
@@ -80,7 +85,7 @@ def load_policy(spec: str) -> type[RegraspPolicy]:
     return cls
 
 
-def make_policy(spec: str) -> RegraspPolicy:
+def make_policy(spec: str) -> RegraspPolicy | ThreadingPolicy:
     """A fresh instance of the policy a spec names, for one trial.
 
     Raises:

@@ -20,9 +20,10 @@ hand-over that follows works (the baselines, as in the paper).
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -86,6 +87,8 @@ class ThreadingEpisode(Protocol):
     """What a threading policy may use of the trial's episode (:class:`ropeplan.tasks.threading.Episode`)."""
 
     world: World
+    rng: np.random.Generator
+    """The trial's planning generator (seeded from the trial's seed): every random choice of a policy comes from it."""
     subgoals: tuple[GLSignature, ...]
     stage: int
     key_loc: float
@@ -130,17 +133,34 @@ class ThreadingEpisode(Protocol):
 
 
 class ThreadingPolicy(ABC):
-    """A method of Alg. 2 (see the module's text); one instance runs one trial."""
+    """A method of Alg. 2 (see the module's text); one instance runs one trial.
 
+    A policy of one's own subclasses this, names itself (``name``), answers :meth:`at_disc` and :meth:`at_trap`
+    (usually with the episode's ``plan``, ``execute`` and ``advance``) and is made without arguments: it then runs
+    with the default :class:`ThreadingMethod` under its own name (the episode's hand-over settings: whole-body
+    hand-overs, the fixture's centre as MPPI's goal, no final hand-over). ``ropeplan bench threading --methods
+    signature,path/to/file.py:MyPolicy`` runs it beside ours (``examples/random_handover.py``).
+    """
+
+    name: str = ""
+    """The method's name in records, tables and result directories (letters, digits, ``-`` and ``_``)."""
     tracks_signature: bool = False
     """Whether a fixture counts when the live signature says so (else when its disc is passed)."""
     keeps_trap_when_idle: bool = False
     """Whether the trap detector keeps running after a trap at which the policy executed nothing, so that it is asked
     again at the next stuck iteration (Wang et al.'s); else the detector starts afresh after every trap."""
 
-    def __init__(self, method: ThreadingMethod) -> None:
+    def __init__(self, method: ThreadingMethod | None = None) -> None:
+        if method is None:
+            if not self.name:
+                raise TypeError(f"{type(self).__name__}: a policy made without a ThreadingMethod needs a name")
+            method = ThreadingMethod(name=self.name)
         self.method = method
         self.name = method.name
+
+    def config(self) -> dict[str, Any]:
+        """The policy's settings as the record keeps them (``config["method"]``): its method's."""
+        return dataclasses.asdict(self.method)
 
     @abstractmethod
     def at_disc(self, episode: ThreadingEpisode) -> bool:
