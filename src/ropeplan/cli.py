@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 from collections.abc import Sequence
@@ -289,7 +288,8 @@ def _reach(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from ropeplan.sim import TrialGenerationError
     from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
-    from ropeplan.tasks.record import TrialRecord
+    from ropeplan.tasks.progress import TrialPrinter, summary
+    from ropeplan.tasks.record import RecordNotWritten, save_record
 
     if (args.task is None) == (args.scene_file is None):
         raise _Fail(2, "give a task (pulling, untangle, threading) or --scene-file FILE, one of them")
@@ -320,71 +320,25 @@ def _run(args: argparse.Namespace) -> int:
     video = _Video(world, args.video)
     title = args.task or f"{trial.scene.name} ({args.scene_file}, {task})"
     print(f"{title} trial {args.seed}, method {args.method}: start signature {trial.signature}")
-    shown = {"grasps": 1, "milestones": 0, "events": 0}
     target = "the current fixture or the goal" if task == "threading" else "the goal"
     print(f"  (keypoint: the tip's distance to {target})")
-
-    def progress(rec: TrialRecord) -> None:
-        if len(rec.grasps) > shown["grasps"]:
-            shown["grasps"] = len(rec.grasps)
-            print(
-                f"  regrasp {len(rec.grasps) - 1}: {rec.grasps[-1]} -> signature {rec.signatures[-1]}, "
-                f"blocklist {rec.blocklist}"
-            )
-        for m in rec.milestones[shown["milestones"] :]:
-            print(f"  iteration {m['iteration']:4d}: {m['fixture']} threaded ({m['how']}), signature {m['signature']}")
-        shown["milestones"] = len(rec.milestones)
-        for e in rec.events[shown["events"] :]:
-            rest = ", ".join(f"{k} {v}" for k, v in e.items() if k not in ("iteration", "what"))
-            print(f"  iteration {e['iteration']:4d}: {e['what']}" + (f" ({rest})" if rest else ""))
-        shown["events"] = len(rec.events)
-        if rec.iterations % 10 == 0:
-            print(
-                f"  iteration {rec.iterations:4d}: keypoint {rec.distances[-1]:.3f} m, "
-                f"signature {rec.signatures[-1]}, grasps {len(rec.grasps) - 1}",
-                flush=True,
-            )
-
     try:
-        record = run_experiment(spec, trial=trial, on_iteration=progress, recorder=video.recorder)
+        record = run_experiment(spec, trial=trial, on_iteration=TrialPrinter(), recorder=video.recorder)
     finally:
         video.close()
-    print(
-        f"{'success' if record.success else 'failure'} ({record.reason}) after {record.iterations} iterations and "
-        f"{len(record.grasps) - 1} grasp changes: {record.sim_time_s:.1f} s simulated, {record.wall_time_s:.1f} s "
-        f"wall ({sum(record.planning_times_s):.1f} s planning)"
-    )
+    print(summary(record))
     if args.out:
-        _save_record(json.dumps(record.to_dict(), indent=2, default=str), args.out, f"{trial.scene.name}-{args.method}")
+        try:
+            save_record(record, args.out, f"{trial.scene.name}-{args.method}")
+        except RecordNotWritten as exc:
+            raise _Fail(RECORD_NOT_WRITTEN_EXIT, str(exc)) from None
         print(f"wrote {args.out}")
     return 0 if record.success else 1
 
 
-def _save_record(text: str, out: str, stem: str) -> None:
-    """Write a finished trial's record to ``out``, or, when that fails (the directory went away, the disk is full),
-    to a fallback file, and end with :data:`RECORD_NOT_WRITTEN_EXIT` naming it: a record is never lost."""
-    try:
-        Path(out).write_text(text)
-    except OSError as exc:
-        fallback = _fallback_file(stem)
-        fallback.write_text(text)
-        raise _Fail(
-            RECORD_NOT_WRITTEN_EXIT, f"could not write {out} ({exc.strerror or exc}); the record is in {fallback}"
-        ) from None
-
-
 RECORD_NOT_WRITTEN_EXIT = 4
 """The exit status of ``ropeplan run`` when the trial ran but its record could not be written to ``--out`` (it was
-written to a fallback file instead, named on stderr)."""
-
-
-def _fallback_file(stem: str) -> Path:
-    """A new file for a record that could not be written where asked: in the system's temporary directory."""
-    import tempfile
-
-    fd, name = tempfile.mkstemp(prefix=f"ropeplan-unsaved-{stem}-", suffix=".json")
-    os.close(fd)
-    return Path(name)
+written to a fallback file instead, named on stderr: :func:`ropeplan.tasks.record.save_record`)."""
 
 
 def _writable_file(path: str, option: str) -> None:
@@ -405,21 +359,16 @@ def _bench(args: argparse.Namespace) -> int:
     from ropeplan.bench import Progress, TrialSpec, run_trials
     from ropeplan.bench.report import records_software
     from ropeplan.bench.runner import Interrupted
+    from ropeplan.bench.spec import parse_seeds
     from ropeplan.tasks.registry import check_method
 
-    if args.trials is not None:
-        seeds, option = range(args.trials), f"--trials {args.trials}"
-    else:
-        try:
-            lo, _, hi = args.seeds.partition("-")
-            seeds = range(int(lo), int(hi or lo) + 1)
-        except ValueError:
-            raise _Fail(2, f"--seeds: expected N or N-M, got {args.seeds!r}") from None
-        if not seeds:
-            raise _Fail(2, f"--seeds: {args.seeds!r} is an empty range (expected N-M with N <= M)")
-        option = f"--seeds {args.seeds}"
-    if seeds[-1] > MAX_SEED:
-        raise _Fail(2, f"{option}: expected seeds in {_SEED_RANGE}, got up to {seeds[-1]}")
+    try:
+        if args.trials is not None:
+            seeds = parse_seeds(f"0-{args.trials - 1}", "--trials")
+        else:
+            seeds = parse_seeds(args.seeds)
+    except ValueError as exc:
+        raise _Fail(2, str(exc)) from None
     methods = [m for arg in args.methods for m in arg.split(",") if m]
     for m in methods:
         try:

@@ -361,3 +361,18 @@ def test_a_seed_without_a_valid_trial_is_kept_but_left_out_of_the_tables(tmp_pat
     text = (tmp_path / "report.md").read_text()
     assert "| untangle | no-signature | 1/1 |" in text and "signature | 0/" not in text
     assert "Seeds that gave no valid trial, left out of the table (the same for every method): untangle: 6." in text
+
+
+def test_seeds_are_parsed_from_n_or_n_m_and_a_bad_range_is_named():
+    from ropeplan.bench.spec import parse_seeds
+    from ropeplan.validation import MAX_SEED
+
+    assert parse_seeds("7") == range(7, 8) and parse_seeds("0-24") == range(25)
+    for text, message in [
+        ("a-3", "--seeds: expected N or N-M, got 'a-3'"),
+        ("5-3", "--seeds: '5-3' is an empty range"),
+        (f"0-{MAX_SEED + 1}", f"got up to {MAX_SEED + 1}"),
+    ]:
+        with pytest.raises(ValueError, match="--seeds") as exc:
+            parse_seeds(text)
+        assert message in str(exc.value)

@@ -77,19 +77,22 @@ def test_a_missing_result_directory_is_made(tmp_path):
     assert not (tmp_path / "trial.json").exists()  # a check creates nothing
 
 
-def test_a_record_that_cannot_be_written_goes_to_a_named_fallback_file(tmp_path, capsys):
+def test_a_record_that_cannot_be_written_goes_to_a_named_fallback_file(tmp_path):
+    from ropeplan.tasks.record import RecordNotWritten, save_record
+
     gone = tmp_path / "removed during the trial" / "trial.json"
-    record = json.dumps({"task": "untangle", "seed": 3})
-    with pytest.raises(cli._Fail) as exc:
-        cli._save_record(record, str(gone), "untangle-signature")
-    assert exc.value.code == cli.RECORD_NOT_WRITTEN_EXIT == 4
+    record = {"task": "untangle", "seed": 3}
+    with pytest.raises(RecordNotWritten) as exc:
+        save_record(record, gone, "untangle-signature")
     message = str(exc.value)
     assert message.startswith(f"could not write {gone} (No such file or directory); the record is in ")
-    fallback = message.rsplit("the record is in ", 1)[1]
+    fallback = exc.value.fallback
     try:
-        assert open(fallback).read() == record
-        assert "ropeplan-unsaved-untangle-signature-" in fallback
+        assert str(fallback) == message.rsplit("the record is in ", 1)[1]
+        assert json.loads(fallback.read_text()) == record
+        assert "ropeplan-unsaved-untangle-signature-" in fallback.name
     finally:
-        import os
-
-        os.unlink(fallback)
+        fallback.unlink()
+    assert cli.RECORD_NOT_WRITTEN_EXIT == 4  # what `ropeplan run` exits with then, the message on stderr
+    assert save_record(record, tmp_path / "t.json") == tmp_path / "t.json"
+    assert json.loads((tmp_path / "t.json").read_text()) == record

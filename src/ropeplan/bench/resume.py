@@ -32,6 +32,7 @@ ADDED_SETTINGS: dict[str, Any] = {
     "plan_grasp.execution.whole_body_closer_to": None,
     "pass_through": 0.0,
     "tip_slack": 0.0,
+    "pass_through_free": None,
     "final_handover": False,
     "hanging": False,
     "one_grasp_classes": False,
@@ -44,18 +45,17 @@ ADDED_SETTINGS: dict[str, Any] = {
     "plan_grasp.motion_frames": 0.0,
 }
 """Settings added to a configuration after records were made without them, each with the value that reproduces
-the behaviour from before it existed (checked by a person: ``whole_body_closer_to`` = None is the unrestricted
+the behaviour from before it existed (checked by a person): ``whole_body_closer_to`` = None is the unrestricted
 whole-body planner that Threading has always used; a Threading method's ``pass_through`` = 0 aims at the fixture's
-centre, ``tip_slack`` = 0 hands over at the tip and ``final_handover`` = False plans nothing after the last fixture,
-as before they existed; an Alg. 1 method's ``hanging`` = False is the reach rule's ball around the goal and
-``one_grasp_classes`` = False lets a two-gripper trap fail its class, as before either existed, and ``unlinked_open`` =
-False lets the untangled class fail as any other and ``reach_moves`` = False plans no reach move (its ``reach_gain``
-and ``reach_attempts`` then never matter) and ``reach_cost`` = 0 adds no reach term to the grasp cost, as before they
-existed; a Threading
-method's ``lookahead_noise`` = None is PlanGrasp's look-ahead noise, as before; ``plan_grasp.motion_frames`` = 0
-records no motion for a video, which never changed a trial). A record that
-lacks one of these is compared as if it had that value; any other missing, extra or different setting makes it
-another experiment."""
+centre, ``pass_through_free`` = None keeps the pass-through's old condition (half the tip slack), ``tip_slack`` = 0
+hands over at the tip, ``final_handover`` = False plans nothing after the last fixture and ``lookahead_noise`` =
+None is PlanGrasp's look-ahead noise; an Alg. 1 method's ``hanging`` = False is the reach rule's ball around the
+goal, ``one_grasp_classes`` = False lets a two-gripper trap fail its class, ``unlinked_open`` = False lets the
+untangled class fail as any other, ``reach_moves`` = False plans no reach move (its ``reach_gain`` and
+``reach_attempts`` then never matter) and ``reach_cost`` = 0 adds no reach term to the grasp cost;
+``plan_grasp.motion_frames`` = 0 records no motion for a video, which never changed a trial. A record that lacks
+one of these is compared as if it had that value; any other missing, extra or different setting makes it another
+experiment."""
 
 
 def config_differences(made: dict[str, Any], now: dict[str, Any], prefix: str = "") -> list[str]:

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ropeplan.validation import MAX_SEED
+
 
 @dataclass(frozen=True)
 class TrialSpec:
@@ -51,4 +53,28 @@ class TrialSpec:
         return Path(out) / self.task / self.label / f"seed_{self.seed}.json"
 
 
-__all__ = ["TrialSpec"]
+def parse_seeds(text: str, option: str = "--seeds") -> range:
+    """The seeds ``"N-M"`` names (N to M, both included) or ``"N"`` (N alone). A seed reaches OMPL, whose seed is an
+    unsigned 64-bit integer, as seed + 1 in a trial's process and as seed * 1000 + k + 1 in candidate worker k,
+    hence the bound :data:`~ropeplan.validation.MAX_SEED`.
+
+    Raises:
+        ValueError: naming ``option``, for text of another form, an empty range or a seed above
+            :data:`~ropeplan.validation.MAX_SEED`.
+    """
+    lo, _, hi = str(text).partition("-")
+    try:
+        seeds = range(int(lo), int(hi or lo) + 1)
+    except ValueError:
+        raise ValueError(f"{option}: expected N or N-M, got {text!r}") from None
+    if not seeds:
+        raise ValueError(f"{option}: {text!r} is an empty range (expected N-M with N <= M)")
+    if seeds[-1] > MAX_SEED:
+        raise ValueError(
+            f"{option} {text}: expected seeds in [0, {MAX_SEED}] (OMPL's 64-bit seed is made from a seed), "
+            f"got up to {seeds[-1]}"
+        )
+    return seeds
+
+
+__all__ = ["TrialSpec", "parse_seeds"]

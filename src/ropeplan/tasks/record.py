@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import json
+import os
+import tempfile
 from dataclasses import asdict, dataclass, field, fields
 from enum import StrEnum
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ropeplan.topology import GLSignature
@@ -115,6 +119,31 @@ class TrialRecord:
         return cls(**data)
 
 
+class RecordNotWritten(OSError):
+    """A finished trial's record could not be written where asked; it is in ``fallback`` instead."""
+
+    def __init__(self, path: Path, fallback: Path, cause: OSError) -> None:
+        super().__init__(f"could not write {path} ({cause.strerror or cause}); the record is in {fallback}")
+        self.path, self.fallback = path, fallback
+
+
+def save_record(record: TrialRecord | dict[str, Any], path: str | os.PathLike[str], stem: str = "trial") -> Path:
+    """Write a finished trial's record (as JSON) to ``path`` and return it; when that fails (the directory went
+    away, the disk is full), write it to a new file ``ropeplan-unsaved-<stem>-*.json`` in the system's temporary
+    directory and raise :class:`RecordNotWritten` naming it: a finished record is never lost."""
+    data = record.to_dict() if isinstance(record, TrialRecord) else record
+    text = json.dumps(data, indent=2, default=str)
+    target = Path(path)
+    try:
+        target.write_text(text)
+    except OSError as exc:
+        fd, name = tempfile.mkstemp(prefix=f"ropeplan-unsaved-{stem}-", suffix=".json")
+        with os.fdopen(fd, "w") as fallback:
+            fallback.write(text)
+        raise RecordNotWritten(target, Path(name), exc) from None
+    return target
+
+
 def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
     """What a PlanGrasp call did, for the trial record: candidates, their outcomes by kind, the best cost."""
     reasons: dict[str, int] = {}
@@ -131,4 +160,4 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
     }
 
 
-__all__ = ["TrialEnd", "TrialRecord", "elements_of", "regrasp_summary"]
+__all__ = ["RecordNotWritten", "TrialEnd", "TrialRecord", "elements_of", "regrasp_summary", "save_record"]

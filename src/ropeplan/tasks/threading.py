@@ -176,11 +176,12 @@ class Episode:
 
     def pass_through(self) -> float:
         """How far past the fixture's centre MPPI aims (:attr:`ThreadingMethod.pass_through`): only while the held
-        grasp leaves at least half the tip slack free; a gripper that holds the tip would itself be driven into the
-        fixture, where no other gripper can take the cable past it (seed 0: 200 iterations of rejected hand-overs
-        at fixture 3)."""
+        grasp leaves at least ``pass_through_free`` of the cable free (by default half the tip slack); a gripper
+        that holds the tip would itself be driven into the fixture, where no other gripper can take the cable past
+        it (seed 0: 200 iterations of rejected hand-overs at fixture 3)."""
         m = self.method
-        return m.pass_through if self.held_loc() <= 1.0 - 0.5 * m.tip_slack else 0.0
+        free = 0.5 * m.tip_slack if m.pass_through_free is None else m.pass_through_free
+        return m.pass_through if self.held_loc() <= 1.0 - free else 0.0
 
     # -- planning ----------------------------------------------------------------------------------------------------
     def held_loc(self) -> float:

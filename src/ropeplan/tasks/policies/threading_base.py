@@ -44,9 +44,12 @@ class ThreadingMethod:
         whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
             tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
         pass_through: MPPI's threading goal lies this far (m) past the fixture's centre along the disc's normal
-            (0: the centre, as the paper), while the held grasp leaves at least ``tip_slack / 2`` of the cable
-            free. Aimed at the centre, the tip stops in the fixture's plane, where no hand-over can thread it:
-            every rope point a free gripper could take is still in front of the fixture.
+            (0: the centre, as the paper), while the held grasp leaves at least ``pass_through_free`` of the
+            cable free. Aimed at the centre, the tip stops in the fixture's plane, where no hand-over can thread
+            it: every rope point a free gripper could take is still in front of the fixture.
+        pass_through_free: the cable (in loc) the held grasp must leave free beyond it, between grasp and tip, for
+            ``pass_through`` to apply (None: ``tip_slack / 2``); a gripper that holds the tip itself would be
+            driven into the fixture, where no other gripper can take the cable past it.
         tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
             geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
             cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
@@ -66,6 +69,7 @@ class ThreadingMethod:
     tamp_horizon: int = 0
     whole_body: bool = True
     pass_through: float = 0.0
+    pass_through_free: float | None = None
     tip_slack: float = 0.0
     final_handover: bool = False
     lookahead_noise: float | None = None
@@ -79,6 +83,10 @@ class ThreadingMethod:
             raise ValueError(f"tamp_horizon: {self.tamp_horizon} does not fit planner {self.planner!r}")
         if not 0.0 <= self.pass_through <= 0.5:
             raise ValueError(f"pass_through: expected a distance in [0, 0.5] m, got {self.pass_through}")
+        if self.pass_through_free is not None and not 0.0 <= self.pass_through_free < 1.0:
+            raise ValueError(
+                f"pass_through_free: expected a loc offset in [0, 1) or None, got {self.pass_through_free}"
+            )
         if not 0.0 <= self.tip_slack < 1.0:
             raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
 
