@@ -21,6 +21,7 @@ FLOORS = {
     "tasks": 5,
     "bench": 6,
     "cli": 7,
+    "commands": 7,
     "__main__": 7,
     "envs": 8,
 }
