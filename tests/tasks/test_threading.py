@@ -151,7 +151,11 @@ def test_pass_through_moves_the_threading_goal_past_the_fixture_along_the_disc_n
 
 @pytest.mark.parametrize(
     ("field", "value", "match"),
-    [("pass_through", -0.01, "pass_through: expected a distance"), ("tip_slack", 1.0, "tip_slack: expected a loc")],
+    [
+        ("pass_through", -0.01, "pass_through: expected a distance"),
+        ("tip_slack", 1.0, "tip_slack: expected a loc"),
+        ("pass_through_free", -0.1, "pass_through_free: expected a loc offset"),
+    ],
 )
 def test_threading_method_checks_its_threading_settings(field, value, match):
     with pytest.raises(ValueError, match=match):
@@ -233,6 +237,15 @@ def test_the_goal_lies_past_the_fixture_only_while_the_held_grasp_leaves_cable_f
     method = ThreadingMethod("slack", pass_through=0.06, tip_slack=0.05)
     state = Episode(world, method, 0, ThreadingConfig(), None, TrialRecord("threading", "slack", 0))  # type: ignore[arg-type]
     assert state.pass_through() == expected  # free cable >= tip_slack / 2 = 0.025 of the rope
+
+
+@pytest.mark.parametrize(("held", "expected"), [(0.95, 0.06), (0.97, 0.06), (0.975, 0.0), (1.0, 0.0)])
+def test_the_free_cable_the_pass_through_needs_can_be_set_apart_from_the_tip_slack(held, expected):
+    world = _StubWorld()
+    world.grasp_locs = lambda: {"left": None, "right": held}  # type: ignore[method-assign]
+    method = ThreadingMethod("free", pass_through=0.06, pass_through_free=0.03)  # no tip slack: hand-overs at the tip
+    state = Episode(world, method, 0, ThreadingConfig(), None, TrialRecord("threading", "free", 0))  # type: ignore[arg-type]
+    assert state.pass_through() == expected  # free cable >= 0.03 of the rope (6 cm of Threading's 2 m cable)
 
 
 @pytest.mark.parametrize(("method", "counted"), [("signature", "fixtures threaded"), ("wang", "fixture discs passed")])
