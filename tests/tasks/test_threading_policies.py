@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -134,14 +135,15 @@ def test_the_signature_method_backs_off_unless_that_unthreads_more_than_it_has()
     assert ep.calls == [("plan", 0.85, {"goal_signature": ep.subgoals[1]}), ("scootch",)]
     ep = StubEpisode(_plan(THREADED_1))
     assert sig.at_trap(ep) and ep.calls[-1] == ("execute", True)
-    # after the last fixture: the paper's planner plans nothing; ours hands the tip over if that keeps {(1, 1, 1)}
-    assert not SignatureThreading(THREADING_METHODS["signature-paper"]).at_final_trap(StubEpisode())
+    assert not sig.at_final_trap(StubEpisode())  # final_handover is off: nothing planned after the last fixture
+    # with it (an ablation, docs/tasks.md) the tip is handed over only if that keeps {(1, 1, 1)}
+    handing = SignatureThreading(dataclasses.replace(THREADING_METHODS["signature"], final_handover=True))
     final = StubEpisode(_plan(GLSignature.from_elements([(1, 1, 1)])))
     final.stage = 3  # every fixture threaded
-    assert sig.at_final_trap(final) and final.calls[-1] == ("execute", True)
+    assert handing.at_final_trap(final) and final.calls[-1] == ("execute", True)
     assert final.calls[0] == ("plan", 1.0, {"goal_signature": final.subgoals[-1]})
     lost = StubEpisode(_plan(GLSignature.from_elements([(1, 1, 0)])))  # the hand-over would lose fixture 3
-    assert not sig.at_final_trap(lost) and [c[0] for c in lost.calls] == ["plan"]
+    assert not handing.at_final_trap(lost) and [c[0] for c in lost.calls] == ["plan"]
 
 
 def test_a_single_candidate_is_at_the_loc_asked_for():

@@ -60,8 +60,7 @@ from ropeplan.topology import GLSignature
 THREADING_NOISE = float(np.deg2rad(1.0))
 """The paper's MPPI noise for threading (facts 8.6), also the TAMP look-ahead's there (as in the authors' code)."""
 THREADING_METHODS = {
-    # ropeplan's: MPPI aims 6 cm past the fixture once the held grasp leaves 6 cm of cable free (docs/tasks.md)
-    "signature": ThreadingMethod(pass_through=0.06, pass_through_free=0.03, final_handover=True),
+    "signature": ThreadingMethod(),
     "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
     "wang": ThreadingMethod("wang", "wang"),
     "tamp5": ThreadingMethod("tamp5", "tamp", 5, lookahead_noise=THREADING_NOISE),

@@ -37,8 +37,7 @@ class ThreadingMethod:
     """A method of the paper's Threading table.
 
     Attributes:
-        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs, the pass-through with
-            free cable and the final hand-over), ``"signature-paper"``
+        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs), ``"signature-paper"``
             (one arm at a time, as the paper), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
         planner: ``"signature"``, ``"wang"`` or ``"tamp"``.
         tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
