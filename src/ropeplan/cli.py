@@ -14,12 +14,7 @@ from typing import Any
 from ropeplan import __version__
 from ropeplan.commands.common import RECORD_NOT_WRITTEN_EXIT, CommandError
 from ropeplan.tasks.names import POINT_REACHING_METHODS, ROBOTS, TASKS, THREADING_METHODS
-from ropeplan.validation import MAX_SEED
-
-# A seed reaches OMPL, whose seed is an unsigned 64-bit integer other than 0, as seed + 1 in a trial's process and as
-# seed * 1000 + k + 1 in candidate-simulation worker k (ropeplan.planning.candidate_pool): this bound keeps all of
-# them in range for up to 1000 workers. NumPy's generators, the others a seed reaches, take any non-negative integer.
-_SEED_RANGE = f"[0, {MAX_SEED}] (OMPL's 64-bit seed is made from a seed)"
+from ropeplan.validation import MAX_SEED, SEED_RANGE
 
 
 class _VersionAction(argparse.Action):
@@ -299,7 +294,7 @@ def _count(text: str) -> int:
 def _seed(text: str) -> int:
     value = _count(text)
     if value > MAX_SEED:
-        raise argparse.ArgumentTypeError(f"expected a seed in {_SEED_RANGE}, got {value}")
+        raise argparse.ArgumentTypeError(f"expected a seed in {SEED_RANGE}, got {value}")
     return value
 
 

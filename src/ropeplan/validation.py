@@ -135,6 +135,8 @@ def as_int(value: Any, name: str) -> int:
 MAX_SEED = (2**64 - 1) // 1000 - 1
 """The largest seed a trial accepts: every random stream of a trial is made from its seed, and the largest of them,
 OMPL's seed of candidate worker k, ``seed * 1000 + k + 1``, must fit OMPL's unsigned 64 bits."""
+SEED_RANGE = f"[0, {MAX_SEED}] (OMPL's 64-bit seed is made from a seed)"
+"""The seeds a trial accepts, as error messages name them."""
 
 
 def as_seed(value: Any, name: str = "seed") -> int:

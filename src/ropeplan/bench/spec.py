@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ropeplan.validation import MAX_SEED
+from ropeplan.validation import MAX_SEED, SEED_RANGE
 
 
 @dataclass(frozen=True)
@@ -70,10 +70,7 @@ def parse_seeds(text: str, option: str = "--seeds") -> range:
     if not seeds:
         raise ValueError(f"{option}: {text!r} is an empty range (expected N-M with N <= M)")
     if seeds[-1] > MAX_SEED:
-        raise ValueError(
-            f"{option} {text}: expected seeds in [0, {MAX_SEED}] (OMPL's 64-bit seed is made from a seed), "
-            f"got up to {seeds[-1]}"
-        )
+        raise ValueError(f"{option} {text}: expected seeds in {SEED_RANGE}, got up to {seeds[-1]}")
     return seeds
 
 
