@@ -18,7 +18,8 @@ each skeleton, whether they agree, and the seconds spent generating, running up 
 
 ``--states-dir`` writes each trial's states (rope points, grasps, arm paths, base, attachments and both skeletons)
 to ``<scene>_seed<N>.npz``, the input of ``benchmarks/tracked_points.py``. The trials run with the library, not
-the CLI; the first PlanGrasp call is caught by wrapping the task module's ``plan_grasp``.
+the CLI; the first PlanGrasp call is caught by wrapping ``plan_grasp`` where the task calls it
+(Alg. 1: the policies' base).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-import ropeplan.tasks.point_reaching as point_reaching_module
+import ropeplan.tasks.policies.base as point_reaching_module  # Alg. 1's policies call plan_grasp from here
 import ropeplan.tasks.threading as threading_module
 from ropeplan.sim.obstacle_loops import world_skeleton
 from ropeplan.sim.world import World
