@@ -4,7 +4,7 @@ A scene file (``ropeplan run --scene-file my_scene.toml``) looks like this (ever
 ``attach``, ``goal`` and ``start`` has a default; docs/scenes.md describes each)::
 
     name = "hose_gate"
-    task = "point_reaching"            # the task the file is for (the only one so far: Alg. 1 to goal.point)
+    task = "point_reaching"            # Alg. 1 to goal.point, or "threading" (Alg. 2 through goal.through)
     obstacles = "hose_gate.xml"         # MJCF with the obstacles, relative to this file; no robot, no rope
     max_iterations = 150
     grasp_type = "connect"              # or "weld"
@@ -20,6 +20,7 @@ A scene file (``ropeplan run --scene-file my_scene.toml``) looks like this (ever
     point = [0.25, 0.4, 0.0]
     radius = 0.05
     keypoint_loc = 1.0
+    through = ["gate"]                  # threading only: the obstacle loops to thread, in order
 
     [start]                             # the start: this gripper holds loc at tool, the rope laid along route
     gripper = "right"
@@ -54,9 +55,12 @@ import numpy as np
 from ropeplan.sim.rope import RopeConfig
 from ropeplan.sim.scenes import Scene, _floor, _in_world
 from ropeplan.topology import GLSignature, Skeleton
+from ropeplan.topology.field import biot_savart_field
 
-FILE_TASKS = ("point_reaching",)
-"""The tasks a scene file can name: ``point_reaching`` (the paper's Algorithm 1 towards ``goal.point``)."""
+FILE_TASKS = ("point_reaching", "threading")
+"""The tasks a scene file can name: ``point_reaching`` (the paper's Algorithm 1 towards ``goal.point``) and
+``threading`` (Algorithm 2: through the obstacle loops of ``goal.through`` in order, then the tip to
+``goal.point``; the goal signature is the one grasp loop linking every loop of ``goal.through`` once)."""
 
 Vec3 = tuple[float, float, float]
 _PREFIX = "scene-file:"
@@ -77,6 +81,7 @@ class FileScene(Scene):
         obstacles_xml: the obstacles' MJCF text; obstacles_dir: where its relative asset paths start.
         start_gripper, start_loc, start_tool, start_route: the start grasp and the route the rope is laid along.
         start_linked: the obstacle loops the start's grasp loop must link (None: not checked).
+        threading_order: for ``task = "threading"``, the obstacle loops to thread, in order (``goal.through``).
         given_loops: obstacle loops given by the file (name, points), or None.
         body_offsets: per body, the offset this trial moved it by (set by :meth:`randomized`).
         randomize_goal, randomize_tool: +- ranges of the goal's and the start tool's offsets.
@@ -93,6 +98,7 @@ class FileScene(Scene):
     start_tool: Vec3 = (0.15, 0.35, 0.1)
     start_route: tuple[Vec3, ...] = ()
     start_linked: tuple[str, ...] | None = None
+    threading_order: tuple[str, ...] = ()
     given_loops: tuple[tuple[str, tuple[Vec3, ...]], ...] | None = None
     body_offsets: tuple[tuple[str, Vec3], ...] = ()
     randomize_goal: Vec3 = (0.0, 0.0, 0.0)
@@ -103,6 +109,11 @@ class FileScene(Scene):
         super().__post_init__()
         if self.task not in FILE_TASKS:
             raise ValueError(f"task: expected one of {list(FILE_TASKS)}, got {self.task!r}")
+        if (self.task == "threading") != bool(self.threading_order):
+            raise ValueError(
+                "threading_order: a threading scene needs the obstacle loops to thread (goal.through), and only a "
+                f"threading scene has them; got task {self.task!r} with {list(self.threading_order)}"
+            )
         _in_world(self.start_tool, "start_tool")
 
     def obstacles_spec(self) -> mujoco.MjSpec:
@@ -125,9 +136,29 @@ class FileScene(Scene):
                 element.name = element.name[len(_PREFIX) :]
 
     def skeleton(self) -> Skeleton:
+        """The given or computed obstacle loops; in a threading scene, each loop of ``threading_order`` runs so that
+        its field at its centre points the way the cable threads it (:func:`threading_oriented`)."""
         if self.given_loops is not None:
-            return Skeleton({name: np.asarray(points) for name, points in self.given_loops})
-        return _computed_skeleton(self.obstacles_xml, self.obstacles_dir, self.body_offsets)
+            loops = Skeleton({name: np.asarray(points) for name, points in self.given_loops})
+        else:
+            loops = _computed_skeleton(self.obstacles_xml, self.obstacles_dir, self.body_offsets)
+        if self.task != "threading":
+            return loops
+        return threading_oriented(loops, self.threading_order, self.rope_root, self.goal_point)
+
+    def subgoals(self) -> tuple[GLSignature, ...]:
+        """The threading task's goal signatures in order: through the first loop of ``threading_order``, the first
+        two, ..., all of them (as :meth:`ropeplan.sim.scenes.ThreadingScene.subgoals`).
+
+        Raises:
+            ValueError: for a scene whose task is not threading.
+        """
+        if self.task != "threading":
+            raise ValueError(f"{self.source or self.name}: a {self.task} scene has no threading subgoals")
+        names = list(self.skeleton())
+        return tuple(
+            GLSignature.through(names, self.threading_order[: k + 1]) for k in range(len(self.threading_order))
+        )
 
     def start_signature(self) -> GLSignature | None:
         """The expected start signature (one grasp loop linked with ``start_linked``), or None."""
@@ -143,6 +174,44 @@ class FileScene(Scene):
         tool = tuple(float(v) for v in np.asarray(self.start_tool) + draw(self.randomize_tool))
         offsets = tuple((body, tuple(float(v) for v in draw(spread))) for body, spread in self.randomize_bodies)
         return replace(self, goal_point=goal, start_tool=tool, body_offsets=offsets)  # type: ignore[arg-type]
+
+
+def threading_oriented(
+    skeleton: Skeleton, order: tuple[str, ...], start: Vec3, goal: Vec3, *, min_alignment: float = 0.3
+) -> Skeleton:
+    """``skeleton`` with each loop of ``order`` reversed where needed so that its Biot-Savart field at its centre
+    points along the way the cable threads it: from the previous loop's centre (the first: ``start``, the rope's
+    attachment) towards the next one's (the last: ``goal``). Threading's field cost and disc test push the tip
+    along that field (:func:`ropeplan.control.costs.threading_cost`), as the built-in Threading scene's loops are
+    listed for (:meth:`ropeplan.sim.scenes.ThreadingScene.skeleton`). A signature does not depend on a loop's
+    direction (h counts |linking|), so the classes stay those of the unoriented skeleton.
+
+    Raises:
+        ValueError: (naming ``goal.through``) where the way through a loop runs within ``acos(min_alignment)`` of
+            its plane, so that no direction can be told.
+    """
+    loops = {name: np.asarray(skeleton[name], dtype=np.float64) for name in skeleton}
+    missing = [n for n in order if n not in loops]
+    if missing:
+        raise ValueError(
+            f"goal.through: this trial's skeleton has no loop named {missing[0]!r} (its loops: {list(loops)}); a "
+            "randomized body that touches another changes the loops' names"
+        )
+    centres = [loops[n].mean(axis=0) for n in order]
+    way = [np.asarray(start, dtype=np.float64), *centres, np.asarray(goal, dtype=np.float64)]
+    for k, name in enumerate(order):
+        along = way[k + 2] - way[k]
+        field_at = biot_savart_field(loops[name], centres[k][None])[0]
+        cos = float(field_at @ along) / float(np.linalg.norm(field_at) * np.linalg.norm(along) + 1e-12)
+        if abs(cos) < min_alignment:
+            raise ValueError(
+                f"goal.through: the way through {name!r} (from {np.round(way[k], 3).tolist()} to "
+                f"{np.round(way[k + 2], 3).tolist()}) runs almost in the loop's plane (cos {cos:.2f}); move the loops, "
+                "the attachment or the goal so the cable crosses each loop"
+            )
+        if cos < 0:
+            loops[name] = loops[name][::-1].copy()
+    return Skeleton(loops)
 
 
 @lru_cache(maxsize=16)
@@ -170,7 +239,7 @@ _TOP = (
 )
 _SECTIONS: dict[str, tuple[str, ...]] = {
     "attach": ("point",),
-    "goal": ("point", "radius", "keypoint_loc"),
+    "goal": ("point", "radius", "keypoint_loc", "through"),
     "start": ("gripper", "loc", "tool", "route", "linked"),
     "randomize": ("goal", "tool", "bodies"),
     "skeleton": ("loops",),
@@ -300,18 +369,35 @@ def _scene_from(data: dict[str, Any], path: Path) -> FileScene:
         )
         Skeleton({name: np.asarray(pts) for name, pts in given})  # checks each loop (3 distinct points, ...)
         kwargs["given_loops"] = given
+    task = kwargs.pop("task")
+    if task not in FILE_TASKS:
+        raise ValueError(f"task: expected one of {list(FILE_TASKS)}, got {task!r}")
     try:
-        scene = FileScene(**kwargs)
+        scene = FileScene(**kwargs)  # the task is set below, with the loops a threading task needs
     except ValueError as exc:
         raise ValueError(_field_name(str(exc))) from None
     if "linked" in start:
-        linked = tuple(_string(n, f"start.linked[{i}]") for i, n in enumerate(_list(start["linked"], "start.linked")))
-        names = list(scene.skeleton())
-        missing = [n for n in linked if n not in names]
-        if missing:
-            raise ValueError(f"start.linked: no obstacle loop named {missing[0]!r}; the skeleton's loops are {names}")
-        scene = replace(scene, start_linked=linked)
+        scene = replace(scene, start_linked=_loop_names(scene, start["linked"], "start.linked"))
+    if task == "threading":
+        if "through" not in goal:
+            raise ValueError("goal.through: missing (a threading scene names the obstacle loops to thread, in order)")
+        order = _loop_names(scene, goal["through"], "goal.through")
+        if not order or len(set(order)) != len(order):
+            raise ValueError(f"goal.through: expected distinct obstacle loop names, at least one, got {list(order)}")
+        scene = replace(scene, task=task, threading_order=order)
+    elif "through" in goal:
+        raise ValueError(f"goal.through: only a threading scene threads loops; this file's task is {task!r}")
     return scene
+
+
+def _loop_names(scene: FileScene, value: Any, where: str) -> tuple[str, ...]:
+    """A list of the scene's obstacle-loop names (its skeleton's, computed or given)."""
+    names = tuple(_string(n, f"{where}[{i}]") for i, n in enumerate(_list(value, where)))
+    known = list(scene.skeleton())
+    missing = [n for n in names if n not in known]
+    if missing:
+        raise ValueError(f"{where}: no obstacle loop named {missing[0]!r}; the skeleton's loops are {known}")
+    return names
 
 
 _FIELD_NAMES = {
@@ -380,4 +466,4 @@ def _rope_value(key: str, value: Any) -> Any:
     return _number(value, key)
 
 
-__all__ = ["FILE_TASKS", "FileScene", "SceneFileError", "load_scene_file"]
+__all__ = ["FILE_TASKS", "FileScene", "SceneFileError", "load_scene_file", "threading_oriented"]

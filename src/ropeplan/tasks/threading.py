@@ -349,8 +349,10 @@ def threading(
     :func:`~ropeplan.tasks.point_reaching.point_reaching`."""
     cfg = config or ThreadingConfig()
     scene = world.scene
-    if not hasattr(scene, "subgoals"):
-        raise ValueError(f"world: the threading task needs a threading scene, got {scene.name!r}")
+    if not hasattr(scene, "subgoals") or not getattr(scene, "threading_order", ()):
+        raise ValueError(
+            f"world: the threading task needs a threading scene (obstacle loops to thread in order), got {scene.name!r}"
+        )
     policy = threading_policy(method) if isinstance(method, ThreadingMethod) else method
     record = TrialRecord.start(world, policy.name, seed)
     with ExitStack() as resources:
