@@ -88,6 +88,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --check: locs sampled per grasp strategy (default 6, about 18 grasp changes; PlanGrasp's is 17)",
     )
     skel.add_argument("--gap", type=float, default=0.001, help="metres: geoms closer than this touch (default 0.001)")
+    skel.add_argument(
+        "--meshes",
+        choices=("hull", "solid"),
+        default="hull",
+        help="a mesh geom as MuJoCo collides it, its convex hull (default), or as the solid it bounds, holes "
+        "included (the skeleton of the real object)",
+    )
+    skel.add_argument(
+        "--mesh-pitch", type=float, default=0.01, help="metres: the grid of --meshes solid (default 0.01)"
+    )
     _add_scene_option(skel)
     skel.set_defaults(command_impl=("scenes", "skeleton"))
 

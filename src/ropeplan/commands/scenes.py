@@ -44,9 +44,9 @@ def skeleton(args: argparse.Namespace) -> int:
     from ropeplan.sim.obstacle_loops import ObstacleLoopConfig, world_skeleton
 
     try:
-        config = ObstacleLoopConfig(gap=args.gap)
+        config = ObstacleLoopConfig(gap=args.gap, meshes=args.meshes, mesh_pitch=args.mesh_pitch)
     except ValueError as exc:
-        raise CommandError(2, f"--gap: {exc}") from None
+        raise CommandError(2, f"--{str(exc).split(':')[0].replace('_', '-')}: {exc}") from None
     computed = world_skeleton(trial.world, config)
     check = None
     if args.check:

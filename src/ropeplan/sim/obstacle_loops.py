@@ -19,9 +19,13 @@ planes, and meshes, which MuJoCo collides as their convex hulls) the handles are
 A loop is named after the bodies it passes through (``"pillar_a+beam+pillar_b+floor"``; a world-body geom by its
 own name), with ``#k`` added when several loops pass through the same bodies.
 
-Mesh geoms are taken as MuJoCo collides them, as their convex hulls: a non-convex mesh with a hole (a ring, a
-bracket as one mesh) has no handle here, as it has none in MuJoCo's contacts; decompose it into convex parts (as
-MuJoCo needs for it to collide as a ring) and its handles are found.
+Mesh geoms are taken by default as MuJoCo collides them, as their convex hulls (``meshes="hull"``): a non-convex
+mesh with a hole (a ring, a bracket as one mesh) has no handle then, as it has none in MuJoCo's contacts; decompose
+it into convex parts (as MuJoCo needs for it to collide as a ring) and its handles are found. With
+``meshes="solid"`` a mesh is taken as the solid it bounds: its interior, sampled on a grid of ``mesh_pitch``
+(:mod:`ropeplan.sim.mesh_boxes`), becomes a few boxes that join the contact graph like any other geoms, so the
+handles of a ring or a bracket mesh are found, alone or together with the geoms it touches. That is the skeleton
+of the real object, for signatures of a real cell's rope (a simulated rope still meets the mesh's hull).
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linprog
 
+from ropeplan.sim.mesh_boxes import mesh_boxes
 from ropeplan.topology import Skeleton
 from ropeplan.validation import as_positive
 
@@ -51,14 +56,23 @@ class ObstacleLoopConfig:
         rope's diameter to close such gaps), > 0.
     directions: how many support directions approximate a round geom's surface (the polytope's facets), >= 14.
     planes: take half-space planes (a floor) as obstacles.
+    meshes: ``"hull"`` (a mesh geom as MuJoCo collides it, its convex hull) or ``"solid"`` (the solid the mesh
+        bounds, holes included: :mod:`ropeplan.sim.mesh_boxes`).
+    mesh_pitch: m, the grid on which a solid mesh's interior is sampled (``meshes="solid"``); a hole or a bar
+        thinner than about this may be missed, > 0.
     """
 
     gap: float = 1e-3
     directions: int = 96
     planes: bool = True
+    meshes: str = "hull"
+    mesh_pitch: float = 0.01
 
     def __post_init__(self) -> None:
         as_positive(self.gap, "gap")
+        as_positive(self.mesh_pitch, "mesh_pitch")
+        if self.meshes not in ("hull", "solid"):
+            raise ValueError(f"meshes: expected 'hull' or 'solid', got {self.meshes!r}")
         if isinstance(self.directions, bool) or not isinstance(self.directions, int) or self.directions < 14:
             raise ValueError(f"directions: expected an integer >= 14, got {self.directions!r}")
 
@@ -229,6 +243,12 @@ def _shapes(
             mid = int(model.geom_dataid[g])
             start, count = int(model.mesh_vertadr[mid]), int(model.mesh_vertnum[mid])
             verts = np.asarray(model.mesh_vert[start : start + count], dtype=np.float64)
+            if cfg.meshes == "solid":
+                parts = _solid_mesh(model, g, mid, verts, name, body_name, rot, center, cfg.mesh_pitch)
+                if not parts:
+                    skipped.append(f"{name}: no grid point of pitch {cfg.mesh_pitch} m inside the mesh")
+                shapes.extend(parts)
+                continue
         dirs = local
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             dirs = local[:6]  # a box is exactly its 6 faces
@@ -237,6 +257,32 @@ def _shapes(
         radius = float(model.geom_rbound[g]) or float(np.max(h))
         shapes.append(_Shape(name, g, body_name, normals, normals @ center + h, center, radius))
     return shapes, skipped
+
+
+def _solid_mesh(
+    model: mujoco.MjModel,
+    g: int,
+    mid: int,
+    verts: NDArray[np.float64],
+    name: str,
+    body: str,
+    rot: NDArray[np.float64],
+    center: NDArray[np.float64],
+    pitch: float,
+) -> list[_Shape]:
+    """A mesh geom's interior as boxes (in the mesh's frame, placed by the geom's pose), each a polytope named
+    ``<geom>[k]``."""
+    start, count = int(model.mesh_faceadr[mid]), int(model.mesh_facenum[mid])
+    faces = np.asarray(model.mesh_face[start : start + count], dtype=np.int64)
+    axes = np.vstack([np.eye(3), -np.eye(3)])
+    normals = axes @ rot.T
+    parts = []
+    for k, (lo, hi) in enumerate(mesh_boxes(verts, faces, pitch)):
+        mid_local, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        box_center = center + rot @ mid_local
+        offsets = normals @ box_center + np.concatenate([half, half])
+        parts.append(_Shape(f"{name}[{k}]", g, body, normals, offsets, box_center, float(np.linalg.norm(half))))
+    return parts
 
 
 def _deepest_point(shapes: Sequence[_Shape]) -> tuple[float, NDArray[np.float64]]:
