@@ -165,6 +165,36 @@ def save_states(captured: dict[str, Any], path: Path) -> None:
     np.savez_compressed(path, **arrays)
 
 
+def recheck(path: Path) -> dict[str, Any]:
+    """The comparison of :func:`compare` for a trial's stored states (``--states-dir``), with the skeleton computed by
+    the code as it stands: the trial is generated again for its world (its states do not depend on the computed
+    skeleton, since the trial runs with the hand-made one), the stored start and candidate end states are
+    classified under both skeletons, and the stored computed skeleton is replaced."""
+    from ropeplan.topology import Skeleton
+
+    task, seed = path.stem.split("_seed")[0], int(path.stem.split("_seed")[1])
+    data = dict(np.load(path))
+    world = timed_prepare(ExperimentSpec(task, "signature", int(seed))).world
+    computed = world_skeleton(world)
+    grippers = [str(g) for g in data["grippers"]]
+    states = [
+        {
+            "rope": data["rope"][k],
+            "grasps": {g: float(data[f"grasp_{g}"][k]) for g in grippers if np.isfinite(data[f"grasp_{g}"][k])},
+            "arm_paths": {g: data[f"arm_{g}"][k] for g in grippers},
+            "base": data["base"][k],
+            "attachments": [float(a) for a in data["attachments"][k] if np.isfinite(a)],
+        }
+        for k in range(len(data["kind"]))
+        if data["kind"][k] != 1
+    ]
+    captured = {"start": states[0], "ends": states[1:], "hand": Skeleton.from_json(str(data["hand_skeleton"]))}
+    row = compare({**captured, "computed": computed})
+    data["computed_skeleton"] = np.array(computed.skeleton.to_json())
+    np.savez_compressed(path, **data)
+    return {"task": task, "seed": seed, "loops_computed": len(computed.loops), **row}
+
+
 def _seeds(text: str) -> list[int]:
     out: list[int] = []
     for part in text.split(","):
@@ -179,7 +209,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", default="0-24", help="N, N-M or a comma-separated list of them")
     parser.add_argument("--states-dir", type=Path, default=None)
     parser.add_argument("--json", type=Path, default=None, help="write the results here (updated after each trial)")
+    parser.add_argument(
+        "--recheck",
+        action="store_true",
+        help="classify the states stored in --states-dir again with the computed skeleton as it stands (no trial "
+        "is run; the rows of --json are updated)",
+    )
     args = parser.parse_args(argv)
+    if args.recheck:
+        if args.states_dir is None or args.json is None:
+            parser.error("--recheck needs --states-dir and --json")
+        return _recheck_all(args)
     if args.states_dir is not None:
         args.states_dir.mkdir(parents=True, exist_ok=True)
     results: list[dict[str, Any]] = []
@@ -218,6 +258,26 @@ def main(argv: list[str] | None = None) -> int:
     states = sum(r["states"] for r in results)
     print(f"\n{agree}/{len(results)} trials agree ({states} states compared)")
     return 0 if agree == len(results) else 1
+
+
+def _recheck_all(args: argparse.Namespace) -> int:
+    rows = json.loads(args.json.read_text()).get("trials", []) if args.json.exists() else []
+    index = {(r["task"], r["seed"]): r for r in rows}
+    wanted = set(_seeds(args.seeds))
+    for path in sorted(args.states_dir.glob("*_seed*.npz")):
+        task, seed = path.stem.split("_seed")[0], int(path.stem.split("_seed")[1])
+        if task not in args.scenes or seed not in wanted or (task, seed) not in index:
+            continue
+        row = index[(task, seed)]
+        for key in ("disagreement",):
+            row.pop(key, None)
+        row.update(recheck(path), rechecked=True)
+        state = "agree" if row["agree"] else f"DISAGREE  {row['disagreement']}"
+        print(f"{task:9s} seed {seed:2d}: {row['states']:3d} states, rechecked: {state}", flush=True)
+        args.json.write_text(json.dumps({"trials": rows}, indent=1))
+    agree = sum(r["agree"] for r in rows)
+    print(f"{agree}/{len(rows)} trials agree ({sum(r['states'] for r in rows)} states compared)")
+    return 0 if agree == len(rows) else 1
 
 
 if __name__ == "__main__":

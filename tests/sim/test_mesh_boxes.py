@@ -114,7 +114,7 @@ def test_an_arch_mesh_on_the_floor_closes_its_handle_through_the_floor():
     model = _mesh_model(verts, faces, "arch", (0.3, 0.5, 0.0), floor=True)
     assert skeleton_from_model(model).loops == ()
     solid = skeleton_from_model(model, config=ObstacleLoopConfig(meshes="solid", mesh_pitch=0.0125))
-    assert [loop.name for loop in solid.loops] == ["arch+floor"]
+    assert [loop.name for loop in solid.loops] == ["arch+floor"]  # the bodies in the order the loop passes them
     under = np.array([[0.3, 1.0, 0.06], [0.3, -0.5, 0.06], [0.3, -0.5, 3.0], [0.3, 1.0, 3.0]])
     assert h_signature(under, solid.skeleton) == (1,)
     assert h_signature(under + [0.0, 0.0, 0.3], solid.skeleton) == (0,)

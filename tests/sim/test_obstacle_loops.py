@@ -187,6 +187,22 @@ def test_the_untangle_rack_has_three_handles_per_level_and_the_threading_wall_on
     assert len(world_skeleton(make_world("pulling")).loops) == 0
 
 
+def test_a_loop_runs_along_the_bars_axes_where_the_deepest_point_is_not_unique():
+    # the threading brackets' top and bottom bars end half-way into the front bar: the largest ball in that overlap
+    # (1 cm deep, 2 cm wide) can slide 1 cm across the bars; the loop's corner is the middle, on the bars' axes, as
+    # the hand-made skeleton's corners are (trial states with the grasped rope inside a bar, 4 mm off its axis,
+    # had a different signature under a corner 5 mm off the axis: Threading seeds 18 and 24)
+    world = make_world("threading")
+    m, d = world.model, world.data
+    loop = world_skeleton(world).loops[0]
+    bars = {name: d.geom_xpos[m.geom(name).id][2] for name in ("loop1_top", "loop1_bottom")}
+    np.testing.assert_allclose(sorted(set(np.round(loop.points[:, 2], 9))), sorted(bars.values()), atol=1e-6)
+    front = d.geom_xpos[m.geom("loop1_front").id]
+    corners = loop.points[np.argsort(np.linalg.norm(loop.points[:, :2] - front[:2], axis=1))[:2]]
+    # the middle of the 1 cm overlap: 5 mm from the front bar's axis, towards the wall
+    assert np.linalg.norm(corners[:, :2] - front[:2], axis=1).max() < 0.006
+
+
 @pytest.mark.parametrize("task", ["untangle", "threading"])
 def test_computed_and_hand_made_skeletons_split_trial_states_into_the_same_classes(task):
     """A few states of seed 0 (its start state and the end states of the candidates of its first PlanGrasp call,

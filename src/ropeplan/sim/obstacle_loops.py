@@ -14,7 +14,9 @@ planes, and meshes, which MuJoCo collides as their convex hulls) the handles are
    points (two contact points joined when they lie on the same geom), so the loops are the short, "face-like"
    cycles (a rack level's side faces, a bracket with the wall behind it) rather than diagonals.
 4. Each loop is the polygon of its contact points: consecutive points lie in one geom, and a geom is convex, so
-   every segment runs inside an obstacle and no rope can pass between a loop and its obstacle.
+   every segment runs inside an obstacle and no rope can pass between a loop and its obstacle. Where the deepest
+   point is not unique (a bar's end overlapping another bar by half its width), a loop's corner is the middle of
+   the deepest points, so loops run along the bars' axes, as far inside them as they can.
 
 A loop is named after the bodies it passes through (``"pillar_a+beam+pillar_b+floor"``; a world-body geom by its
 own name), with ``#k`` added when several loops pass through the same bodies.
@@ -285,9 +287,15 @@ def _solid_mesh(
     return parts
 
 
-def _deepest_point(shapes: Sequence[_Shape]) -> tuple[float, NDArray[np.float64]]:
+def _deepest_point(shapes: Sequence[_Shape], *, centred: bool = False) -> tuple[float, NDArray[np.float64]]:
     """The centre and radius of the largest ball inside all of ``shapes`` (negative radius: they are apart, by
-    about twice its size). A linear programme in (x, y, z, r): maximise r with n . p + r <= h for every facet."""
+    about twice its size). A linear programme in (x, y, z, r): maximise r with n . p + r <= h for every facet.
+
+    The largest ball is often not unique: where a bar's end overlaps another bar by half its width, the ball's
+    centre may slide along the bars' common width, and the solver returns a vertex of that set, at one side of the
+    bars. With ``centred``, the centre is moved to the middle of that set (the middle of its extent along each axis,
+    six more programmes, kept when it is in the set; always for the intersection of boxes), so that a loop runs
+    along the bars' axes, as far inside them as it can be: the contact points of the loops."""
     normals = np.vstack([s.normals for s in shapes])
     offsets = np.concatenate([s.offsets for s in shapes])
     a = np.hstack([normals, np.ones((len(normals), 1))])
@@ -300,7 +308,21 @@ def _deepest_point(shapes: Sequence[_Shape]) -> tuple[float, NDArray[np.float64]
     )
     if res.status != 0:
         raise RuntimeError(f"the intersection of {[s.name for s in shapes]}: linear programme failed ({res.message})")
-    return float(-res.fun), np.asarray(res.x[:3], dtype=np.float64)
+    radius, point = float(-res.fun), np.asarray(res.x[:3], dtype=np.float64)
+    if not centred:
+        return radius, point
+    slack = offsets - radius + 1e-9 * max(1.0, abs(radius))  # the centres of the largest balls: n . p <= h - r
+    ends = []
+    for k in range(3):
+        for sign in (1.0, -1.0):
+            c = np.zeros(3)
+            c[k] = -sign
+            extreme = linprog(c=c, A_ub=normals, b_ub=slack, bounds=[(-_BOUND, _BOUND)] * 3, method="highs")
+            if extreme.status != 0:
+                return radius, point
+            ends.append(extreme.x[k])
+    middle = 0.5 * (np.array(ends[0::2]) + np.array(ends[1::2]))
+    return (radius, middle) if np.all(normals @ middle <= slack + 1e-9) else (radius, point)
 
 
 def _near(a: _Shape, b: _Shape, gap: float) -> bool:
@@ -348,6 +370,8 @@ def skeleton_from_model(
             points[frozenset((i, j))] = point
     triangles = [tri for tri in _triangles(graph) if _deepest_point([shapes[k] for k in tri])[0] >= -0.5 * cfg.gap]
     chosen = _handle_basis(graph, points, triangles)
+    for edge in {e for cycle in chosen for e in cycle}:  # the loops' corners: centred where not unique
+        points[edge] = _deepest_point([shapes[k] for k in sorted(edge)], centred=True)[1]
     loops = _named(shapes, chosen, points)
     contacts = tuple(sorted(_ordered(shapes[i].name, shapes[j].name) for i, j in graph.edges))
     return ComputedSkeleton(
