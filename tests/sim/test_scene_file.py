@@ -166,7 +166,7 @@ def test_the_threading_task_refuses_a_scene_without_loops_to_thread():
 
 @pytest.mark.slow
 def test_the_threading_example_is_threaded_through_both_hoops_and_reaches_the_goal():
-    # measured: seed 0 threads hoop A at iteration 47 and hoop B at 126 and reaches the goal at 137 (3 grasp changes)
+    # measured: seed 0 threads hoop A at iteration 47 and hoop B at 101 and reaches the goal at 111 (3 grasp changes)
     from ropeplan.tasks.experiment import ExperimentSpec, run_experiment
 
     record = run_experiment(ExperimentSpec("threading", "signature", 0, scene_file=str(HOOPS)))
