@@ -2,6 +2,12 @@
 the timings must be equal.)
 
     python benchmarks/same_records.py docs/results --task untangle --method signature --seeds 3 4 8
+    python benchmarks/same_records.py benchmarks/results/same_records --all
+
+``--all`` checks every record under the directory (``<task>/<method>/seed_<N>.json``).
+``benchmarks/results/same_records/`` holds short trials (50 iterations; Pulling ``tamp50`` 3) of every Alg. 1
+method on Pulling and Untangle, seeds 0-2, made at commit f4e1c69 (README there), for refactors to be checked
+against.
 
 Each seed's trial runs again in a fresh process (``python -m ropeplan.bench.worker``, as a benchmark runs it), with
 the scene settings, robot and iteration limit its record was made with, and the new record is compared with the
@@ -55,19 +61,29 @@ def differences(old: dict, new: dict) -> list[str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results")
-    parser.add_argument("--task", required=True)
-    parser.add_argument("--method", required=True)
-    parser.add_argument("--seeds", type=int, nargs="+", required=True)
+    parser.add_argument("--task")
+    parser.add_argument("--method")
+    parser.add_argument("--seeds", type=int, nargs="+")
+    parser.add_argument("--all", action="store_true", help="every record under RESULTS")
     args = parser.parse_args()
+    root = Path(args.results)
+    if args.all:
+        paths = sorted(root.glob("*/*/seed_*.json"), key=lambda p: (p.parts[-3], p.parts[-2], int(p.stem[5:])))
+        if not paths:
+            parser.error(f"no records <task>/<method>/seed_<N>.json under {root}")
+    elif args.task and args.method and args.seeds:
+        paths = [root / args.task / args.method / f"seed_{seed}.json" for seed in args.seeds]
+    else:
+        parser.error("give --task, --method and --seeds, or --all")
     failed = 0
-    for seed in args.seeds:
-        path = Path(args.results) / args.task / args.method / f"seed_{seed}.json"
+    for path in paths:
+        task, method, seed = path.parts[-3], path.parts[-2], int(path.stem[5:])
         old = read_record(path)
         config = old.get("config") or {}
         loop = config.get("threading") or config.get("point_reaching") or {}
         spec = {
-            "task": args.task,
-            "method": args.method,
+            "task": task,
+            "method": method,
             "seed": seed,
             "scene_settings": config.get("scene_settings") or {},
             "iterations": loop.get("max_iterations"),
@@ -80,7 +96,7 @@ def main() -> int:
         diff = differences(old, new)
         failed += bool(diff)
         state = "same" if not diff else f"DIFFERENT in {', '.join(diff)}"
-        print(f"{args.task} {args.method} seed {seed}: {state} ({old['reason']}, {old['iterations']} iterations)")
+        print(f"{task} {method} seed {seed}: {state} ({old['reason']}, {old['iterations']} iterations)", flush=True)
     return 1 if failed else 0
 
 
