@@ -45,9 +45,10 @@ def test_the_example_is_solved_end_to_end_by_the_signature_method():
     assert record.config["scene_file"] == str(EXAMPLE)
 
 
-def _edited(tmp_path: Path, old: str, new: str) -> Path:
-    shutil.copy(EXAMPLE.with_suffix(".xml"), tmp_path / "hose_gate.xml")
-    text = EXAMPLE.read_text()
+def _edited(tmp_path: Path, old: str, new: str, example: Path = EXAMPLE) -> Path:
+    """A copy of ``example`` (with its MJCF) in ``tmp_path`` as scene.toml, ``old`` replaced by ``new``."""
+    shutil.copy(example.with_suffix(".xml"), tmp_path / example.with_suffix(".xml").name)
+    text = example.read_text()
     assert old in text
     path = tmp_path / "scene.toml"
     path.write_text(text.replace(old, new))
@@ -105,15 +106,6 @@ def test_the_threading_example_reads_with_a_loop_per_hoop_and_the_subgoals_in_it
         load_scene_file(EXAMPLE).subgoals()
 
 
-def _hoops_edited(tmp_path: Path, old: str, new: str) -> Path:
-    shutil.copy(HOOPS.with_suffix(".xml"), tmp_path / "cable_hoops.xml")
-    text = HOOPS.read_text()
-    assert old in text
-    path = tmp_path / "scene.toml"
-    path.write_text(text.replace(old, new))
-    return path
-
-
 @pytest.mark.parametrize(
     ("new", "message"),
     [
@@ -125,7 +117,7 @@ def _hoops_edited(tmp_path: Path, old: str, new: str) -> Path:
 )
 def test_a_bad_threading_order_is_refused_naming_goal_through(tmp_path, new, message):
     with pytest.raises(SceneFileError, match=r"^scene\.toml: ") as info:
-        load_scene_file(_hoops_edited(tmp_path, 'through = ["hoop_a", "hoop_b"]', new))
+        load_scene_file(_edited(tmp_path, 'through = ["hoop_a", "hoop_b"]', new, HOOPS))
     assert message in str(info.value)
 
 
