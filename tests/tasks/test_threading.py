@@ -183,6 +183,25 @@ class _StubWorld:
         return self.live
 
 
+def test_the_pass_through_comes_after_a_rejected_disc_plan_and_ends_with_the_fixture():
+    world = _StubWorld()  # the right gripper holds loc 0.95: 0.05 of cable free beyond it
+    record = TrialRecord(task="threading", method="signature", seed=0)
+    method = THREADING_METHODS["signature"]
+    assert method.pass_through_on_rejection and method.pass_through == 0.06 and method.pass_through_free == 0.03
+    state = Episode(world, method, 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    assert state.pass_through() == 0.0  # aimed at the centre until a disc plan is rejected
+    state.disc_plan_rejected()
+    assert state.pass_through() == 0.06
+    world.grasp_locs = lambda: {"left": 0.98, "right": None}  # 0.02 free: the holding hand would enter the fixture
+    assert state.pass_through() == 0.0
+    world.grasp_locs = lambda: {"left": None, "right": 0.95}
+    state.advance("signature reached")
+    assert state.stage == 1 and state.pass_through() == 0.0  # the next fixture starts at its centre again
+    paper = Episode(world, THREADING_METHODS["signature-paper"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    paper.disc_plan_rejected()
+    assert paper.pass_through() == 0.0  # the paper's rule: always the centre
+
+
 def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the_planner_back():
     world = _StubWorld()
     record = TrialRecord(task="threading", method="signature", seed=0)

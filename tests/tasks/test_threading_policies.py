@@ -50,6 +50,9 @@ class StubEpisode:
     def do_scootch(self):
         self.calls.append(("scootch",))
 
+    def disc_plan_rejected(self):
+        self.calls.append(("rejected",))
+
     def plan(self, key_loc, **kwargs):
         self.calls.append(("plan", round(key_loc, 6), kwargs))
         return self.plans.pop(0)
@@ -120,8 +123,8 @@ def test_the_signature_method_executes_only_the_subgoals_signature_and_then_wait
     sig = SignatureThreading(THREADING_METHODS["signature"])
     ep = StubEpisode(_plan(UNTHREADED))  # the best hand-over does not thread fixture 1: rejected
     assert not sig.at_disc(ep)
-    assert ep.calls == [("plan", 1.0, {"goal_signature": THREADED_1})] and sig.disc_wait == 3
-    assert not any(sig.at_disc(ep) for _ in range(3)) and len(ep.calls) == 1  # three iterations without a plan
+    assert ep.calls == [("plan", 1.0, {"goal_signature": THREADED_1}), ("rejected",)] and sig.disc_wait == 3
+    assert not any(sig.at_disc(ep) for _ in range(3)) and len(ep.calls) == 2  # three iterations without a plan
     ep.plans.append(_plan(THREADED_1))
     assert sig.at_disc(ep) and ep.calls[-1] == ("execute", True)  # counted later, by the live signature
 

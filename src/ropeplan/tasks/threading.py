@@ -60,7 +60,7 @@ from ropeplan.topology import GLSignature
 THREADING_NOISE = float(np.deg2rad(1.0))
 """The paper's MPPI noise for threading (facts 8.6), also the TAMP look-ahead's there (as in the authors' code)."""
 THREADING_METHODS = {
-    "signature": ThreadingMethod(),
+    "signature": ThreadingMethod(pass_through=0.06, pass_through_free=0.03, pass_through_on_rejection=True),
     "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
     "wang": ThreadingMethod("wang", "wang"),
     "tamp5": ThreadingMethod("tamp5", "tamp", 5, lookahead_noise=THREADING_NOISE),
@@ -141,6 +141,7 @@ class Episode:
         self.unthreaded = GLSignature.through(list(world.skeleton), [])
         self.signature = world.signature()
         self.fallen_for = 0
+        self.rejected_here = False
         self.recorder: Recorder | None = None
 
     # -- what MPPI aims at -------------------------------------------------------------------------------------------
@@ -178,8 +179,11 @@ class Episode:
         """How far past the fixture's centre MPPI aims (:attr:`ThreadingMethod.pass_through`): only while the held
         grasp leaves at least ``pass_through_free`` of the cable free (by default half the tip slack); a gripper
         that holds the tip would itself be driven into the fixture, where no other gripper can take the cable past
-        it (seed 0: 200 iterations of rejected hand-overs at fixture 3)."""
+        it (seed 0: 200 iterations of rejected hand-overs at fixture 3). With ``pass_through_on_rejection``, only
+        after a disc plan at this fixture was rejected (:meth:`disc_plan_rejected`)."""
         m = self.method
+        if m.pass_through_on_rejection and not self.rejected_here:
+            return 0.0
         free = 0.5 * m.tip_slack if m.pass_through_free is None else m.pass_through_free
         return m.pass_through if self.held_loc() <= 1.0 - free else 0.0
 
@@ -187,6 +191,11 @@ class Episode:
     def held_loc(self) -> float:
         locs = [loc for loc in self.world.grasp_locs().values() if loc is not None]
         return max(locs) if locs else 1.0
+
+    def disc_plan_rejected(self) -> None:
+        """A plan at the current fixture's disc was rejected: its best hand-over did not reach the subgoal's
+        signature (:attr:`ThreadingMethod.pass_through_on_rejection` then aims MPPI past the fixture)."""
+        self.rejected_here = True
 
     def do_scootch(self) -> None:
         """No plan: move the MPPI keypoint back along the cable (never behind the held loc)."""
@@ -305,6 +314,7 @@ class Episode:
                 }
             )
             self.stage = implied
+            self.rejected_here = False
             self.key_loc = float(self.world.scene.keypoint_loc)
             return True
         self.fallen_for = 0
@@ -331,6 +341,7 @@ class Episode:
             }
         )
         self.stage += 1
+        self.rejected_here = False
         self.key_loc = float(self.world.scene.keypoint_loc)
 
 

@@ -294,6 +294,7 @@ class SignatureThreading(ThreadingPolicy):
             done = self.back_off(episode)
         elif plan.best.signature != episode.subgoals[episode.stage]:
             done = False  # a grasp that does not thread the fixture: rejected, MPPI goes on
+            episode.disc_plan_rejected()
         else:
             done = episode.execute(plan)
         if not done:

@@ -50,6 +50,10 @@ class ThreadingMethod:
         pass_through_free: the cable (in loc) the held grasp must leave free beyond it, between grasp and tip, for
             ``pass_through`` to apply (None: ``tip_slack / 2``); a gripper that holds the tip itself would be
             driven into the fixture, where no other gripper can take the cable past it.
+        pass_through_on_rejection: ``pass_through`` applies at a fixture only after a plan at its disc was
+            rejected because its best hand-over did not reach the subgoal's signature (the tip stood in the
+            fixture's plane), until the fixture is threaded or lost; a fixture whose first disc plan threads it is
+            approached as the paper does, aimed at its centre.
         tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
             geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
             cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
@@ -70,6 +74,7 @@ class ThreadingMethod:
     whole_body: bool = True
     pass_through: float = 0.0
     pass_through_free: float | None = None
+    pass_through_on_rejection: bool = False
     tip_slack: float = 0.0
     final_handover: bool = False
     lookahead_noise: float | None = None
@@ -119,6 +124,8 @@ class ThreadingEpisode(Protocol):
     def held_loc(self) -> float: ...
 
     def do_scootch(self) -> None: ...
+
+    def disc_plan_rejected(self) -> None: ...
 
     def plan(
         self,
