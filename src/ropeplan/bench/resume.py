@@ -48,9 +48,9 @@ ADDED_SETTINGS: dict[str, Any] = {
 """Settings added to a configuration after records were made without them, each with the value that reproduces
 the behaviour from before it existed (checked by a person): ``whole_body_closer_to`` = None is the unrestricted
 whole-body planner that Threading has always used; a Threading method's ``pass_through`` = 0 aims at the fixture's
-centre, ``pass_through_free`` = None keeps the pass-through's old condition (half the tip slack), ``pass_through_on_rejection`` = False
-applies it whatever the disc plans found, ``tip_slack`` = 0
-hands over at the tip, ``final_handover`` = False plans nothing after the last fixture and ``lookahead_noise`` =
+centre, ``pass_through_free`` = None keeps the pass-through's old condition (half the tip slack),
+``pass_through_on_rejection`` = False applies it whatever the disc plans found, ``tip_slack`` = 0 hands over at the
+tip, ``final_handover`` = False plans nothing after the last fixture and ``lookahead_noise`` =
 None is PlanGrasp's look-ahead noise; an Alg. 1 method's ``hanging`` = False is the reach rule's ball around the
 goal, ``one_grasp_classes`` = False lets a two-gripper trap fail its class, ``unlinked_open`` = False lets the
 untangled class fail as any other, ``reach_moves`` = False plans no reach move (its ``reach_gain`` and
