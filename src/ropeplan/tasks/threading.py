@@ -395,7 +395,7 @@ def threading(
                     if record.distances[-1] < scene.goal_radius and live == final:
                         record.finish(TrialEnd.REACHED)
                         break
-                    if trapped and live == final:
+                    if trapped and not changed and live == final:  # a trap from before the last fixture does not count
                         changed = policy.at_final_trap(state) or changed
                 else:
                     planned = False
