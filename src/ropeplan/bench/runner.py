@@ -285,6 +285,11 @@ def _run_locally(
                 done(futures.pop(f), f.result())
 
 
+def _trial_on_ray(spec: TrialSpec, iterations: int | None, timeout: float) -> dict[str, Any] | None:
+    """:func:`run_trial` with positional arguments, as a Ray task takes them."""
+    return run_trial(spec, iterations=iterations, timeout=timeout)
+
+
 def _run_on_ray(
     todo: Sequence[TrialSpec],
     address: str,
@@ -299,8 +304,8 @@ def _run_on_ray(
         raise ValueError(f"ray_address: Ray is not installed ({exc}); pip install 'ropeplan[ray]'") from None
     if not ray.is_initialized():
         ray.init(address=None if address == "local" else address, log_to_driver=False)
-    remote = ray.remote(num_cpus=1, max_retries=1)(run_trial)
-    pending = {remote.remote(spec, iterations=iterations, timeout=timeout): spec for spec in todo}
+    remote = ray.remote(num_cpus=1, max_retries=1)(_trial_on_ray)
+    pending = {remote.remote(spec, iterations, timeout): spec for spec in todo}
     try:
         while pending and not processes.stopped:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
