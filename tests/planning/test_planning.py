@@ -11,6 +11,7 @@ from ropeplan.planning import ArmIK, MotionConfig, execute_grasp, plan_motion
 from ropeplan.planning.collision import CollisionChecker
 from ropeplan.planning.failures import FailureKind
 from ropeplan.planning.ik import planning_joints
+from ropeplan.sim.robot import FINGER_BIT, ROBOT_BIT
 
 
 def test_ik_reaches_a_reachable_rope_point(untangle_trial):
@@ -68,6 +69,7 @@ import numpy as np
 from ropeplan.planning import ArmIK, plan_motion, seed_ompl
 from ropeplan.planning import motion
 from ropeplan.planning.ik import planning_joints
+from ropeplan.sim.robot import FINGER_BIT, ROBOT_BIT
 from ropeplan.sim import UntangleScene, make_trial
 
 if sys.argv[1] == "slow":  # a checker 10x slower than MuJoCo's: a wall-clock limit would now stop earlier
@@ -181,3 +183,50 @@ def test_goal_reach_tells_a_trap_of_reach_from_a_trap_of_the_rope(untangle_trial
     away = goal_reach(world, (0.0, -3.0, 0.5), keypoint_loc=scene.keypoint_loc, radius=scene.goal_radius)
     assert not away.reachable and away.closest["right"] > 1.0
     assert np.array_equal(world.data.qpos, before)  # the check moves nothing
+
+
+def _reference_valid(checker: CollisionChecker, world, q: np.ndarray) -> bool:
+    """The check done the long way: every robot geom may touch every robot and obstacle geom (the planning model),
+    then the checker's pair mask and least distances decide. The checker leaves the geoms that cannot be in a
+    checked pair out of its collision pass; its answers must be these."""
+    import mujoco
+
+    from ropeplan.planning.collision import planning_model
+
+    model = planning_model(world.model)
+    model.geom_margin[:] = 0.0
+    model.geom_gap[:] = 0.0
+    robot = np.flatnonzero(world.model.geom_contype & (ROBOT_BIT | FINGER_BIT))
+    model.geom_margin[robot] = checker.clearance
+    data = mujoco.MjData(model)
+    data.qpos[:] = world.data.qpos
+    data.qpos[checker.qadr] = q
+    if np.any(q < checker.low) or np.any(q > checker.high):
+        return False
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_collision(model, data)
+    for c in data.contact[: data.ncon]:
+        a, b = c.geom
+        if checker.mask[a, b] and c.dist < checker.minimum[a, b]:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("with_torso", [False, True], ids=["arm", "torso-and-both-arms"])
+def test_checker_answers_as_the_check_over_every_robot_pair(untangle_trial, with_torso):
+    w = untangle_trial.world
+    if with_torso:
+        joints = (*w.robot.torso_joints, *w.robot.gripper("left").arm_joints, *w.robot.gripper("right").arm_joints)
+    else:
+        joints = planning_joints(w, "left", with_torso=False)
+    checker = CollisionChecker(w, joints, 0.002)
+    rng = np.random.default_rng(1)
+    start = w.data.qpos[checker.qadr].copy()
+    answers = []
+    for scale in (0.05, 0.3, 1.0):  # near the start (mostly clear), farther (into the rack, the floor, the robot)
+        for _ in range(150):
+            q = np.clip(start + rng.normal(0.0, scale, len(start)), checker.low - 0.02, checker.high + 0.02)
+            answers.append((checker.valid(q), _reference_valid(checker, w, q)))
+    assert [a for a, _ in answers] == [b for _, b in answers]
+    clear = sum(a for a, _ in answers)
+    assert 0 < clear < len(answers)  # both answers occur, so the comparison means something

@@ -101,6 +101,28 @@ def planning_model(model: mujoco.MjModel) -> mujoco.MjModel:
     return out
 
 
+def _only_checked_geoms_collide(
+    model: mujoco.MjModel, moved: list[int], env: NDArray[np.int_], self_pairs: list[tuple[int, int]]
+) -> None:
+    """Rewrite a planning model's collision bits (in place) so that ``mj_collision`` looks only at pairs a checker
+    may check: moved robot geoms against obstacles, against each other and against the robot geoms of its self
+    pairs. A pair it leaves out (an obstacle against a robot geom that does not move, two geoms that do not move)
+    is never checked, so the checker's answers stay the same; each pair's contacts are computed alone, so those of
+    the pairs kept do not change either."""
+    moved_bit, env_bit, other_bit = 1, 2, 4
+    partners = {g for pair in self_pairs for g in pair} - set(moved)
+    model.geom_contype[:] = 0
+    model.geom_conaffinity[:] = 0
+    model.geom_contype[moved], model.geom_conaffinity[moved] = moved_bit, moved_bit | env_bit | other_bit
+    model.geom_contype[env], model.geom_conaffinity[env] = env_bit, moved_bit
+    others = np.array(sorted(partners), dtype=int)
+    model.geom_contype[others], model.geom_conaffinity[others] = other_bit, moved_bit
+    model.body_contype[:] = 0
+    model.body_conaffinity[:] = 0
+    np.bitwise_or.at(model.body_contype, model.geom_bodyid, model.geom_contype)
+    np.bitwise_or.at(model.body_conaffinity, model.geom_bodyid, model.geom_conaffinity)
+
+
 def self_collision_pairs(world: World, moved: list[int]) -> list[tuple[int, int]]:
     """Robot geom pairs of different parts, at least one of them in ``moved``, apart in the home pose."""
     m = world.model
@@ -143,9 +165,12 @@ class CollisionChecker:
     """Is a configuration of ``joints`` clear, with the rest of the world frozen at its current state?
 
     Clear means: no checked pair (robot against obstacles; with ``self_collision``, robot against itself) is closer
-    than ``clearance``. Works on a private copy of the model in which every robot geom may touch every robot and
-    environment geom, with the robot geoms' margin set to the clearance, so one ``mj_collision`` finds every pair
-    within reach; contacts of pairs that are not checked are then ignored through a pair mask.
+    than ``clearance``. Works on a private copy of the model whose collision bits let only the moved robot geoms
+    touch (the environment, each other, and the robot geoms of their self pairs), with the robot geoms' margin set
+    to the clearance, so one ``mj_collision`` finds every pair within reach that could be checked; contacts of the
+    pairs among those that are not checked (within one part, touching at home) are ignored through a pair mask.
+    Leaving the unmoved geoms out of the collision pass halves the time of a check on the paper's robot and gives
+    the same answers (each pair's contacts are computed alone).
     """
 
     def __init__(self, world: World, joints: tuple[str, ...], clearance: float, *, self_collision: bool = True) -> None:
@@ -165,11 +190,15 @@ class CollisionChecker:
         for a, b in self.self_pairs:
             mask[a, b] = True
         self.mask = mask | mask.T
+        _only_checked_geoms_collide(mm, self.moved, env, self.self_pairs)
         self.clearance = clearance
         self.data = mujoco.MjData(mm)
         self.data.qpos[:] = world.data.qpos
         jids = [m.joint(j).id for j in self.joints]
         self.qadr = m.jnt_qposadr[jids]
+        n = len(self.qadr)
+        contiguous = n > 0 and np.array_equal(self.qadr, np.arange(self.qadr[0], self.qadr[0] + n))
+        self._qpos_index = slice(int(self.qadr[0]), int(self.qadr[0]) + n) if contiguous else self.qadr
         self.low, self.high = m.jnt_range[jids].T
         # the simulated robot has no self-collision, so a trial's state may have an arm resting inside the torso:
         # such a pair may stay as close as it starts (less a millimetre of slack), never get deeper
@@ -178,6 +207,9 @@ class CollisionChecker:
         for dist, a, b in self._contacts(start):
             if dist < clearance and (a, b) in self._self_set:
                 self.minimum[a, b] = self.minimum[b, a] = min(self.minimum[a, b], dist - START_SLACK)
+        # one lookup per contact in valid(): the least distance allowed for the pair, -inf for a pair not checked
+        self._limit = np.where(self.mask, self.minimum, -np.inf).ravel()
+        self._ngeom = m.ngeom
         self.checks = 0
 
     @property
@@ -206,18 +238,18 @@ class CollisionChecker:
         """Within the joint ranges, every checked pair at least ``clearance`` apart (a self pair that started
         closer: no closer than it started)."""
         self.checks += 1
-        if np.any(q < self.low) or np.any(q > self.high):
+        if (q < self.low).any() or (q > self.high).any():
             return False
         d = self.data
-        d.qpos[self.qadr] = q
+        d.qpos[self._qpos_index] = q
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_collision(self.model, d)
-        if not d.ncon:
+        ncon = d.ncon
+        if not ncon:
             return True
-        geoms = d.contact.geom[: d.ncon]
-        g1, g2 = geoms[:, 0], geoms[:, 1]
-        checked = self.mask[g1, g2]
-        return bool(np.all(d.contact.dist[: d.ncon][checked] >= self.minimum[g1[checked], g2[checked]]))
+        contact = d.contact
+        geoms = contact.geom[:ncon]
+        return bool((contact.dist[:ncon] >= self._limit[geoms[:, 0] * self._ngeom + geoms[:, 1]]).all())
 
     def path_valid(self, path: NDArray[np.float64], resolution: float) -> bool:
         """Re-check a path by linear interpolation at ``resolution`` rad."""
