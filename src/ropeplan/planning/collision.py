@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -208,8 +209,11 @@ class CollisionChecker:
             if dist < clearance and (a, b) in self._self_set:
                 self.minimum[a, b] = self.minimum[b, a] = min(self.minimum[a, b], dist - START_SLACK)
         # one lookup per contact in valid(): the least distance allowed for the pair, -inf for a pair not checked
-        self._limit = np.where(self.mask, self.minimum, -np.inf).ravel()
+        # valid() compares Python floats (the same IEEE doubles, exactly): a check handles a handful of joints and
+        # contacts, where NumPy's per-call cost was half of the Python side of a check
+        self._limits = np.where(self.mask, self.minimum, -np.inf).ravel().tolist()
         self._ngeom = m.ngeom
+        self._ranges = tuple(zip(self.low.tolist(), self.high.tolist(), strict=True))
         self.checks = 0
 
     @property
@@ -234,22 +238,27 @@ class CollisionChecker:
         dist, a, b = min(contacts)
         return dist, (a, b)
 
-    def valid(self, q: NDArray[np.float64]) -> bool:
+    def valid(self, q: NDArray[np.float64] | Sequence[float]) -> bool:
         """Within the joint ranges, every checked pair at least ``clearance`` apart (a self pair that started
-        closer: no closer than it started)."""
+        closer: no closer than it started). ``q``: the joint values, an array or a sequence of floats."""
         self.checks += 1
-        if (q < self.low).any() or (q > self.high).any():
-            return False
+        values = q.tolist() if isinstance(q, np.ndarray) else q
+        for v, (lo, hi) in zip(values, self._ranges, strict=True):
+            if v < lo or v > hi:
+                return False
         d = self.data
-        d.qpos[self._qpos_index] = q
+        d.qpos[self._qpos_index] = values
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_collision(self.model, d)
         ncon = d.ncon
         if not ncon:
             return True
         contact = d.contact
-        geoms = contact.geom[:ncon]
-        return bool((contact.dist[:ncon] >= self._limit[geoms[:, 0] * self._ngeom + geoms[:, 1]]).all())
+        limits, ngeom = self._limits, self._ngeom
+        for (a, b), dist in zip(contact.geom[:ncon].tolist(), contact.dist[:ncon].tolist(), strict=True):
+            if not dist >= limits[a * ngeom + b]:  # a NaN distance is not clear
+                return False
+        return True
 
     def path_valid(self, path: NDArray[np.float64], resolution: float) -> bool:
         """Re-check a path by linear interpolation at ``resolution`` rad."""

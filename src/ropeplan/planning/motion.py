@@ -208,12 +208,10 @@ def plan_motion(
         space.setDelta(cfg.hold_delta)
         space.setLongestValidSegmentFraction(cfg.resolution / ambient.getMaximumExtent())
         setup = og.SimpleSetup(ob.ConstrainedSpaceInformation(space))
-    buf = np.empty(n)
+    indices = range(n)
 
     def is_valid(state) -> bool:
-        for i in range(n):
-            buf[i] = state[i]
-        return checker.valid(buf)
+        return checker.valid([state[i] for i in indices])
 
     setup.setStateValidityChecker(is_valid)
     s, g = space.allocState(), space.allocState()
