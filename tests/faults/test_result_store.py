@@ -151,6 +151,19 @@ def test_a_resume_refuses_records_made_with_other_settings(tmp_path, monkeypatch
     assert ran == [] and bad.exists() and not bad.with_name("seed_1.json.corrupt").exists()  # nothing changed
 
 
+def test_a_refused_resume_names_the_directory_constraints_when_the_software_differs(tmp_path, monkeypatch):
+    _store(tmp_path, _record(seed=0, software={"mujoco": "2.3.7", "ompl": "1.6.0", "mink": "0.0.5"}))
+    specs = [TrialSpec("untangle", "signature", 0)]
+    ran: list[int] = []
+    _fake_trials(monkeypatch, ran)
+    with pytest.raises(ValueError, match=r"own result directory$"):  # no constraints file: no install advice
+        run_trials(specs, tmp_path, handle_signals=False)
+    (tmp_path / "constraints.txt").write_text("mujoco==2.3.7\n")
+    with pytest.raises(ValueError, match=r"mujoco 2\.3\.7.*-c .*constraints\.txt$"):
+        run_trials(specs, tmp_path, handle_signals=False)
+    assert ran == []
+
+
 def test_a_record_of_another_method_configuration_is_refused():
     pytest.importorskip("mujoco")
     now = resume_module.method_config("untangle", "signature")

@@ -93,6 +93,10 @@ def loop_config(task: str, iterations: int | None) -> dict[str, Any] | None:
     return json.loads(json.dumps(dataclasses.asdict(made), default=str))
 
 
+CONSTRAINTS = "constraints.txt"
+"""A pip constraints file a result directory may hold: the versions its records were made with (docs/results has
+one), so ``pip install ".[sim]" -c DIR/constraints.txt`` installs what resumes or reproduces them."""
+
 COMPARED_SOFTWARE = ("mujoco", "ompl", "mink")
 """The software whose versions must match for a resumed benchmark to add to a directory's records: a trial's course
 changes between their releases."""
@@ -120,7 +124,14 @@ def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | N
     if isinstance(loop, dict) and (now_loop := loop_config(spec.task, iterations)) is not None:
         if changed := config_differences(loop, now_loop):
             return f"another configuration of the {spec.task} loop (differing in {', '.join(changed)})"
-    if isinstance(sw := config.get("software"), dict):
+    return software_conflict(record)
+
+
+def software_conflict(record: dict[str, Any]) -> str | None:
+    """Which of :data:`COMPARED_SOFTWARE` made ``record`` in other versions than are installed here, with the
+    installed ones (None: the same, or a record that does not say)."""
+    sw = (record.get("config") or {}).get("software")
+    if isinstance(sw, dict):
         here = software_versions()
         diff = [f"{k} {sw.get(k)}" for k in COMPARED_SOFTWARE if sw.get(k) != here.get(k)]
         if diff:
@@ -136,9 +147,11 @@ def _limit(n: Any) -> str:
 __all__ = [
     "ADDED_SETTINGS",
     "COMPARED_SOFTWARE",
+    "CONSTRAINTS",
     "config_differences",
     "loop_config",
     "method_config",
     "record_settings",
     "resume_conflict",
+    "software_conflict",
 ]

@@ -33,7 +33,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
-from ropeplan.bench.resume import resume_conflict
+from ropeplan.bench.resume import CONSTRAINTS, resume_conflict, software_conflict
 from ropeplan.bench.spec import TrialSpec
 from ropeplan.bench.store import (
     TRIAL_DIR_PREFIX,
@@ -218,7 +218,10 @@ def run_trials(
             todo.append(spec)
             continue
         if (why := resume_conflict(record, spec, iterations)) is not None:
-            raise ValueError(f"{path}: this record was made with {why}; give each experiment its own result directory")
+            advice = "give each experiment its own result directory"
+            if (pins := Path(out) / CONSTRAINTS).is_file() and software_conflict(record) is not None:
+                advice += f", or install the software these records were made with: pip install ... -c {pins}"
+            raise ValueError(f"{path}: this record was made with {why}; {advice}")
         kept.append((spec, record))
     for path in corrupt:  # only once every kept record is known to fit: a refused resume changes nothing
         warn(f"moved {path} to {move_aside(path)}")
