@@ -226,7 +226,9 @@ def test_checker_answers_as_the_check_over_every_robot_pair(untangle_trial, with
     for scale in (0.05, 0.3, 1.0):  # near the start (mostly clear), farther (into the rack, the floor, the robot)
         for _ in range(150):
             q = np.clip(start + rng.normal(0.0, scale, len(start)), checker.low - 0.02, checker.high + 0.02)
-            answers.append((checker.valid(q), _reference_valid(checker, w, q)))
+            answer = checker.valid(q)
+            assert checker.valid(q.tolist()) == answer  # the OMPL callback passes a list of floats
+            answers.append((answer, _reference_valid(checker, w, q)))
     assert [a for a, _ in answers] == [b for _, b in answers]
     clear = sum(a for a, _ in answers)
     assert 0 < clear < len(answers)  # both answers occur, so the comparison means something
