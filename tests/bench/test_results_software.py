@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ropeplan.bench.resume import CONSTRAINTS
 from ropeplan.bench.store import load_records
 from ropeplan.provenance import SOFTWARE
 
@@ -25,4 +26,4 @@ def test_records_have_one_software_version_and_the_constraints_pin_it():
     assert len(records) > 100  # the grid, not an empty directory
     made = {tuple((k, r["config"]["software"][k]) for k in SOFTWARE) for r in records}
     assert len(made) == 1, f"docs/results mixes software versions: {sorted(made)}"
-    assert _pins(RESULTS / "constraints.txt") == dict(made.pop())
+    assert _pins(RESULTS / CONSTRAINTS) == dict(made.pop())

@@ -208,9 +208,9 @@ class CollisionChecker:
         for dist, a, b in self._contacts(start):
             if dist < clearance and (a, b) in self._self_set:
                 self.minimum[a, b] = self.minimum[b, a] = min(self.minimum[a, b], dist - START_SLACK)
-        # one lookup per contact in valid(): the least distance allowed for the pair, -inf for a pair not checked
-        # valid() compares Python floats (the same IEEE doubles, exactly): a check handles a handful of joints and
-        # contacts, where NumPy's per-call cost was half of the Python side of a check
+        # one lookup per contact in valid(): the least distance allowed for the pair, -inf for a pair not checked;
+        # valid() compares Python floats (the same IEEE doubles): with a handful of joints and contacts a check,
+        # NumPy's per-call cost was half of its Python side
         self._limits = np.where(self.mask, self.minimum, -np.inf).ravel().tolist()
         self._ngeom = m.ngeom
         self._ranges = tuple(zip(self.low.tolist(), self.high.tolist(), strict=True))
