@@ -141,6 +141,31 @@ def test_motion_plan_reports_a_goal_in_collision(untangle_trial):
         plan_motion(w, joints, np.zeros(3))
 
 
+def test_one_query_plans_to_whichever_of_several_goals_it_connects(untangle_trial):
+    w = untangle_trial.world
+    joints = planning_joints(w, "left", with_torso=False)
+    cfg = MotionConfig()
+    checker = CollisionChecker(w, joints, cfg.clearance)
+    rng = np.random.default_rng(0)
+    bad = next(q for q in (rng.uniform(checker.low, checker.high) for _ in range(500)) if not checker.valid(q))
+    ik = ArmIK(w, "left").solve(w, w.rope_point(0.2), np.random.default_rng(1))
+    assert ik.success
+    # a goal in collision is dropped before planning; the plan ends at one of the valid goals, named by its index
+    goals = np.array([bad, *ik.solutions])
+    plan = plan_motion(w, joints, goals, config=cfg)
+    assert plan.success, plan.reason
+    assert 1 <= plan.goal < len(goals)
+    np.testing.assert_allclose(plan.path[-1], goals[plan.goal], atol=1e-9)
+    np.testing.assert_allclose(plan.path[0], w.joint_positions(joints))
+    assert checker.path_valid(plan.path, resolution=0.002)
+    # no valid goal at all: every one is named
+    none = plan_motion(w, joints, np.array([bad, bad]), config=cfg)
+    assert not none.success
+    assert none.reason.startswith("no valid goal of 2: goal configuration in collision")
+    with pytest.raises(ValueError, match=r"goal: expected a finite \(7,\) joint vector or \(m, 7\) vectors"):
+        plan_motion(w, joints, np.zeros((0, len(joints))))
+
+
 def test_executed_grasp_holds_the_rope(untangle_trial):
     w = untangle_trial.world
     out = execute_grasp(w, "left", 0.2, rng=np.random.default_rng(0))

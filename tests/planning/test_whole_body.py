@@ -67,15 +67,23 @@ def test_whole_body_ik_reaches_the_tip_and_keeps_the_holding_tool(handover):
         release(world, "left")
 
 
-def test_constrained_plan_keeps_the_held_tool_between_waypoints(handover):
+@pytest.mark.parametrize("together", [False, True], ids=["each-goal", "all-goals"])
+def test_constrained_plan_keeps_the_held_tool_between_waypoints(handover, together):
     world, start = handover
     world.restore(start)
     release(world, "left")
     ik = WholeBodyIK(world, "left", ("right",))
     result = ik.solve(world, world.rope_point(1.0), np.random.default_rng(0))
     cfg = MotionConfig()
-    plans = [plan_motion(world, ik.joints, q, config=cfg, hold=("right",)) for q in result.solutions]
-    plan = next(p for p in plans if p.success)
+    if together:  # one constrained query to every solution (MotionConfig.all_goals)
+        plan = plan_motion(world, ik.joints, np.array(result.solutions), config=cfg, hold=("right",))
+        assert plan.success, plan.reason
+        # the path ends at the solution it reached, projected onto the constraint first (0.2 mrad here; the two
+        # solutions are 0.6 rad apart)
+        np.testing.assert_allclose(plan.path[-1], result.solutions[plan.goal], atol=1e-3)
+    else:
+        plans = [plan_motion(world, ik.joints, q, config=cfg, hold=("right",)) for q in result.solutions]
+        plan = next(p for p in plans if p.success)
     held = ToolPose.of(world, "right")
     # an independent check at 10x the planner's re-check resolution, every state of the straight segments
     checker = CollisionChecker(world, ik.joints, cfg.clearance)

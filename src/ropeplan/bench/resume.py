@@ -44,6 +44,7 @@ ADDED_SETTINGS: dict[str, Any] = {
     "reach_cost": 0.0,
     "lookahead_noise": None,
     "plan_grasp.motion_frames": 0.0,
+    "plan_grasp.execution.motion.all_goals": False,
 }
 """Settings added to a configuration after records were made without them, each with the value that reproduces
 the behaviour from before it existed (checked by a person): ``whole_body_closer_to`` = None is the unrestricted
@@ -55,9 +56,10 @@ None is PlanGrasp's look-ahead noise; an Alg. 1 method's ``hanging`` = False is 
 goal, ``one_grasp_classes`` = False lets a two-gripper trap fail its class, ``unlinked_open`` = False lets the
 untangled class fail as any other, ``reach_moves`` = False plans no reach move (its ``reach_gain`` and
 ``reach_attempts`` then never matter) and ``reach_cost`` = 0 adds no reach term to the grasp cost;
-``plan_grasp.motion_frames`` = 0 records no motion for a video, which never changed a trial. A record that lacks
-one of these is compared as if it had that value; any other missing, extra or different setting makes it another
-experiment."""
+``plan_grasp.motion_frames`` = 0 records no motion for a video, which never changed a trial;
+``plan_grasp.execution.motion.all_goals`` = False plans to a grasp's IK solutions one query each, nearest first.
+A record that lacks one of these is compared as if it had that value; any other missing, extra or different
+setting makes it another experiment."""
 
 
 def config_differences(made: dict[str, Any], now: dict[str, Any], prefix: str = "") -> list[str]:

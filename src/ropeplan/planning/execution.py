@@ -406,8 +406,21 @@ def _nearer(loc: float, world: World, holding: tuple[str, ...], target: float | 
 def _first_plan(
     world: World, joints: tuple[str, ...], ik: IKResult, motion: MotionConfig, *, hold: tuple[str, ...] = ()
 ) -> tuple[MotionPlan | None, list[str]]:
-    """The plan to the first IK solution that has one (solutions come nearest first), and why the others failed."""
+    """The plan to the first IK solution that has one (solutions come nearest first), and why the others failed;
+    with ``motion.all_goals``, one query to all of them, and, if its path fails the finer check, another to the
+    rest (a query that finds no path has spent the budget on all of them: that is the end)."""
     reasons: list[str] = []
+    if motion.all_goals and len(ik.solutions) > 1:
+        remaining = list(ik.solutions)
+        while remaining:
+            plan = plan_motion(world, joints, np.array(remaining), config=motion, hold=hold)
+            if plan.success:
+                return plan, reasons
+            reasons.append(plan.reason)
+            if len(plan.path) == 0:
+                break
+            remaining.pop(plan.goal)
+        return None, reasons
     for q in ik.solutions:
         candidate = plan_motion(world, joints, q, config=motion, hold=hold)
         if candidate.success:

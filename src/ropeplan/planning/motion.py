@@ -76,7 +76,10 @@ class MotionConfig:
     Newton steps), hold_evaluations / hold_simplify_evaluations (the budget of a constrained plan in evaluations
     of the constraint and its Jacobian, besides the validity checks: projections that fail make no validity check,
     so a check budget alone let a hard query run to the wall-clock guard; 100,000 are about 3 s here, and the
-    successful constrained plans of 20 hand-over queries of Threading seed 10 took 650-42,000)."""
+    successful constrained plans of 20 hand-over queries of Threading seed 10 took 650-42,000), all_goals (a
+    grasp's IK solutions are planned to in one query, whichever connects first, for one budget: see
+    :func:`plan_motion`; False, as the paper's MoveIt is driven, plans to each in turn, nearest first, so a grasp
+    that no solution reaches spends the budget once per solution)."""
 
     max_checks: int = 60_000
     simplify_checks: int = 15_000
@@ -95,6 +98,7 @@ class MotionConfig:
     hold_margin: float = 0.5
     hold_evaluations: int = 100_000
     hold_simplify_evaluations: int = 25_000
+    all_goals: bool = False
 
     def __post_init__(self) -> None:
         for name in ("max_checks", "simplify_checks", "waypoints", "hold_evaluations", "hold_simplify_evaluations"):
@@ -119,7 +123,8 @@ class MotionConfig:
 class MotionPlan:
     """Attributes: success, reason, joints, path ((N, J) waypoints, start to goal), planning_time (s), checks
     (validity checks spent, planning and simplification; the finer re-check not included), evaluations (of the hold
-    constraint, for a constrained plan)."""
+    constraint, for a constrained plan), goal (the index of the goal the path ends at, of several given; also for a
+    path that failed the finer check)."""
 
     success: bool
     reason: str
@@ -128,6 +133,7 @@ class MotionPlan:
     planning_time: float
     checks: int = 0
     evaluations: int = 0
+    goal: int = 0
 
 
 @phase("motion_planning")
@@ -140,6 +146,11 @@ def plan_motion(
     hold: tuple[str, ...] = (),
 ) -> MotionPlan:
     """RRTConnect for ``joints`` from their current angles to ``goal``, simplified and re-checked finer.
+
+    ``goal`` is one ``(J,)`` joint vector, or several, ``(m, J)``: then one query plans to whichever it connects
+    first (OMPL's ``GoalStates``: RRTConnect roots its goal tree at each valid one), for one budget of checks
+    in all, and :attr:`MotionPlan.goal` says which it reached. Goals in collision (or, with ``hold``, off the
+    constraint) are dropped before planning; the plan fails only when none is left or none is connected.
 
     ``hold`` names grippers whose tools must keep their current pose along the whole path (within
     ``config.hold``): the plan is then made in OMPL's ``ProjectedStateSpace`` on that constraint, and ``goal``
@@ -155,10 +166,19 @@ def plan_motion(
     joints = tuple(joints)
     checker = CollisionChecker(world, joints, cfg.clearance, self_collision=cfg.self_collision)
     start = world.data.qpos[checker.qadr].copy()
-    q_goal = np.array(goal, dtype=np.float64)
+    q_goals = np.array(goal, dtype=np.float64)
     n = len(start)
-    if q_goal.shape != (n,) or not np.all(np.isfinite(q_goal)):
-        raise ValueError(f"goal: expected a finite ({n},) joint vector, got shape {q_goal.shape}")
+    several = q_goals.ndim == 2
+    if (
+        q_goals.shape[-1:] != (n,)
+        or q_goals.ndim not in (1, 2)
+        or len(q_goals) == 0
+        or not np.all(np.isfinite(q_goals))
+    ):
+        raise ValueError(
+            f"goal: expected a finite ({n},) joint vector or (m, {n}) vectors, m >= 1, got shape {q_goals.shape}"
+        )
+    q_goals = np.atleast_2d(q_goals).copy()
     t0 = time.perf_counter()
     empty = np.zeros((0, n))
     held = HoldKinematics(world, joints, tuple(hold)) if hold else None
@@ -184,17 +204,26 @@ def plan_motion(
                 break
         else:
             return MotionPlan(False, "start configuration in collision", joints, empty, 0.0)
-    if constraint is not None and not (constraint.project(q_goal) and within_hold(q_goal)):
-        return MotionPlan(False, "goal does not keep the held tools in place", joints, empty, 0.0)
-    if not checker.valid(q_goal):
-        return MotionPlan(False, "goal configuration in collision or out of range", joints, empty, 0.0)
+    kept_goals, dropped = [], []
+    for q_goal in q_goals:
+        if constraint is not None and not (constraint.project(q_goal) and within_hold(q_goal)):
+            dropped.append("goal does not keep the held tools in place")
+        elif not checker.valid(q_goal):
+            dropped.append("goal configuration in collision or out of range")
+        else:
+            kept_goals.append(q_goal)
+    if not kept_goals:
+        reason = dropped[0] if not several else f"no valid goal of {len(q_goals)}: {'; '.join(dropped)}"
+        return MotionPlan(False, reason, joints, empty, 0.0)
+    q_goal = kept_goals[0]
+    reach = np.array(kept_goals)
     ambient = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
     low, high = checker.low, checker.high
     if constraint is not None:
         # a whole-body plan samples near its start and goal: far samples rarely project onto the manifold
-        low = np.maximum(low, np.minimum(start, q_goal) - cfg.hold_margin)
-        high = np.minimum(high, np.maximum(start, q_goal) + cfg.hold_margin)
+        low = np.maximum(low, np.minimum(start, reach.min(axis=0)) - cfg.hold_margin)
+        high = np.minimum(high, np.maximum(start, reach.max(axis=0)) + cfg.hold_margin)
     for i in range(n):
         bounds.setLow(i, float(low[i]))
         bounds.setHigh(i, float(high[i]))
@@ -214,14 +243,26 @@ def plan_motion(
         return checker.valid([state[i] for i in indices])
 
     setup.setStateValidityChecker(is_valid)
-    s, g = space.allocState(), space.allocState()
-    if constraint is None:
-        for i in range(n):
-            s[i], g[i] = float(start[i]), float(q_goal[i])
+
+    def state(q: np.ndarray):
+        st = space.allocState()
+        if constraint is None:
+            for i in range(n):
+                st[i] = float(q[i])
+        else:
+            st.copy([float(v) for v in q])
+        return st
+
+    s = state(start)
+    if not several:
+        setup.setStartAndGoalStates(s, state(q_goal))
     else:
-        s.copy([float(v) for v in start])
-        g.copy([float(v) for v in q_goal])
-    setup.setStartAndGoalStates(s, g)
+        setup.setStartState(s)
+        goals = ob.GoalStates(setup.getSpaceInformation())
+        goal_states = [state(q) for q in reach]  # kept alive while OMPL holds them
+        for st in goal_states:
+            goals.addState(st)
+        setup.setGoal(goals)
     planner = og.RRTConnect(setup.getSpaceInformation())
     planner.setRange(cfg.planner_range)
     setup.setPlanner(planner)
@@ -249,12 +290,14 @@ def plan_motion(
     if len(prefix) > 1:
         waypoints = np.vstack([prefix[0], waypoints])
     elapsed = time.perf_counter() - t0
+    reached = int(np.argmin(np.linalg.norm(q_goals - waypoints[-1], axis=1)))
     if not clear:
-        return MotionPlan(False, "path collides at the finer check", joints, waypoints, elapsed, checks, spent)
+        reason = "path collides at the finer check"
+        return MotionPlan(False, reason, joints, waypoints, elapsed, checks, spent, reached)
     if not kept:
         reason = "path moves a held tool at the finer check"
-        return MotionPlan(False, reason, joints, waypoints, elapsed, checks, spent)
-    return MotionPlan(True, "ok", joints, waypoints, elapsed, checks, spent)
+        return MotionPlan(False, reason, joints, waypoints, elapsed, checks, spent, reached)
+    return MotionPlan(True, "ok", joints, waypoints, elapsed, checks, spent, reached)
 
 
 def _densify(path: NDArray[np.float64], resolution: float) -> NDArray[np.float64]:
