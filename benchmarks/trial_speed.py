@@ -29,17 +29,13 @@ import platform
 import statistics
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
+from ropeplan.bench.spec import parse_seeds
+
 PROFILES = ("all-goals", "budget-15k", "k16")
-
-
-def parse_seeds(text: str) -> list[int]:
-    if "-" in text:
-        a, b = text.split("-", 1)
-        return list(range(int(a), int(b) + 1))
-    return [int(text)]
 
 
 def configured(config: Any, profile: str) -> Any:
@@ -63,8 +59,6 @@ def configured(config: Any, profile: str) -> Any:
 
 def one_trial(task: str, method: str, seed: int, profile: str, iterations: int | None) -> dict:
     """One trial in this process (run by the fresh interpreter)."""
-    import time
-
     from ropeplan.planning import seed_ompl
     from ropeplan.sim import scene_by_name
     from ropeplan.tasks.acceptance import make_task_trial
