@@ -1,23 +1,28 @@
-"""Whole trials under the default settings and under speed settings, paired on the same seeds: success, simulated
+"""Whole trials under a method's own settings and under speed settings, paired on the same seeds: success, simulated
 time, wall time and the real-time factor (simulated / wall time, planning included), for issue 16's question of
 which speed settings keep every success.
 
     pip install ".[sim]"
-    python benchmarks/trial_speed.py --task untangle --seeds 0-3 --profile all-goals+budget-15k+k16
+    python benchmarks/trial_speed.py --task untangle --seeds 0-24 --profile loop
     python benchmarks/trial_speed.py --task threading --method signature --seeds 0-9 --profile budget-15k
 
 Each trial runs in a fresh interpreter (OMPL's generator is global and seeded once a process, as the CLI seeds it),
-first with the default loop configuration, then with the profile's, seed after seed, so both see the same machine
-load. A profile is one or more of these joined by ``+``:
+first with the method as ``ropeplan bench`` runs it ("default"), then with the profile's settings, seed after seed,
+so both see the same machine load. A profile is one or more of these joined by ``+``:
 
+- ``loop``: the method without speed settings of its own, on the loop's (``PointReachingMethod.mppi_samples``,
+  ``all_goals``, ``motion_checks``, ``simplify_checks`` cleared: K = 32, one motion query per IK solution, 60,000
+  and 15,000 checks), as every baseline runs and as ``signature`` ran before it had them;
 - ``all-goals``: one motion query to all of a grasp's IK solutions (``MotionConfig(all_goals=True)``);
 - ``budget-15k``: 15,000 validity checks a query and 3,750 for the simplification (default 60,000 and 15,000);
 - ``k16``: 16 MPPI samples (default 32).
 
-The default run of a seed makes the same trial as ``ropeplan bench`` (the same record but for timings), so its
-success can be checked against docs/results. Printed: a line per seed and setting, the successes, the seeds that
-flipped either way and the median real-time factors. Wall times are this machine's: run it with nothing else
-running to compare with the README's figures.
+On Pulling and Untangle the parts are set on the method (``PointReachingMethod``'s speed settings, which the loop's
+configuration gets from it); on Threading, whose methods have none, on the loop's configuration. The default run of
+a seed makes the same trial as ``ropeplan bench`` (the same record but for timings), so its success can be checked
+against docs/results. Printed: a line per seed and setting, the successes, the seeds that flipped either way and
+the median real-time factors. Wall times are this machine's: run it with nothing else running to compare with the
+README's figures.
 """
 
 from __future__ import annotations
@@ -35,15 +40,38 @@ from typing import Any
 
 from ropeplan.bench.spec import parse_seeds
 
-PROFILES = ("all-goals", "budget-15k", "k16")
+PROFILES = ("loop", "all-goals", "budget-15k", "k16")
 
 
-def configured(config: Any, profile: str) -> Any:
-    """``config`` (a PointReachingConfig or ThreadingConfig) with ``profile``'s settings."""
+def profile_parts(profile: str) -> list[str]:
+    """The parts of ``profile`` ("default": none), each checked."""
     parts = [p for p in profile.split("+") if p and p != "default"]
     for p in parts:
         if p not in PROFILES:
             raise ValueError(f"profile: unknown part {p!r}; expected parts of {PROFILES} joined by '+'")
+    return parts
+
+
+def configured_method(method: Any, profile: str) -> Any:
+    """``method`` (a PointReachingMethod) with ``profile``'s settings."""
+    parts = profile_parts(profile)
+    if "loop" in parts:
+        method = dataclasses.replace(
+            method, mppi_samples=None, all_goals=False, motion_checks=None, simplify_checks=None
+        )
+    if "all-goals" in parts:
+        method = dataclasses.replace(method, all_goals=True)
+    if "budget-15k" in parts:
+        method = dataclasses.replace(method, motion_checks=15_000, simplify_checks=3_750)
+    if "k16" in parts:
+        method = dataclasses.replace(method, mppi_samples=16)
+    return method
+
+
+def configured_loop(config: Any, profile: str) -> Any:
+    """``config`` (a ThreadingConfig) with ``profile``'s settings ("loop" changes nothing: Threading's methods
+    have no speed settings of their own)."""
+    parts = profile_parts(profile)
     pg = config.plan_grasp
     motion = pg.execution.motion
     if "all-goals" in parts:
@@ -69,13 +97,13 @@ def one_trial(task: str, method: str, seed: int, profile: str, iterations: int |
     if task == "threading":
         from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
 
-        cfg = configured(ThreadingConfig(max_iterations=iterations), profile)
+        cfg = configured_loop(ThreadingConfig(max_iterations=iterations), profile)
         record = threading(world, method=THREADING_METHODS[method], seed=seed, config=cfg)
     else:
         from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
 
-        cfg = configured(PointReachingConfig(max_iterations=iterations), profile)
-        record = point_reaching(world, method=METHODS[method], seed=seed, config=cfg)
+        chosen = configured_method(METHODS[method], profile)
+        record = point_reaching(world, method=chosen, seed=seed, config=PointReachingConfig(max_iterations=iterations))
     wall = time.perf_counter() - t0
     return {
         "seed": seed,
@@ -104,7 +132,7 @@ def main() -> None:
     parser.add_argument("--task", choices=["pulling", "untangle", "threading"], default="untangle")
     parser.add_argument("--method", default="signature")
     parser.add_argument("--seeds", default="0-3", help="N or N-M")
-    parser.add_argument("--profile", default="all-goals+budget-15k+k16", help=f"parts of {PROFILES} joined by '+'")
+    parser.add_argument("--profile", default="loop", help=f"parts of {PROFILES} joined by '+'")
     parser.add_argument("--iterations", type=int, default=None, help="iteration limit (default: the scene's)")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--one", help=argparse.SUPPRESS)
@@ -112,11 +140,9 @@ def main() -> None:
     if args.one is not None:
         print(json.dumps(one_trial(*json.loads(args.one))))
         return
-    from ropeplan.tasks.point_reaching import PointReachingConfig
-
     try:
         seeds = parse_seeds(args.seeds)
-        configured(PointReachingConfig(), args.profile)  # refuses an unknown part before any trial runs
+        profile_parts(args.profile)  # refuses an unknown part before any trial runs
     except ValueError as e:
         parser.error(str(e))
     if args.json is not None and not args.json.parent.is_dir():

@@ -11,7 +11,7 @@ import pytest
 from ropeplan.planning import seed_ompl
 from ropeplan.planning.plan_grasp import PlanGraspConfig
 from ropeplan.sim import make_trial
-from ropeplan.tasks.point_reaching import METHODS, builtin_policy
+from ropeplan.tasks.point_reaching import METHODS, PointReachingMethod, builtin_policy
 from ropeplan.tasks.policies import NoSignaturePolicy, SignaturePolicy, TampPolicy, TrapContext
 from tests.scenes import UNTANGLE_ANY
 
@@ -88,10 +88,51 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "reach_gain": 0.05,
         "reach_attempts": 3,
         "reach_cost": 0.0,
+        "mppi_samples": None,
+        "all_goals": False,
+        "motion_checks": None,
+        "simplify_checks": None,
     }
     signature = METHODS["signature"]  # ropeplan's reach rule
     assert signature.hanging and signature.one_grasp_classes and signature.unlinked_open
     assert signature.reach_moves and signature.reach_cost == 30.0
+
+
+def test_a_method_lays_its_speed_settings_over_the_loop_and_the_baselines_keep_the_loops():
+    from ropeplan.tasks.point_reaching import PointReachingConfig
+
+    loop = PointReachingConfig(max_iterations=7)
+    for name, method in METHODS.items():
+        if name != "signature":  # every baseline runs the loop as configured (K = 32, the full motion budget)
+            assert builtin_policy(method).loop_config(loop) is loop
+    tuned = builtin_policy(METHODS["signature"]).loop_config(loop)
+    motion = tuned.plan_grasp.execution.motion
+    settings = (tuned.mppi.samples, motion.all_goals, motion.max_checks, motion.simplify_checks)
+    assert settings == (16, True, 15_000, 3_750)
+    # nothing else changes: the loop's other settings, and the given configuration itself
+    assert tuned.max_iterations == 7 and tuned.mppi.horizon == loop.mppi.horizon
+    assert motion.clearance == loop.plan_grasp.execution.motion.clearance
+    assert loop.mppi.samples == 32 and loop.plan_grasp.execution.motion.max_checks == 60_000
+    # a loop configured otherwise keeps what the method does not set
+    own = PointReachingMethod("mine", motion_checks=5_000)
+    mine = own.loop_config(loop)
+    assert mine.mppi.samples == 32 and mine.plan_grasp.execution.motion.max_checks == 5_000
+    assert mine.plan_grasp.execution.motion.simplify_checks == 15_000 and not mine.plan_grasp.execution.motion.all_goals
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "expected"),
+    [
+        ("mppi_samples", 0, "PointReachingMethod.mppi_samples: expected an integer of at least 1, got 0"),
+        ("motion_checks", 2.5, "PointReachingMethod.motion_checks: expected an integer of at least 1, got 2.5"),
+        ("simplify_checks", -1, "PointReachingMethod.simplify_checks: expected an integer of at least 1, got -1"),
+        ("all_goals", "yes", "PointReachingMethod.all_goals: expected True or False, got 'yes'"),
+    ],
+)
+def test_a_methods_speed_settings_are_checked(field, value, expected):
+    with pytest.raises(ValueError) as e:
+        PointReachingMethod("mine", **{field: value})
+    assert str(e.value) == expected
     # a trial starts with an empty blocklist, whatever the policy's last trial left in it
     policy = builtin_policy(METHODS["signature"])
     policy.blocklist.add(make_trial(UNTANGLE_ANY, 0).signature, {"left": None, "right": 1.0})
@@ -199,7 +240,7 @@ import json, sys
 import numpy as np
 from ropeplan.planning import seed_ompl
 from ropeplan.planning.plan_grasp import PlanGraspConfig
-from ropeplan.tasks.point_reaching import METHODS, builtin_policy
+from ropeplan.tasks.point_reaching import METHODS, PointReachingMethod, builtin_policy
 from ropeplan.tasks.policies import TrapContext
 from tests.tasks.test_point_reaching import TRAP6, _trap_world
 

@@ -45,6 +45,10 @@ ADDED_SETTINGS: dict[str, Any] = {
     "lookahead_noise": None,
     "plan_grasp.motion_frames": 0.0,
     "plan_grasp.execution.motion.all_goals": False,
+    "mppi_samples": None,
+    "all_goals": False,
+    "motion_checks": None,
+    "simplify_checks": None,
 }
 """Settings added to a configuration after records were made without them, each with the value that reproduces
 the behaviour from before it existed (checked by a person): ``whole_body_closer_to`` = None is the unrestricted
@@ -57,7 +61,9 @@ goal, ``one_grasp_classes`` = False lets a two-gripper trap fail its class, ``un
 untangled class fail as any other, ``reach_moves`` = False plans no reach move (its ``reach_gain`` and
 ``reach_attempts`` then never matter) and ``reach_cost`` = 0 adds no reach term to the grasp cost;
 ``plan_grasp.motion_frames`` = 0 records no motion for a video, which never changed a trial;
-``plan_grasp.execution.motion.all_goals`` = False plans to a grasp's IK solutions one query each, nearest first.
+``plan_grasp.execution.motion.all_goals`` = False plans to a grasp's IK solutions one query each, nearest first;
+an Alg. 1 method's ``mppi_samples``, ``motion_checks`` and ``simplify_checks`` = None and ``all_goals`` = False
+keep the loop's settings, as every method ran before methods had speed settings of their own.
 A record that lacks one of these is compared as if it had that value; any other missing, extra or different
 setting makes it another experiment."""
 

@@ -40,7 +40,15 @@ from ropeplan.validation import check_fields
 PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
     "signature": PointReachingMethod(
-        hanging=True, one_grasp_classes=True, unlinked_open=True, reach_moves=True, reach_cost=30.0
+        hanging=True,
+        one_grasp_classes=True,
+        unlinked_open=True,
+        reach_moves=True,
+        reach_cost=30.0,
+        mppi_samples=16,
+        all_goals=True,
+        motion_checks=15_000,
+        simplify_checks=3_750,
     ),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     # as the authors: the current signature blocklisted at every trap, whatever grasps it
@@ -100,6 +108,7 @@ def point_reaching(
     ``config.plan_grasp`` its ``motion_frames``: :func:`ropeplan.tasks.recording.recording`)."""
     cfg = config or PointReachingConfig()
     policy = builtin_policy(method) if isinstance(method, PointReachingMethod) else method
+    cfg = policy.loop_config(cfg)
     scene = world.scene
     goal = np.asarray(scene.goal_point, dtype=float)
     rng = np.random.default_rng(seed)

@@ -83,6 +83,13 @@ class PointReachingMethod:
             (:func:`~ropeplan.planning.ik.goal_reach`, its ``hanging`` target; ``signature``'s: 30, the geodesic
             term of a whole rope length); 0: the paper's cost, which does not know which arm can reach the goal
             (docs/tasks.md).
+        mppi_samples, all_goals, motion_checks, simplify_checks: the method's own speed settings, laid over the
+            loop's configuration (:meth:`loop_config`): MPPI's sample count K, one motion query to all of a grasp's
+            IK solutions (:class:`~ropeplan.planning.motion.MotionConfig`'s ``all_goals``), and the validity checks
+            of a motion query and of its simplification (its ``max_checks`` and ``simplify_checks``). None (False)
+            keeps the loop's: K = 32, 60,000 and 15,000 checks, one query per solution, nearest first, as every
+            baseline runs. ``signature``'s: K = 16, one query to all, 15,000 and 3,750 checks, which keep its
+            successes at under half the wall time (README, "Whole trials").
     """
 
     name: str = "signature"
@@ -99,11 +106,36 @@ class PointReachingMethod:
     reach_gain: float = 0.05
     reach_attempts: int = 3
     reach_cost: float = 0.0
+    mppi_samples: int | None = None
+    all_goals: bool = False
+    motion_checks: int | None = None
+    simplify_checks: int | None = None
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
             raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
         check_fields(self, non_negative=("near_goal", "reach_gain", "reach_cost"), counts=("reach_attempts",))
+        given = tuple(n for n in ("mppi_samples", "motion_checks", "simplify_checks") if getattr(self, n) is not None)
+        check_fields(self, counts=given)
+        if not isinstance(self.all_goals, bool):
+            raise ValueError(f"PointReachingMethod.all_goals: expected True or False, got {self.all_goals!r}")
+
+    def loop_config(self, config: Any) -> Any:
+        """``config`` (a :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`) with this method's speed
+        settings laid over it; ``config`` itself when the method has none."""
+        if self.mppi_samples is not None:
+            config = replace(config, mppi=replace(config.mppi, samples=self.mppi_samples))
+        motion = config.plan_grasp.execution.motion
+        changes: dict[str, Any] = {"all_goals": True} if self.all_goals else {}
+        if self.motion_checks is not None:
+            changes["max_checks"] = self.motion_checks
+        if self.simplify_checks is not None:
+            changes["simplify_checks"] = self.simplify_checks
+        if not changes:
+            return config
+        pg = config.plan_grasp
+        execution = replace(pg.execution, motion=replace(motion, **changes))
+        return replace(config, plan_grasp=replace(pg, execution=execution))
 
     def blocklist(self) -> Blocklist:
         """An empty blocklist with this method's rule."""
@@ -177,6 +209,12 @@ class RegraspPolicy(ABC):
         """The blocklist to report in the trial's record (None: the policy keeps none)."""
         return None
 
+    def loop_config(self, config: Any) -> Any:
+        """The loop's configuration (a :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`) this policy
+        runs with: ``config`` as given, unless the policy has settings of its own to lay over it (a built-in
+        method's speed settings). The record keeps ``config`` as given and the policy's :meth:`config`."""
+        return config
+
     def config(self) -> dict[str, Any]:
         """The policy's settings as the record keeps them (``config["method"]``): its name, and a dataclass
         policy's fields."""
@@ -204,6 +242,9 @@ class BuiltinPolicy(RegraspPolicy):
 
     def config(self) -> dict[str, Any]:
         return dataclasses.asdict(self.method)
+
+    def loop_config(self, config: Any) -> Any:
+        return self.method.loop_config(config)
 
     def plan_config(self, context: TrapContext, *, tamp_horizon: int = 0) -> PlanGraspConfig:
         """PlanGrasp's settings for this method: its arm planner (whole body, or one arm as the paper's) and, for
