@@ -108,15 +108,15 @@ def test_a_method_lays_its_speed_settings_over_the_loop_and_the_baselines_keep_t
     tuned = builtin_policy(METHODS["signature"]).loop_config(loop)
     motion = tuned.plan_grasp.execution.motion
     settings = (tuned.mppi.samples, motion.all_goals, motion.max_checks, motion.simplify_checks)
-    assert settings == (16, True, 15_000, 3_750)
+    assert settings == (32, True, 15_000, 3_750)
     # nothing else changes: the loop's other settings, and the given configuration itself
     assert tuned.max_iterations == 7 and tuned.mppi.horizon == loop.mppi.horizon
     assert motion.clearance == loop.plan_grasp.execution.motion.clearance
     assert loop.mppi.samples == 32 and loop.plan_grasp.execution.motion.max_checks == 60_000
     # a loop configured otherwise keeps what the method does not set
-    own = PointReachingMethod("mine", motion_checks=5_000)
+    own = PointReachingMethod("mine", mppi_samples=16, motion_checks=5_000)
     mine = own.loop_config(loop)
-    assert mine.mppi.samples == 32 and mine.plan_grasp.execution.motion.max_checks == 5_000
+    assert mine.mppi.samples == 16 and mine.plan_grasp.execution.motion.max_checks == 5_000
     assert mine.plan_grasp.execution.motion.simplify_checks == 15_000 and not mine.plan_grasp.execution.motion.all_goals
 
 

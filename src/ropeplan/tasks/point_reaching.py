@@ -45,7 +45,6 @@ METHODS = {
         unlinked_open=True,
         reach_moves=True,
         reach_cost=30.0,
-        mppi_samples=16,
         all_goals=True,
         motion_checks=15_000,
         simplify_checks=3_750,

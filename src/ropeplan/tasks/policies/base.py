@@ -88,8 +88,8 @@ class PointReachingMethod:
             IK solutions (:class:`~ropeplan.planning.motion.MotionConfig`'s ``all_goals``), and the validity checks
             of a motion query and of its simplification (its ``max_checks`` and ``simplify_checks``). None (False)
             keeps the loop's: K = 32, 60,000 and 15,000 checks, one query per solution, nearest first, as every
-            baseline runs. ``signature``'s: K = 16, one query to all, 15,000 and 3,750 checks, which keep its
-            successes at under half the wall time (README, "Whole trials").
+            baseline runs. ``signature``'s: one query to all, 15,000 and 3,750 checks, and the loop's K = 32
+            (K = 16 lost two of ten Untangle trials to the iteration limit; README, "Whole trials").
     """
 
     name: str = "signature"
