@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -216,6 +217,45 @@ def test_the_reach_term_prices_an_untangled_grasp_whose_arm_cannot_reach_the_poi
     # with the ball (its tool within the 0.74 m of cable of the goal) the same grasp is in reach: nothing is added
     ball = reach_scored(plan, world, weight=30.0, hanging=False)
     assert [r.terms for r in ball.results] == [r.terms for r in plan.results] and ball.best is ball.results[0]
+
+
+def test_the_reach_term_asks_only_the_candidates_that_decide_the_best_and_chooses_as_asking_all_would():
+    from ropeplan.planning.grasp_cost import CandidateResult
+    from ropeplan.planning.plan_grasp import GraspPlan, best_feasible
+    from ropeplan.planning.strategies import GraspCandidate, Strategy
+    from ropeplan.tasks.policies.signature import REACH_TERM, ReachTerm
+    from ropeplan.topology import GLSignature
+
+    world = _trap_world(TRAP0)  # as above: from this end state the left grasp cannot hang the tip at the goal
+    untangled = world.signature()
+    linked = GLSignature([[1] + [0] * (len(untangled.elements[0]) - 1)])
+    candidate = GraspCandidate({"left": Strategy.STAY, "right": Strategy.STAY}, world.grasp_locs())
+
+    def result(signature, geodesic):  # each with an end state of its own (the term remembers answers by it)
+        return CandidateResult(candidate, True, "ok", world.snapshot(), signature, 0.0, {"geodesic": geodesic})
+
+    # costs before the term: 5, 6 (untangled), 20 (linked), 25 (untangled); asking every untangled candidate makes
+    # them 35, 36 and 55, so the linked one is the best
+    plan_results = (result(untangled, 5.0), result(untangled, 6.0), result(linked, 20.0), result(untangled, 25.0))
+    everyone = [
+        dataclasses.replace(r, terms={**r.terms, REACH_TERM: 30.0}) if r.signature.unlinked else r for r in plan_results
+    ]
+    term = ReachTerm(world, weight=30.0, hanging=True)
+    scored = term(GraspPlan(best_feasible(plan_results), plan_results))
+    assert scored.best is scored.results[2] and scored.best.cost == best_feasible(everyone).cost == 20.0
+    # the two cheaper untangled candidates were asked; the one at 25, which could not have been chosen, was not
+    assert term.asked == 2
+    assert [REACH_TERM in r.terms for r in scored.results] == [True, True, False, False]
+    # the same plan again (as after the blocklist rule re-scores it): nothing is asked twice
+    again = term(scored)
+    assert term.asked == 2 and again.best.cost == 20.0
+    # a re-scoring that prices the linked candidate out (a blocklisted signature: +100) needs the last one asked
+    priced = tuple(
+        dataclasses.replace(r, terms={**r.terms, "blocklisted": 100.0}) if not r.signature.unlinked else r
+        for r in again.results
+    )
+    last = term(GraspPlan(best_feasible(priced), priced))
+    assert term.asked == 3 and last.best is last.results[0] and last.best.cost == 35.0
 
 
 def test_a_trap_with_two_grippers_holding_fails_only_its_grasps():

@@ -72,35 +72,68 @@ REACH_TERM = "goal out of reach"
 """The cost term of :func:`reach_scored`."""
 
 
-def reach_scored(plan: GraspPlan, world: World, *, weight: float, hanging: bool = True) -> GraspPlan:
-    """``plan`` with ``weight`` added (term :data:`REACH_TERM`) to every feasible candidate that ends in a class whose
-    grasp loops link no obstacle loop (:attr:`~ropeplan.topology.GLSignature.unlinked`) while no gripper it leaves
-    holding the rope can bring the keypoint to the goal from its end state (:func:`~ropeplan.planning.ik.goal_reach`,
-    the ``hanging`` target). In that class nothing topological holds the keypoint back, so what decides is whether
-    the arm that holds the rope reaches the goal; the paper's cost prefers the grasp nearest the keypoint whichever
-    arm makes it (Untangle seed 14: the left arm grasps mid-cable, cannot reach the point the tip would hang from,
-    and the right arm, which could, is never chosen). The world is left in the state it was in; goal_reach draws
-    from a generator of its own, so the trial's random stream does not change."""
-    scene = world.scene
-    start = world.snapshot()
-    updated: list[CandidateResult] = []
-    try:
-        for r in plan.results:
-            if r.feasible and r.end is not None and r.signature is not None and r.signature.unlinked:
-                world.restore(r.end)
+class ReachTerm:
+    """The reach term of ``signature`` (``PointReachingMethod.reach_cost``): ``weight`` added (term
+    :data:`REACH_TERM`) to a feasible candidate that ends in a class whose grasp loops link no obstacle loop
+    (:attr:`~ropeplan.topology.GLSignature.unlinked`) while no gripper it leaves holding the rope can bring the
+    keypoint to the goal from its end state (:func:`~ropeplan.planning.ik.goal_reach`, the ``hanging`` target). In
+    that class nothing topological holds the keypoint back, so what decides is whether the arm that holds the rope
+    reaches the goal; the paper's cost prefers the grasp nearest the keypoint whichever arm makes it (Untangle seed
+    14: the left arm grasps mid-cable, cannot reach the point the tip would hang from, and the right arm, which
+    could, is never chosen).
+
+    Calling it on a plan asks only the candidates that decide the plan's best: the cheapest is asked, and when its
+    cost rose, the next cheapest, until the cheapest is one already asked or one the term does not concern. The
+    term only adds, so that candidate is the one that asking every candidate would choose (ties too: the first of
+    equal costs); the candidates never asked keep their terms without it, and the trial is the same as with every
+    candidate asked (each ``goal_reach`` is an IK of the torso and an arm, in the trial's own process, 0.1-0.5 s).
+    An instance remembers its answers (by the candidate's end state), so a plan re-scored after the blocklist rule
+    asks only the candidates it has not asked. The world is left in the state it was in; ``goal_reach`` draws from
+    a generator of its own, so the trial's random stream does not change.
+    """
+
+    def __init__(self, world: World, *, weight: float, hanging: bool = True) -> None:
+        self.world = world
+        self.weight = float(weight)
+        self.hanging = hanging
+        self._reachable: dict[int, bool] = {}
+        self._ends: list[Snapshot] = []  # kept alive, so that their ids stay theirs
+        self.asked = 0
+
+    def _concerns(self, r: CandidateResult) -> bool:
+        return r.feasible and r.end is not None and r.signature is not None and r.signature.unlinked
+
+    def __call__(self, plan: GraspPlan) -> GraspPlan:
+        world, scene = self.world, self.world.scene
+        results = list(plan.results)
+        start = world.snapshot()
+        try:
+            while (best := best_feasible(results)) is not None:
+                if not self._concerns(best) or id(best.end) in self._reachable:
+                    break
+                assert best.end is not None
+                world.restore(best.end)
                 reach = goal_reach(
                     world,
                     scene.goal_point,
                     keypoint_loc=scene.keypoint_loc,
                     radius=scene.goal_radius,
-                    hanging=hanging,
+                    hanging=self.hanging,
                 )
+                self.asked += 1
+                self._reachable[id(best.end)] = reach.reachable
+                self._ends.append(best.end)
                 if not reach.reachable:
-                    r = dataclasses.replace(r, terms={**r.terms, REACH_TERM: weight})
-            updated.append(r)
-    finally:
-        world.restore(start)
-    return GraspPlan(best_feasible(updated), tuple(updated))
+                    i = next(k for k, r in enumerate(results) if r is best)
+                    results[i] = dataclasses.replace(best, terms={**best.terms, REACH_TERM: self.weight})
+        finally:
+            world.restore(start)
+        return GraspPlan(best_feasible(results), tuple(results))
+
+
+def reach_scored(plan: GraspPlan, world: World, *, weight: float, hanging: bool = True) -> GraspPlan:
+    """``plan`` with the reach term (:class:`ReachTerm`) on the candidates that decide its best."""
+    return ReachTerm(world, weight=weight, hanging=hanging)(plan)
 
 
 def apply_blocklist_rule(
@@ -113,10 +146,12 @@ def apply_blocklist_rule(
     weights: GraspCostWeights,
     improvement: float = 0.025,
     whole_class: Callable[[], bool] | None = None,
+    then: Callable[[GraspPlan], GraspPlan] | None = None,
 ) -> GraspPlan:
     """Alg. 1 lines 8-12: when the best candidate cannot get meaningfully closer to the keypoint than the current
     grasps (its geodesic distance is not below the current one minus ``improvement``), blocklist the current
-    signature and re-score the same candidates. Returns the (possibly re-scored) plan.
+    signature and re-score the same candidates, then apply ``then`` to the re-scored plan (the :class:`ReachTerm`,
+    which the new best may need). Returns the (possibly re-scored) plan.
 
     For a per-grasp blocklist the entry holds the current grasps, unless ``whole_class()`` (asked only when the rule
     fires) says the signature itself failed: then it is blocklisted whatever grasps it, as by the paper's rule.
@@ -126,7 +161,8 @@ def apply_blocklist_rule(
     if best is None or not geodesic(best.candidate.locs, keypoint_loc) < d0 - improvement:
         every = blocklist.per_grasp and whole_class is not None and whole_class()
         if blocklist.add(current, current_locs, any_grasp=every):
-            return plan.rescore(blocklist, weights)
+            rescored = plan.rescore(blocklist, weights)
+            return rescored if then is None else then(rescored)
     return plan
 
 
@@ -155,8 +191,9 @@ class SignaturePolicy(BuiltinPolicy):
         if method.always_blocklist:
             blocklist.add(current, locs)
         plan = context.plan(blocklist=blocklist, config=self.plan_config(context))
-        if method.reach_cost > 0:
-            plan = reach_scored(plan, world, weight=method.reach_cost, hanging=method.hanging)
+        reach = ReachTerm(world, weight=method.reach_cost, hanging=method.hanging) if method.reach_cost > 0 else None
+        if reach is not None:
+            plan = reach(plan)
         if tried:
             plan = GraspPlan(plan.best, tried + plan.results)
         if method.always_blocklist:
@@ -183,6 +220,7 @@ class SignaturePolicy(BuiltinPolicy):
             weights=context.plan_grasp.weights,
             improvement=context.improvement,
             whole_class=whole_class if method.blocklist_rule == "reach" else None,
+            then=reach,
         )
 
     def reach_move(self, context: TrapContext) -> CandidateResult | None:
@@ -331,6 +369,7 @@ class SignatureThreading(ThreadingPolicy):
 
 __all__ = [
     "REACH_TERM",
+    "ReachTerm",
     "SignaturePolicy",
     "SignatureThreading",
     "apply_blocklist_rule",
