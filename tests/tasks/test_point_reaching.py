@@ -99,25 +99,24 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
     assert signature.reach_moves and signature.reach_cost == 30.0
 
 
-def test_a_method_lays_its_speed_settings_over_the_loop_and_the_baselines_keep_the_loops():
+def test_a_method_lays_its_speed_settings_over_the_loop_and_the_built_in_methods_keep_the_loops():
     from ropeplan.tasks.point_reaching import PointReachingConfig
 
     loop = PointReachingConfig(max_iterations=7)
-    for name, method in METHODS.items():
-        if name != "signature":  # every baseline runs the loop as configured (K = 32, the full motion budget)
-            assert builtin_policy(method).loop_config(loop) is loop
-    tuned = builtin_policy(METHODS["signature"]).loop_config(loop)
+    for method in METHODS.values():  # every built-in method runs the loop as configured (K = 32, the full budget)
+        assert builtin_policy(method).loop_config(loop) is loop
+    fast = PointReachingMethod("fast", mppi_samples=16, all_goals=True, motion_checks=15_000, simplify_checks=3_750)
+    tuned = builtin_policy(fast).loop_config(loop)
     motion = tuned.plan_grasp.execution.motion
     settings = (tuned.mppi.samples, motion.all_goals, motion.max_checks, motion.simplify_checks)
-    assert settings == (32, True, 15_000, 3_750)
+    assert settings == (16, True, 15_000, 3_750)
     # nothing else changes: the loop's other settings, and the given configuration itself
     assert tuned.max_iterations == 7 and tuned.mppi.horizon == loop.mppi.horizon
     assert motion.clearance == loop.plan_grasp.execution.motion.clearance
     assert loop.mppi.samples == 32 and loop.plan_grasp.execution.motion.max_checks == 60_000
-    # a loop configured otherwise keeps what the method does not set
-    own = PointReachingMethod("mine", mppi_samples=16, motion_checks=5_000)
-    mine = own.loop_config(loop)
-    assert mine.mppi.samples == 16 and mine.plan_grasp.execution.motion.max_checks == 5_000
+    # a method that sets one thing keeps the loop's others
+    mine = PointReachingMethod("mine", motion_checks=5_000).loop_config(loop)
+    assert mine.mppi.samples == 32 and mine.plan_grasp.execution.motion.max_checks == 5_000
     assert mine.plan_grasp.execution.motion.simplify_checks == 15_000 and not mine.plan_grasp.execution.motion.all_goals
 
 

@@ -45,9 +45,6 @@ METHODS = {
         unlinked_open=True,
         reach_moves=True,
         reach_cost=30.0,
-        all_goals=True,
-        motion_checks=15_000,
-        simplify_checks=3_750,
     ),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     # as the authors: the current signature blocklisted at every trap, whatever grasps it

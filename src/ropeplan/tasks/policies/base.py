@@ -88,8 +88,9 @@ class PointReachingMethod:
             IK solutions (:class:`~ropeplan.planning.motion.MotionConfig`'s ``all_goals``), and the validity checks
             of a motion query and of its simplification (its ``max_checks`` and ``simplify_checks``). None (False)
             keeps the loop's: K = 32, 60,000 and 15,000 checks, one query per solution, nearest first, as every
-            baseline runs. ``signature``'s: one query to all, 15,000 and 3,750 checks, and the loop's K = 32
-            (K = 16 lost two of ten Untangle trials to the iteration limit; README, "Whole trials").
+            built-in method runs. Measured for ``signature`` on Untangle seeds 0-24 (README, "Whole trials"): K = 16
+            with the three planning settings lost seeds 4 and 8 of the first ten to the iteration limit, the
+            planning settings alone seed 21 (23/25 against 24/25), so ``signature`` keeps the loop's.
     """
 
     name: str = "signature"
