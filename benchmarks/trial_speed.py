@@ -3,16 +3,13 @@ time, wall time and the real-time factor (simulated / wall time, planning includ
 which speed settings keep every success.
 
     pip install ".[sim]"
-    python benchmarks/trial_speed.py --task untangle --seeds 0-24 --profile loop
+    python benchmarks/trial_speed.py --task untangle --seeds 0-3 --profile all-goals+budget-15k+k16
     python benchmarks/trial_speed.py --task threading --method signature --seeds 0-9 --profile budget-15k
 
 Each trial runs in a fresh interpreter (OMPL's generator is global and seeded once a process, as the CLI seeds it),
 first with the method as ``ropeplan bench`` runs it ("default"), then with the profile's settings, seed after seed,
 so both see the same machine load. A profile is one or more of these joined by ``+``:
 
-- ``loop``: the method without speed settings of its own, on the loop's (``PointReachingMethod.mppi_samples``,
-  ``all_goals``, ``motion_checks``, ``simplify_checks`` cleared: K = 32, one motion query per IK solution, 60,000
-  and 15,000 checks), as every baseline runs and as ``signature`` ran before it had them;
 - ``all-goals``: one motion query to all of a grasp's IK solutions (``MotionConfig(all_goals=True)``);
 - ``budget-15k``: 15,000 validity checks a query and 3,750 for the simplification (default 60,000 and 15,000);
 - ``k16``: 16 MPPI samples (default 32).
@@ -40,7 +37,7 @@ from typing import Any
 
 from ropeplan.bench.spec import parse_seeds
 
-PROFILES = ("loop", "all-goals", "budget-15k", "k16")
+PROFILES = ("all-goals", "budget-15k", "k16")
 
 
 def profile_parts(profile: str) -> list[str]:
@@ -55,10 +52,6 @@ def profile_parts(profile: str) -> list[str]:
 def configured_method(method: Any, profile: str) -> Any:
     """``method`` (a PointReachingMethod) with ``profile``'s settings."""
     parts = profile_parts(profile)
-    if "loop" in parts:
-        method = dataclasses.replace(
-            method, mppi_samples=None, all_goals=False, motion_checks=None, simplify_checks=None
-        )
     if "all-goals" in parts:
         method = dataclasses.replace(method, all_goals=True)
     if "budget-15k" in parts:
@@ -69,8 +62,8 @@ def configured_method(method: Any, profile: str) -> Any:
 
 
 def configured_loop(config: Any, profile: str) -> Any:
-    """``config`` (a ThreadingConfig) with ``profile``'s settings ("loop" changes nothing: Threading's methods
-    have no speed settings of their own)."""
+    """``config`` (a ThreadingConfig) with ``profile``'s settings (Threading's methods have no speed settings of
+    their own)."""
     parts = profile_parts(profile)
     pg = config.plan_grasp
     motion = pg.execution.motion
@@ -132,7 +125,7 @@ def main() -> None:
     parser.add_argument("--task", choices=["pulling", "untangle", "threading"], default="untangle")
     parser.add_argument("--method", default="signature")
     parser.add_argument("--seeds", default="0-3", help="N or N-M")
-    parser.add_argument("--profile", default="loop", help=f"parts of {PROFILES} joined by '+'")
+    parser.add_argument("--profile", default="all-goals+budget-15k+k16", help=f"parts of {PROFILES} joined by '+'")
     parser.add_argument("--iterations", type=int, default=None, help="iteration limit (default: the scene's)")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--one", help=argparse.SUPPRESS)
