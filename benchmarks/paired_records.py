@@ -34,7 +34,9 @@ def records(root: Path, task: str, method: str) -> dict[int, dict]:
 
 
 def rtf(record: dict) -> float:
-    return record["sim_time_s"] / record["wall_time_s"]
+    """Simulated over wall time (infinite for a record of no wall time)."""
+    wall = record["wall_time_s"]
+    return record["sim_time_s"] / wall if wall > 0 else float("inf")
 
 
 def main() -> int:

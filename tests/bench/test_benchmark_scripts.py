@@ -37,3 +37,33 @@ def test_whole_body_speed_intercepts_the_calls_the_tasks_make() -> None:
     # first_plan_grasp_state replaces these module attributes; the task code must look plan_grasp up there
     assert module.threading_task.plan_grasp is plan_grasp
     assert module.point_reaching_policies.plan_grasp is plan_grasp
+
+
+def test_paired_records_pairs_two_directories_seed_by_seed_and_fails_on_a_lost_success(tmp_path: Path) -> None:
+    import json
+
+    results = BENCHMARKS.parent / "docs" / "results" / "threading" / "signature"
+    for side in ("before", "after"):
+        (tmp_path / side / "threading" / "signature").mkdir(parents=True)
+    for seed in (0, 1, 2):  # three committed records, all successes; "after" loses seed 1 and lacks seed 2
+        record = json.loads((results / f"seed_{seed}.json").read_text())
+        assert record["success"]
+        (tmp_path / "before" / "threading" / "signature" / f"seed_{seed}.json").write_text(json.dumps(record))
+        if seed < 2:
+            record["success"] = seed != 1
+            record["wall_time_s"] = record["sim_time_s"] / 2.0  # a real-time factor of exactly 2
+            (tmp_path / "after" / "threading" / "signature" / f"seed_{seed}.json").write_text(json.dumps(record))
+    script = str(BENCHMARKS / "paired_records.py")
+    args = [sys.executable, script, str(tmp_path / "before"), str(tmp_path / "after"), "--task", "threading"]
+    done = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1, done.stderr[-2000:]  # a success was lost
+    lines = done.stdout.splitlines()
+    assert len([x for x in lines if x.startswith("seed")]) == 2  # only the seeds both directories hold
+    assert "after: 1/2 successes, median RTF 2.00" in done.stdout
+    assert "flipped to success: none; flipped to failure: [1]" in done.stdout
+    same = subprocess.run([*args[:3], str(tmp_path / "before"), "--task", "threading"], capture_output=True, text=True)
+    assert same.returncode == 0 and "flipped to failure: none" in same.stdout
+    missing = subprocess.run(
+        [*args[:3], str(tmp_path / "nowhere"), "--task", "threading"], capture_output=True, text=True
+    )
+    assert missing.returncode == 2 and "after: no records at" in missing.stderr
