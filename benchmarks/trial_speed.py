@@ -37,45 +37,22 @@ from typing import Any
 
 from ropeplan.bench.spec import parse_seeds
 
-PROFILES = ("all-goals", "budget-15k", "k16")
+SETTINGS: dict[str, dict[str, Any]] = {
+    "all-goals": {"all_goals": True},
+    "budget-15k": {"motion_checks": 15_000, "simplify_checks": 3_750},
+    "k16": {"mppi_samples": 16},
+}
+"""Each profile part's speed settings (those of ``PointReachingMethod`` and ``with_speed_settings``)."""
 
 
-def profile_parts(profile: str) -> list[str]:
-    """The parts of ``profile`` ("default": none), each checked."""
-    parts = [p for p in profile.split("+") if p and p != "default"]
-    for p in parts:
-        if p not in PROFILES:
-            raise ValueError(f"profile: unknown part {p!r}; expected parts of {PROFILES} joined by '+'")
-    return parts
-
-
-def configured_method(method: Any, profile: str) -> Any:
-    """``method`` (a PointReachingMethod) with ``profile``'s settings."""
-    parts = profile_parts(profile)
-    if "all-goals" in parts:
-        method = dataclasses.replace(method, all_goals=True)
-    if "budget-15k" in parts:
-        method = dataclasses.replace(method, motion_checks=15_000, simplify_checks=3_750)
-    if "k16" in parts:
-        method = dataclasses.replace(method, mppi_samples=16)
-    return method
-
-
-def configured_loop(config: Any, profile: str) -> Any:
-    """``config`` (a ThreadingConfig) with ``profile``'s settings (Threading's methods have no speed settings of
-    their own)."""
-    parts = profile_parts(profile)
-    pg = config.plan_grasp
-    motion = pg.execution.motion
-    if "all-goals" in parts:
-        motion = dataclasses.replace(motion, all_goals=True)
-    if "budget-15k" in parts:
-        motion = dataclasses.replace(motion, max_checks=15_000, simplify_checks=3_750)
-    execution = dataclasses.replace(pg.execution, motion=motion)
-    config = dataclasses.replace(config, plan_grasp=dataclasses.replace(pg, execution=execution))
-    if "k16" in parts:
-        config = dataclasses.replace(config, mppi=dataclasses.replace(config.mppi, samples=16))
-    return config
+def profile_settings(profile: str) -> dict[str, Any]:
+    """The speed settings of ``profile``'s parts ("default": none), each part checked."""
+    settings: dict[str, Any] = {}
+    for part in (p for p in profile.split("+") if p and p != "default"):
+        if part not in SETTINGS:
+            raise ValueError(f"profile: unknown part {part!r}; expected parts of {tuple(SETTINGS)} joined by '+'")
+        settings.update(SETTINGS[part])
+    return settings
 
 
 def one_trial(task: str, method: str, seed: int, profile: str, iterations: int | None) -> dict:
@@ -88,14 +65,15 @@ def one_trial(task: str, method: str, seed: int, profile: str, iterations: int |
     world = make_task_trial(scene_by_name(task), seed).world
     t0 = time.perf_counter()
     if task == "threading":
+        from ropeplan.tasks.policies.base import with_speed_settings
         from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
 
-        cfg = configured_loop(ThreadingConfig(max_iterations=iterations), profile)
+        cfg = with_speed_settings(ThreadingConfig(max_iterations=iterations), **profile_settings(profile))
         record = threading(world, method=THREADING_METHODS[method], seed=seed, config=cfg)
     else:
         from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
 
-        chosen = configured_method(METHODS[method], profile)
+        chosen = dataclasses.replace(METHODS[method], **profile_settings(profile))
         record = point_reaching(world, method=chosen, seed=seed, config=PointReachingConfig(max_iterations=iterations))
     wall = time.perf_counter() - t0
     return {
@@ -125,7 +103,9 @@ def main() -> None:
     parser.add_argument("--task", choices=["pulling", "untangle", "threading"], default="untangle")
     parser.add_argument("--method", default="signature")
     parser.add_argument("--seeds", default="0-3", help="N or N-M")
-    parser.add_argument("--profile", default="all-goals+budget-15k+k16", help=f"parts of {PROFILES} joined by '+'")
+    parser.add_argument(
+        "--profile", default="all-goals+budget-15k+k16", help=f"parts of {tuple(SETTINGS)} joined by '+'"
+    )
     parser.add_argument("--iterations", type=int, default=None, help="iteration limit (default: the scene's)")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--one", help=argparse.SUPPRESS)
@@ -135,7 +115,7 @@ def main() -> None:
         return
     try:
         seeds = parse_seeds(args.seeds)
-        profile_parts(args.profile)  # refuses an unknown part before any trial runs
+        profile_settings(args.profile)  # refuses an unknown part before any trial runs
     except ValueError as e:
         parser.error(str(e))
     if args.json is not None and not args.json.parent.is_dir():

@@ -40,11 +40,7 @@ from ropeplan.validation import check_fields
 PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
     "signature": PointReachingMethod(
-        hanging=True,
-        one_grasp_classes=True,
-        unlinked_open=True,
-        reach_moves=True,
-        reach_cost=30.0,
+        hanging=True, one_grasp_classes=True, unlinked_open=True, reach_moves=True, reach_cost=30.0
     ),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     # as the authors: the current signature blocklisted at every trap, whatever grasps it

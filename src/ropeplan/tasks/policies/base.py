@@ -123,24 +123,43 @@ class PointReachingMethod:
 
     def loop_config(self, config: Any) -> Any:
         """``config`` (a :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`) with this method's speed
-        settings laid over it; ``config`` itself when the method has none."""
-        if self.mppi_samples is not None:
-            config = replace(config, mppi=replace(config.mppi, samples=self.mppi_samples))
-        motion = config.plan_grasp.execution.motion
-        changes: dict[str, Any] = {"all_goals": True} if self.all_goals else {}
-        if self.motion_checks is not None:
-            changes["max_checks"] = self.motion_checks
-        if self.simplify_checks is not None:
-            changes["simplify_checks"] = self.simplify_checks
-        if not changes:
-            return config
-        pg = config.plan_grasp
-        execution = replace(pg.execution, motion=replace(motion, **changes))
-        return replace(config, plan_grasp=replace(pg, execution=execution))
+        settings laid over it (:func:`with_speed_settings`)."""
+        return with_speed_settings(
+            config,
+            mppi_samples=self.mppi_samples,
+            all_goals=self.all_goals,
+            motion_checks=self.motion_checks,
+            simplify_checks=self.simplify_checks,
+        )
 
     def blocklist(self) -> Blocklist:
         """An empty blocklist with this method's rule."""
         return Blocklist(per_grasp=self.blocklist_rule != "paper")
+
+
+def with_speed_settings(
+    config: Any,
+    *,
+    mppi_samples: int | None = None,
+    all_goals: bool = False,
+    motion_checks: int | None = None,
+    simplify_checks: int | None = None,
+) -> Any:
+    """A loop's configuration (any with ``mppi`` and ``plan_grasp``: Alg. 1's or Alg. 2's) with MPPI's sample count,
+    one motion query to all IK solutions and the motion checks set as given (None, False: as ``config`` has them);
+    ``config`` itself when nothing is set."""
+    if mppi_samples is not None:
+        config = replace(config, mppi=replace(config.mppi, samples=mppi_samples))
+    changes: dict[str, Any] = {"all_goals": True} if all_goals else {}
+    if motion_checks is not None:
+        changes["max_checks"] = motion_checks
+    if simplify_checks is not None:
+        changes["simplify_checks"] = simplify_checks
+    if not changes:
+        return config
+    pg = config.plan_grasp
+    execution = replace(pg.execution, motion=replace(pg.execution.motion, **changes))
+    return replace(config, plan_grasp=replace(pg, execution=execution))
 
 
 @dataclass(frozen=True)
@@ -261,4 +280,11 @@ class BuiltinPolicy(RegraspPolicy):
         return replace(cfg, execution=execution)
 
 
-__all__ = ["BLOCKLIST_RULES", "BuiltinPolicy", "PointReachingMethod", "RegraspPolicy", "TrapContext"]
+__all__ = [
+    "BLOCKLIST_RULES",
+    "BuiltinPolicy",
+    "PointReachingMethod",
+    "RegraspPolicy",
+    "TrapContext",
+    "with_speed_settings",
+]

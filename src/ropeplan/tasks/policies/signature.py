@@ -96,9 +96,12 @@ class ReachTerm:
         self.world = world
         self.weight = float(weight)
         self.hanging = hanging
-        self._reachable: dict[int, bool] = {}
-        self._ends: list[Snapshot] = []  # kept alive, so that their ids stay theirs
-        self.asked = 0
+        self._answers: dict[int, tuple[Snapshot, bool]] = {}  # by id; the end is kept, so its id stays its own
+
+    @property
+    def asked(self) -> int:
+        """How many candidates this instance has asked ``goal_reach`` about."""
+        return len(self._answers)
 
     def _concerns(self, r: CandidateResult) -> bool:
         return r.feasible and r.end is not None and r.signature is not None and r.signature.unlinked
@@ -109,7 +112,7 @@ class ReachTerm:
         start = world.snapshot()
         try:
             while (best := best_feasible(results)) is not None:
-                if not self._concerns(best) or id(best.end) in self._reachable:
+                if not self._concerns(best) or id(best.end) in self._answers:
                     break
                 assert best.end is not None
                 world.restore(best.end)
@@ -120,9 +123,7 @@ class ReachTerm:
                     radius=scene.goal_radius,
                     hanging=self.hanging,
                 )
-                self.asked += 1
-                self._reachable[id(best.end)] = reach.reachable
-                self._ends.append(best.end)
+                self._answers[id(best.end)] = (best.end, reach.reachable)
                 if not reach.reachable:
                     i = next(k for k, r in enumerate(results) if r is best)
                     results[i] = dataclasses.replace(best, terms={**best.terms, REACH_TERM: self.weight})
