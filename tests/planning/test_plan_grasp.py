@@ -280,13 +280,98 @@ def test_tamp_lookahead_scores_feasible_candidates_by_final_distance():
     plan = plan_grasp(w, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(0), config=cfg)
     feasible = [r for r in plan.results if r.feasible]
     assert feasible
+    assert plan.best is not None and plan.best.terms["lookahead"] > 0  # 20 x the keypoint's distance after it
     for r in feasible:
-        assert r.terms["lookahead"] > 0  # 20 x the keypoint's distance after the look-ahead
+        assert ("lookahead" in r.terms) != ("lookahead_skipped" in r.terms)
         assert "blocklisted" not in r.terms
+        if "lookahead_skipped" in r.terms:  # skipped only when its cost without the look-ahead was already worse
+            assert sum(v for k, v in r.terms.items() if k != "lookahead_skipped") >= plan.best.cost
     for r in plan.results:
         if not r.feasible:
-            assert "lookahead" not in r.terms
+            assert "lookahead" not in r.terms and "lookahead_skipped" not in r.terms
     np.testing.assert_array_equal(w.snapshot().state, trial.initial.state)
+
+
+def test_skipped_lookaheads_do_not_change_the_choice(monkeypatch):
+    """In the candidate workers, as the benchmarks run it: the plan with skipping chooses the candidate, and gets
+    the look-ahead values, that looking ahead from every feasible candidate gives (two pools of the same seed see the
+    same candidates and plans)."""
+    from ropeplan.control import MPPIConfig
+    from ropeplan.planning.candidate_pool import CandidatePool
+    from ropeplan.planning.plan_grasp import LookaheadSearch, PlanGraspConfig, plan_grasp
+    from ropeplan.sim import make_trial
+
+    trial = make_trial(UNTANGLE_ANY, 0)
+    w = trial.world
+    cfg = PlanGraspConfig(per_strategy=4, tamp_horizon=2, tamp_mppi=MPPIConfig(samples=6, horizon=5, seed=0))
+
+    def plan() -> GraspPlan:
+        with CandidatePool(trial.scene, w.robot_model, w.sim, workers=2, seed=0) as pool:
+            return plan_grasp(
+                w, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(0), config=cfg, pool=pool
+            )
+
+    skipping = plan()
+    with monkeypatch.context() as m:
+        m.setattr(LookaheadSearch, "skip", lambda self, i: False)
+        every = plan()
+    assert [r.reason for r in skipping.results] == [r.reason for r in every.results]
+    skipped = [i for i, r in enumerate(skipping.results) if "lookahead_skipped" in r.terms]
+    assert skipped  # the search did skip some (seed 0: candidates far from the tip cannot win)
+    assert not any("lookahead_skipped" in r.terms for r in every.results)
+    assert skipping.best is not None and every.best is not None
+    assert skipping.results.index(skipping.best) == every.results.index(every.best)
+    assert skipping.best.cost == every.best.cost
+    for a, b in zip(skipping.results, every.results, strict=True):
+        if "lookahead" in a.terms:
+            assert a.terms == b.terms
+        elif "lookahead_skipped" in a.terms:
+            assert b.cost >= every.best.cost
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_lookahead_search_chooses_as_looking_ahead_everywhere(seed):
+    """Against brute force on random costs with many ties (bounds and values on a coarse grid), in random orders of
+    completion: the best index and cost are those of evaluating every candidate."""
+    from ropeplan.planning.plan_grasp import LookaheadSearch
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 12))
+    cand = GraspCandidate({"l": S.GRASP}, {"l": 0.5})
+    results, values = [], []
+    for _ in range(n):
+        kind = rng.choice(["ok", "ok", "ok", "infeasible", "unchanged"])
+        if kind == "ok":
+            terms = {"geodesic": float(rng.integers(0, 4)), "joint_motion": float(rng.integers(0, 2)) / 2}
+            results.append(CandidateResult(cand, True, "ok", None, None, 0.0, terms))
+        elif kind == "infeasible":
+            results.append(CandidateResult(cand, False, "IK failed", None, None, 0.0, {"infeasible": 1000.0}))
+        else:
+            results.append(CandidateResult(cand, False, "unchanged", None, None, 0.0, {"unchanged": 1000.0}))
+        values.append(float(rng.choice([0.0, 0.05, 0.1, np.inf])))
+    full = [
+        CandidateResult(r.candidate, r.feasible, r.reason, None, None, 0.0, {**r.terms, "lookahead": 20 * v})
+        if r.feasible
+        else r
+        for r, v in zip(results, values, strict=True)
+    ]
+    expected = best_feasible(full)
+    search = LookaheadSearch(results, 20.0)
+    pending = list(search.order)
+    while pending:  # up to two are sent at a time (each unless skipped), and they finish in a random order
+        m = int(rng.integers(1, 3))
+        sent = [i for i in pending[:m] if not search.skip(i)]
+        del pending[:m]
+        for i in rng.permutation(sent):
+            search.done(int(i), values[int(i)])
+    chosen = search.results()
+    got = best_feasible(chosen)
+    if expected is None:
+        assert got is None
+    else:
+        assert got is not None
+        assert [i for i, r in enumerate(chosen) if r is got] == [i for i, r in enumerate(full) if r is expected]
+        assert got.cost == expected.cost
 
 
 def test_lookahead_towards_a_fixture_measures_the_distance_to_its_centre():

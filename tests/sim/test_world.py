@@ -131,6 +131,30 @@ def test_a_diverged_snapshot_restores_without_recomputing_and_a_good_one_recover
     assert np.all(np.isfinite(world.data.qpos))
 
 
+def test_a_kept_state_continues_bit_for_bit_and_carries_the_grasps():
+    """A kept state resumes as the world it was kept from continues (derived quantities, warm start and the grasp
+    anchors included): the TAMP look-ahead runs from kept states and must give what it gave run at once."""
+    world = make_world("untangle")
+    world.grasp("left", 0.5)
+    world.control_step(np.full(len(world.robot.actuators), 0.05))
+    kept = world.keep()
+
+    def go_on() -> np.ndarray:
+        for _ in range(3):
+            world.control_step(np.full(len(world.robot.actuators), -0.05))
+            world.update_grasps()
+        return np.concatenate([world.data.qpos, world.data.qvel, [world.data.time]])
+
+    ahead = go_on()
+    world.grasp("left", 0.52)  # the same rope body as 0.5, another anchor: resume() puts the anchor back
+    world.resume(kept)
+    assert world.grasp_locs()["left"] is not None
+    np.testing.assert_array_equal(go_on(), ahead)
+    other = make_world("pulling")
+    with pytest.raises(ValueError, match="kept"):
+        other.resume(kept)
+
+
 def test_absurd_force_is_reported():
     world = make_world("untangle")
     body = world.model.body("rope_6").id

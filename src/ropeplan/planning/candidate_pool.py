@@ -9,14 +9,20 @@ Reproducibility: every candidate gets its own generator seed drawn from the tria
 generator is seeded once per worker. Candidates are dealt to the workers round-robin and each worker is a
 single-process queue, so every worker sees the same candidates in the same order on every run with the same seed,
 whatever the timing. (The results differ from a sequential run, where all plans share one OMPL sequence.)
+
+The TAMP baseline's look-ahead runs after all candidates are simulated (:meth:`CandidatePool.look_ahead`): each
+worker keeps the exact end state of its feasible candidates (:meth:`ropeplan.sim.World.keep`) and continues from it
+on request, so a look-ahead gives the value it would give run right after the candidate's simulation, and PlanGrasp
+can skip those that cannot change its choice (:class:`ropeplan.planning.plan_grasp.LookaheadSearch`). Look-aheads
+use no OMPL, so the candidates' plans are the same either way.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,11 +30,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ropeplan.planning.failures import Failure
-from ropeplan.sim.world import SimConfig, Snapshot, World
+from ropeplan.sim.world import KeptState, SimConfig, Snapshot, World
 from ropeplan.timing import CLOCK
 
 _WORLD: World | None = None
 _BACKEND: Any = None
+_KEPT: dict[int, KeptState] = {}
+"""This worker's feasible candidates' end states, by their position in the last :meth:`CandidatePool.simulate`."""
 
 
 @dataclass(frozen=True)
@@ -42,7 +50,6 @@ class SimulatedCandidate:
     sim_time: float
     end_qpos: NDArray[np.float64] | None
     end_rope: NDArray[np.float64] | None
-    lookahead: float | None = None
     phase_times: dict[str, float] = field(default_factory=dict)
     failure: Failure | None = None
     motion: tuple[Snapshot, ...] = ()
@@ -58,12 +65,11 @@ def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent:
     _WORLD = World(scene, robot=robot, sim=sim)
 
 
-def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> SimulatedCandidate:
-    """Simulate one candidate in this worker's world (``config`` is the PlanGraspConfig)."""
-    from ropeplan.control import MujocoRollout
-    from ropeplan.planning.simulate import lookahead, simulate_candidate
+def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any, key: int | None) -> SimulatedCandidate:
+    """Simulate one candidate in this worker's world (``config`` is the PlanGraspConfig); with a ``key``, keep its
+    end state for a look-ahead."""
+    from ropeplan.planning.simulate import simulate_candidate
 
-    global _BACKEND
     world = _WORLD
     assert world is not None, "worker not initialised"
     CLOCK.reset()
@@ -79,27 +85,41 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any) -> Simula
         return SimulatedCandidate(
             False, r.reason, None, None, r.sim_time, None, None, phase_times=CLOCK.totals(), failure=r.failure
         )
-    end_qpos = world.data.qpos[world.robot_qpos_index].copy()
-    end_rope = world.rope_points()
-    ahead = None
-    if config.tamp_horizon:
-        if _BACKEND is None:
-            _BACKEND = MujocoRollout(nthread=1)  # the workers already use every core
-        ahead = lookahead(
-            world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND, fixture=config.tamp_fixture
-        )
+    if key is not None:
+        _KEPT[key] = world.keep()
     return SimulatedCandidate(
         True,
         r.reason,
         r.end,
         r.signature,
         r.sim_time,
-        end_qpos,
-        end_rope,
-        ahead,
+        world.data.qpos[world.robot_qpos_index].copy(),
+        world.rope_points(),
         phase_times=CLOCK.totals(),
         motion=r.motion,
     )
+
+
+def _look_ahead(key: int, config: Any) -> tuple[float, dict[str, float]]:
+    """The look-ahead from the kept end state of candidate ``key`` (``config`` is the PlanGraspConfig)."""
+    from ropeplan.control import MujocoRollout
+    from ropeplan.planning.simulate import lookahead
+
+    global _BACKEND
+    world = _WORLD
+    assert world is not None, "worker not initialised"
+    CLOCK.reset()
+    world.resume(_KEPT.pop(key))
+    if _BACKEND is None:
+        _BACKEND = MujocoRollout(nthread=1)  # the workers already use every core
+    value = lookahead(
+        world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND, fixture=config.tamp_fixture
+    )
+    return value, CLOCK.totals()
+
+
+def _forget() -> None:
+    _KEPT.clear()
 
 
 class CandidatePool:
@@ -122,14 +142,55 @@ class CandidatePool:
         ]
 
     def simulate(
-        self, start: Snapshot, candidates: Sequence[Any], seeds: Sequence[int], config: Any
+        self, start: Snapshot, candidates: Sequence[Any], seeds: Sequence[int], config: Any, *, keep: bool = False
     ) -> list[SimulatedCandidate]:
-        """Simulate ``candidates`` from ``start`` with their ``seeds`` under ``config`` (a PlanGraspConfig)."""
+        """Simulate ``candidates`` from ``start`` with their ``seeds`` under ``config`` (a PlanGraspConfig). With
+        ``keep``, the workers keep the feasible ones' end states for :meth:`look_ahead` (until the next call)."""
+        if keep:
+            for ex in self._executors:
+                ex.submit(_forget)  # each worker is a queue: this runs before its candidates
         futures: list[Future[SimulatedCandidate]] = [
-            self._executors[i % self.workers].submit(_simulate, start, c, int(s), config)
+            self._executors[i % self.workers].submit(_simulate, start, c, int(s), config, i if keep else None)
             for i, (c, s) in enumerate(zip(candidates, seeds, strict=True))
         ]
         return [f.result() for f in futures]
+
+    def look_ahead(
+        self,
+        order: Sequence[int],
+        config: Any,
+        *,
+        skip: Callable[[int], bool],
+        done: Callable[[int, float], None],
+    ) -> None:
+        """Run the look-ahead of the kept candidates ``order`` (positions in the last :meth:`simulate` with
+        ``keep``), each in the worker that holds it, in that order per worker and one at a time per worker. Before
+        a candidate is sent, ``skip(position)`` may drop it; each value comes back through ``done(position,
+        value)`` as it arrives. The values do not depend on the timing; which candidates ``skip`` drops may."""
+        queues: list[list[int]] = [[] for _ in range(self.workers)]
+        for k in order:
+            queues[k % self.workers].append(k)
+        running: dict[Future[tuple[float, dict[str, float]]], tuple[int, int]] = {}
+
+        def send(w: int) -> None:
+            while queues[w]:
+                k = queues[w].pop(0)
+                if not skip(k):
+                    running[self._executors[w].submit(_look_ahead, k, config)] = (w, k)
+                    return
+
+        for w in range(self.workers):
+            send(w)
+        while running:
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in finished:
+                w, k = running.pop(f)
+                value, phase_times = f.result()
+                CLOCK.add(phase_times)
+                done(k, value)
+                send(w)
+        for ex in self._executors:
+            ex.submit(_forget)
 
     def close(self) -> None:
         for ex in self._executors:

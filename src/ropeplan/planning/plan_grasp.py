@@ -46,7 +46,7 @@ from ropeplan.planning.strategies import (
     sample_candidates,
     strategies,
 )
-from ropeplan.sim.world import World
+from ropeplan.sim.world import KeptState, World
 from ropeplan.timing import CLOCK
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
@@ -56,7 +56,8 @@ from ropeplan.validation import check_fields
 class PlanGraspConfig:
     """Attributes: per_strategy (locs sampled per strategy; about 50 candidates in all, as the paper's n_x),
     weights, execution; tamp_horizon (0, or the TAMP baseline's H: that many MPPI steps are run after each
-    feasible candidate, and 20 x the final keypoint distance joins its cost), tamp_weight, tamp_mppi (the
+    feasible candidate, and 20 x the final keypoint distance joins its cost; only where that can change the choice:
+    :class:`LookaheadSearch`), tamp_weight, tamp_mppi (the
     look-ahead's MPPI settings, seed 0 as in the authors' code), tamp_fixture (None: the look-ahead heads for the
     scene's goal; an obstacle loop's name: for its centre, with the threading cost), motion_frames (0, or the
     simulated seconds between the states recorded of each candidate's motion, for a video that shows the executed
@@ -141,40 +142,31 @@ def plan_grasp(
     # a MOVE to the loc a gripper already holds is priced out before anything is simulated
     todo = [i for i, c in enumerate(candidates) if not _unchanged(c, start_locs, cfg.weights.loc_tolerance)]
     simulated: dict[int, tuple[CandidateResult, np.ndarray | None, np.ndarray | None]] = {}
-    ahead: dict[int, float] = {}
+    looking = cfg.tamp_horizon > 0
+    kept: dict[int, KeptState] = {}
     if pool is not None:
-        outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg)
+        outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg, keep=looking)
         for i, o in zip(todo, outs, strict=True):
             CLOCK.add(o.phase_times)  # the workers' seconds, per phase
             r = CandidateResult(
                 candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure, motion=o.motion
             )
             simulated[i] = (r, o.end_qpos, o.end_rope)
-            if o.lookahead is not None:
-                ahead[i] = o.lookahead
     else:
-        backend = MujocoRollout() if cfg.tamp_horizon else None
-        try:
-            for i in todo:
-                r = simulate_candidate(
-                    world,
-                    start,
-                    candidates[i],
-                    rng=np.random.default_rng(int(seeds[i])),
-                    config=cfg.execution,
-                    frames_every=cfg.motion_frames,
-                )
-                end_qpos = world.data.qpos[world.robot_qpos_index].copy() if r.feasible else None
-                end_rope = world.rope_points() if r.feasible else None
-                simulated[i] = (r, end_qpos, end_rope)
-                if r.feasible and backend is not None:
-                    ahead[i] = lookahead(
-                        world, horizon=cfg.tamp_horizon, mppi=cfg.tamp_mppi, backend=backend, fixture=cfg.tamp_fixture
-                    )
-        finally:
-            if backend is not None:
-                backend.close()
-        world.restore(start)
+        for i in todo:
+            r = simulate_candidate(
+                world,
+                start,
+                candidates[i],
+                rng=np.random.default_rng(int(seeds[i])),
+                config=cfg.execution,
+                frames_every=cfg.motion_frames,
+            )
+            end_qpos = world.data.qpos[world.robot_qpos_index].copy() if r.feasible else None
+            end_rope = world.rope_points() if r.feasible else None
+            simulated[i] = (r, end_qpos, end_rope)
+            if r.feasible and looking:
+                kept[i] = world.keep()
     results = []
     for i, cand in enumerate(candidates):
         if i not in simulated:
@@ -195,10 +187,95 @@ def plan_grasp(
             goal_signature=goal_signature,
             weights=cfg.weights,
         )
-        if i in ahead and "infeasible" not in terms:
-            terms["lookahead"] = cfg.tamp_weight * ahead[i]
         results.append(dataclasses.replace(r, terms=terms))
+    if looking:
+        search = LookaheadSearch(results, cfg.tamp_weight)
+        if pool is not None:
+            position = {i: k for k, i in enumerate(todo)}
+            pool.look_ahead(
+                [position[i] for i in search.order],
+                cfg,
+                skip=lambda k: search.skip(todo[k]),
+                done=lambda k, value: search.done(todo[k], value),
+            )
+        else:
+            with MujocoRollout() as backend:
+                for i in search.order:
+                    if not search.skip(i):
+                        world.resume(kept.pop(i))
+                        mppi, fixture = cfg.tamp_mppi, cfg.tamp_fixture
+                        search.done(
+                            i, lookahead(world, horizon=cfg.tamp_horizon, mppi=mppi, backend=backend, fixture=fixture)
+                        )
+        results = search.results()
+    if pool is None:
+        world.restore(start)
     return GraspPlan(best_feasible(results), tuple(results))
+
+
+class LookaheadSearch:
+    """The TAMP baseline's look-ahead, run only where it can change PlanGrasp's choice.
+
+    A look-ahead adds ``weight`` x a distance (at least 0) to a feasible candidate's cost, so the cost without it is
+    a lower bound. Candidates are looked ahead in the order of that bound (then of their index); one is skipped when
+    its bound is already above the best cost found so far (or equal to it, and it comes later in candidate order,
+    which loses the tie), since it could not become the best. The chosen candidate, its cost and every look-ahead
+    that was run are those that looking ahead from every feasible candidate gives, in any order of completion; a
+    skipped candidate gets the term ``lookahead_skipped`` (infinite) instead of ``lookahead``. A NaN bound turns
+    the skipping off.
+
+    Args:
+        results: PlanGrasp's scored candidates, without look-ahead terms; the feasible, changed ones whose terms
+            are not ``infeasible`` are looked ahead (as PlanGrasp scores them).
+        weight: the look-ahead's weight (``tamp_weight``).
+    """
+
+    def __init__(self, results: Sequence[CandidateResult], weight: float) -> None:
+        self._results = list(results)
+        self.weight = weight
+        waiting = [i for i, r in enumerate(results) if _looked_ahead(r)]
+        self.bound = {i: results[i].cost for i in waiting}
+        self.order = sorted(waiting, key=lambda i: (self.bound[i], i))
+        final = [i for i, r in enumerate(results) if r.feasible and "unchanged" not in r.terms and i not in self.bound]
+        self.best = min(((results[i].cost, i) for i in final), default=(float("inf"), len(results)))
+        self.exhaustive = any(np.isnan(b) for b in self.bound.values()) or np.isnan(self.best[0])
+        self.values: dict[int, float] = {}
+
+    def skip(self, i: int) -> bool:
+        """Whether candidate ``i`` cannot become the best (the best can only get better, so this stays true)."""
+        if self.exhaustive:
+            return False
+        cost, j = self.best
+        b = self.bound[i]
+        return b > cost or (b == cost and i > j)
+
+    def done(self, i: int, value: float) -> None:
+        """Candidate ``i``'s look-ahead gave ``value`` (the keypoint's final distance)."""
+        self.values[i] = value
+        cost = self._with(i, "lookahead", self.weight * value).cost
+        if np.isnan(cost):
+            self.exhaustive = True
+        elif (cost, i) < self.best:
+            self.best = (cost, i)
+
+    def results(self) -> list[CandidateResult]:
+        """The candidates with their look-ahead term (or ``lookahead_skipped``)."""
+        out = []
+        for i, r in enumerate(self._results):
+            if i in self.values:
+                r = self._with(i, "lookahead", self.weight * self.values[i])
+            elif i in self.bound:
+                r = self._with(i, "lookahead_skipped", float("inf"))
+            out.append(r)
+        return out
+
+    def _with(self, i: int, term: str, value: float) -> CandidateResult:
+        r = self._results[i]
+        return dataclasses.replace(r, terms={**r.terms, term: value})
+
+
+def _looked_ahead(r: CandidateResult) -> bool:
+    return r.feasible and "infeasible" not in r.terms and "unchanged" not in r.terms
 
 
 __all__ = [
@@ -207,6 +284,7 @@ __all__ = [
     "GraspCandidate",
     "GraspCostWeights",
     "GraspPlan",
+    "LookaheadSearch",
     "PlanGraspConfig",
     "Strategy",
     "best_feasible",

@@ -17,6 +17,7 @@ the warning counters and the finiteness and size of the state. A world that went
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -102,6 +103,19 @@ class Snapshot:
     state: NDArray[np.float64]
     eq_data: NDArray[np.float64]
     instability: str | None
+
+
+@dataclass(frozen=True)
+class KeptState:
+    """A world's state as it is, derived quantities included (positions, contacts, sensor values, the solver's warm
+    start): :meth:`World.resume` continues from it bit for bit as the world it was kept from would have. A
+    :class:`Snapshot` is the integration state only, and restoring one recomputes positions and contacts, which a
+    continuation can notice (grasp detection reads them before the next step)."""
+
+    data: mujoco.MjData
+    eq_data: NDArray[np.float64]
+    instability: str | None
+    warnings_seen: NDArray[np.int64]
 
 
 class World:
@@ -573,6 +587,28 @@ class World:
         # a diverged state is restored as it was, not recomputed: MuJoCo 4.1 crashes on collision with a NaN pose
         if forward and snapshot.instability is None:
             mujoco.mj_forward(self.model, self.data)
+
+    def keep(self) -> KeptState:
+        """A copy of the whole current state, to :meth:`resume` later (about 0.1 MB for the paper's scenes)."""
+        return KeptState(
+            data=copy.copy(self.data),
+            eq_data=self.model.eq_data[self._all_grasp_eq].copy(),
+            instability=self.instability,
+            warnings_seen=self._warnings_seen.copy(),
+        )
+
+    def resume(self, kept: KeptState) -> None:
+        """Return to a :meth:`keep` copy exactly as it was (it must come from a world of the same model)."""
+        sizes = ("qpos", "qvel", "act", "eq_active", "sensordata")
+        if any(getattr(kept.data, f).shape != getattr(self.data, f).shape for f in sizes) or kept.eq_data.shape != (
+            len(self._all_grasp_eq),
+            self.model.eq_data.shape[1],
+        ):
+            raise ValueError("kept: it was taken from a different model")
+        mujoco.mj_copyData(self.data, self.model, kept.data)
+        self.model.eq_data[self._all_grasp_eq] = kept.eq_data
+        self.instability = kept.instability
+        self._warnings_seen = kept.warnings_seen.copy()
 
     @property
     def n_contacts(self) -> int:

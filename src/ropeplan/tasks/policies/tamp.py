@@ -4,8 +4,10 @@
 At a trap, each sampled grasp change that is feasible is also followed by H MPPI steps towards the goal (H = 5 or
 50; the look-ahead's MPPI is seeded with 0, as in the authors' code) and scored by 20 x the keypoint's final distance
 to the goal on top of PlanGrasp's cost without signature terms (facts 8.6). No blocklist is kept. The look-ahead
-itself is :func:`ropeplan.planning.simulate.lookahead`, run by PlanGrasp after each candidate's simulation (in the
-candidate workers when there are some).
+itself is :func:`ropeplan.planning.simulate.lookahead`, run by PlanGrasp from each feasible candidate's end state (in
+the candidate workers when there are some) where it can change the choice
+(:class:`ropeplan.planning.plan_grasp.LookaheadSearch`): the choice is the one that looking ahead from every
+candidate gives.
 """
 
 from __future__ import annotations
