@@ -4,7 +4,8 @@ the timings must be equal.)
     python benchmarks/same_records.py docs/results --task untangle --method signature --seeds 3 4 8
     python benchmarks/same_records.py benchmarks/results/same_records --all
 
-``--all`` checks every record under the directory (``<task>/<method>/seed_<N>.json``).
+``--all`` checks every record under the directory (``<task>/<method>/seed_<N>.json``); ``--keep DIR`` writes the
+new records there too (their timings are the speed of the code as it stands).
 ``benchmarks/results/same_records/`` holds short trials (50 iterations; Pulling ``tamp50`` 3) of every Alg. 1
 method on Pulling and Untangle, seeds 0-2, made at commit f4e1c69 (README there), for refactors to be checked
 against.
@@ -65,8 +66,16 @@ def main() -> int:
     parser.add_argument("--method")
     parser.add_argument("--seeds", type=int, nargs="+")
     parser.add_argument("--all", action="store_true", help="every record under RESULTS")
+    parser.add_argument(
+        "--keep", metavar="DIR", help="write the new records to DIR/<task>/<method>/seed_<N>.json (for their timings)"
+    )
     args = parser.parse_args()
     root = Path(args.results)
+    keep = Path(args.keep) if args.keep else None
+    if keep is not None and keep.resolve() == root.resolve():
+        parser.error("--keep: must not be the directory of the records compared with")
+    if keep is not None:
+        keep.mkdir(parents=True, exist_ok=True)  # before hours of trials, not after
     if args.all:
         paths = sorted(root.glob("*/*/seed_*.json"), key=lambda p: (p.parts[-3], p.parts[-2], int(p.stem[5:])))
         if not paths:
@@ -93,6 +102,11 @@ def main() -> int:
             out = Path(tmp) / "trial.json"
             subprocess.run([sys.executable, "-m", "ropeplan.bench.worker", json.dumps(spec), str(out)], check=True)
             new = json.loads(out.read_text())
+        if keep is not None:
+            target = keep / task / method / path.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_text(json.dumps(new, indent=2))
+            print(f"  wall {old['wall_time_s']:.0f} s -> {new['wall_time_s']:.0f} s; new record in {target}")
         diff = differences(old, new)
         failed += bool(diff)
         state = "same" if not diff else f"DIFFERENT in {', '.join(diff)}"
