@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -133,23 +135,27 @@ def test_a_diverged_snapshot_restores_without_recomputing_and_a_good_one_recover
 
 def test_a_kept_state_continues_bit_for_bit_and_carries_the_grasps():
     """A kept state resumes as the world it was kept from continues (derived quantities, warm start and the grasp
-    anchors included): the TAMP look-ahead runs from kept states and must give what it gave run at once."""
+    anchors included), in that world or, pickled, in another world of the same scene (a candidate worker): the TAMP
+    look-ahead runs from kept states and must give what it gave run at once."""
     world = make_world("untangle")
     world.grasp("left", 0.5)
     world.control_step(np.full(len(world.robot.actuators), 0.05))
     kept = world.keep()
 
-    def go_on() -> np.ndarray:
+    def go_on(w) -> np.ndarray:
         for _ in range(3):
-            world.control_step(np.full(len(world.robot.actuators), -0.05))
-            world.update_grasps()
-        return np.concatenate([world.data.qpos, world.data.qvel, [world.data.time]])
+            w.control_step(np.full(len(w.robot.actuators), -0.05))
+            w.update_grasps()
+        return np.concatenate([w.data.qpos, w.data.qvel, [w.data.time]])
 
-    ahead = go_on()
+    ahead = go_on(world)
     world.grasp("left", 0.52)  # the same rope body as 0.5, another anchor: resume() puts the anchor back
     world.resume(kept)
     assert world.grasp_locs()["left"] is not None
-    np.testing.assert_array_equal(go_on(), ahead)
+    np.testing.assert_array_equal(go_on(world), ahead)
+    elsewhere = make_world("untangle")
+    elsewhere.resume(pickle.loads(pickle.dumps(kept)))
+    np.testing.assert_array_equal(go_on(elsewhere), ahead)
     other = make_world("pulling")
     with pytest.raises(ValueError, match="kept"):
         other.resume(kept)

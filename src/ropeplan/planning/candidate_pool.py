@@ -10,11 +10,12 @@ generator is seeded once per worker. Candidates are dealt to the workers round-r
 single-process queue, so every worker sees the same candidates in the same order on every run with the same seed,
 whatever the timing. (The results differ from a sequential run, where all plans share one OMPL sequence.)
 
-The TAMP baseline's look-ahead runs after all candidates are simulated (:meth:`CandidatePool.look_ahead`): each
-worker keeps the exact end state of its feasible candidates (:meth:`ropeplan.sim.World.keep`) and continues from it
-on request, so a look-ahead gives the value it would give run right after the candidate's simulation, and PlanGrasp
-can skip those that cannot change its choice (:class:`ropeplan.planning.plan_grasp.LookaheadSearch`). Look-aheads
-use no OMPL, so the candidates' plans are the same either way.
+The TAMP baseline's look-ahead runs after all candidates are simulated (:meth:`CandidatePool.look_ahead`): a feasible
+candidate comes back with its exact end state (:meth:`ropeplan.sim.World.keep`, about 0.4 MB pickled), and any idle
+worker continues from it, so a look-ahead gives the value it would give run right after the candidate's simulation
+in its own worker, and PlanGrasp can skip those that cannot change its choice
+(:class:`ropeplan.planning.plan_grasp.LookaheadSearch`). Look-aheads use no OMPL, so the candidates' plans are the
+same either way.
 """
 
 from __future__ import annotations
@@ -35,8 +36,6 @@ from ropeplan.timing import CLOCK
 
 _WORLD: World | None = None
 _BACKEND: Any = None
-_KEPT: dict[int, KeptState] = {}
-"""This worker's feasible candidates' end states, by their position in the last :meth:`CandidatePool.simulate`."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +52,7 @@ class SimulatedCandidate:
     phase_times: dict[str, float] = field(default_factory=dict)
     failure: Failure | None = None
     motion: tuple[Snapshot, ...] = ()
+    kept: KeptState | None = None
 
 
 def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent: int) -> None:
@@ -65,9 +65,9 @@ def _init_worker(scene: Any, robot: Any, sim: SimConfig, ompl_seed: int, parent:
     _WORLD = World(scene, robot=robot, sim=sim)
 
 
-def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any, key: int | None) -> SimulatedCandidate:
-    """Simulate one candidate in this worker's world (``config`` is the PlanGraspConfig); with a ``key``, keep its
-    end state for a look-ahead."""
+def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any, keep: bool) -> SimulatedCandidate:
+    """Simulate one candidate in this worker's world (``config`` is the PlanGraspConfig); with ``keep``, a feasible
+    one's exact end state comes back too, for a look-ahead."""
     from ropeplan.planning.simulate import simulate_candidate
 
     world = _WORLD
@@ -85,8 +85,6 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any, key: int 
         return SimulatedCandidate(
             False, r.reason, None, None, r.sim_time, None, None, phase_times=CLOCK.totals(), failure=r.failure
         )
-    if key is not None:
-        _KEPT[key] = world.keep()
     return SimulatedCandidate(
         True,
         r.reason,
@@ -97,11 +95,12 @@ def _simulate(start: Snapshot, candidate: Any, seed: int, config: Any, key: int 
         world.rope_points(),
         phase_times=CLOCK.totals(),
         motion=r.motion,
+        kept=world.keep() if keep else None,
     )
 
 
-def _look_ahead(key: int, config: Any) -> tuple[float, dict[str, float]]:
-    """The look-ahead from the kept end state of candidate ``key`` (``config`` is the PlanGraspConfig)."""
+def _look_ahead(kept: KeptState, config: Any) -> tuple[float, dict[str, float]]:
+    """The look-ahead from a candidate's kept end state (``config`` is the PlanGraspConfig)."""
     from ropeplan.control import MujocoRollout
     from ropeplan.planning.simulate import lookahead
 
@@ -109,17 +108,13 @@ def _look_ahead(key: int, config: Any) -> tuple[float, dict[str, float]]:
     world = _WORLD
     assert world is not None, "worker not initialised"
     CLOCK.reset()
-    world.resume(_KEPT.pop(key))
+    world.resume(kept)
     if _BACKEND is None:
         _BACKEND = MujocoRollout(nthread=1)  # the workers already use every core
     value = lookahead(
         world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND, fixture=config.tamp_fixture
     )
     return value, CLOCK.totals()
-
-
-def _forget() -> None:
-    _KEPT.clear()
 
 
 class CandidatePool:
@@ -145,38 +140,33 @@ class CandidatePool:
         self, start: Snapshot, candidates: Sequence[Any], seeds: Sequence[int], config: Any, *, keep: bool = False
     ) -> list[SimulatedCandidate]:
         """Simulate ``candidates`` from ``start`` with their ``seeds`` under ``config`` (a PlanGraspConfig). With
-        ``keep``, the workers keep the feasible ones' end states for :meth:`look_ahead` (until the next call)."""
-        if keep:
-            for ex in self._executors:
-                ex.submit(_forget)  # each worker is a queue: this runs before its candidates
+        ``keep``, each feasible one comes back with its exact end state (``kept``), for :meth:`look_ahead`."""
         futures: list[Future[SimulatedCandidate]] = [
-            self._executors[i % self.workers].submit(_simulate, start, c, int(s), config, i if keep else None)
+            self._executors[i % self.workers].submit(_simulate, start, c, int(s), config, keep)
             for i, (c, s) in enumerate(zip(candidates, seeds, strict=True))
         ]
         return [f.result() for f in futures]
 
     def look_ahead(
         self,
-        order: Sequence[int],
+        states: Sequence[tuple[int, KeptState]],
         config: Any,
         *,
         skip: Callable[[int], bool],
         done: Callable[[int, float], None],
     ) -> None:
-        """Run the look-ahead of the kept candidates ``order`` (positions in the last :meth:`simulate` with
-        ``keep``), each in the worker that holds it, in that order per worker and one at a time per worker. Before
-        a candidate is sent, ``skip(position)`` may drop it; each value comes back through ``done(position,
-        value)`` as it arrives. The values do not depend on the timing; which candidates ``skip`` drops may."""
-        queues: list[list[int]] = [[] for _ in range(self.workers)]
-        for k in order:
-            queues[k % self.workers].append(k)
+        """Run the look-ahead (``config``: a PlanGraspConfig) from each of ``states`` (a caller's key and a kept end
+        state), in that order, each on the next idle worker. Before one is sent, ``skip(key)`` may drop it; each
+        value comes back through ``done(key, value)`` as it arrives. The values do not depend on which worker ran
+        them or when; which ones ``skip`` drops may."""
+        queue = list(states)
         running: dict[Future[tuple[float, dict[str, float]]], tuple[int, int]] = {}
 
         def send(w: int) -> None:
-            while queues[w]:
-                k = queues[w].pop(0)
-                if not skip(k):
-                    running[self._executors[w].submit(_look_ahead, k, config)] = (w, k)
+            while queue:
+                key, kept = queue.pop(0)
+                if not skip(key):
+                    running[self._executors[w].submit(_look_ahead, kept, config)] = (w, key)
                     return
 
         for w in range(self.workers):
@@ -184,13 +174,11 @@ class CandidatePool:
         while running:
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for f in finished:
-                w, k = running.pop(f)
+                w, key = running.pop(f)
                 value, phase_times = f.result()
                 CLOCK.add(phase_times)
-                done(k, value)
+                done(key, value)
                 send(w)
-        for ex in self._executors:
-            ex.submit(_forget)
 
     def close(self) -> None:
         for ex in self._executors:

@@ -152,6 +152,8 @@ def plan_grasp(
                 candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure, motion=o.motion
             )
             simulated[i] = (r, o.end_qpos, o.end_rope)
+            if o.kept is not None:
+                kept[i] = o.kept
     else:
         for i in todo:
             r = simulate_candidate(
@@ -191,22 +193,15 @@ def plan_grasp(
     if looking:
         search = LookaheadSearch(results, cfg.tamp_weight)
         if pool is not None:
-            position = {i: k for k, i in enumerate(todo)}
-            pool.look_ahead(
-                [position[i] for i in search.order],
-                cfg,
-                skip=lambda k: search.skip(todo[k]),
-                done=lambda k, value: search.done(todo[k], value),
-            )
+            pool.look_ahead([(i, kept.pop(i)) for i in search.order], cfg, skip=search.skip, done=search.done)
         else:
             with MujocoRollout() as backend:
                 for i in search.order:
                     if not search.skip(i):
                         world.resume(kept.pop(i))
                         mppi, fixture = cfg.tamp_mppi, cfg.tamp_fixture
-                        search.done(
-                            i, lookahead(world, horizon=cfg.tamp_horizon, mppi=mppi, backend=backend, fixture=fixture)
-                        )
+                        value = lookahead(world, horizon=cfg.tamp_horizon, mppi=mppi, backend=backend, fixture=fixture)
+                        search.done(i, value)
         results = search.results()
     if pool is None:
         world.restore(start)
