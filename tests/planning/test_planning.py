@@ -113,6 +113,26 @@ def test_motion_planning_stops_at_a_budget_of_checks_not_of_seconds():
     assert 20 <= starved["checks"] < 200
 
 
+def test_a_seeded_motion_plan_does_not_depend_on_what_was_planned_before(untangle_trial):
+    """``plan_motion(..., seed=s)`` restarts OMPL's generator from s: the same query gives the same path after
+    another seed's plan, and another seed gives another path (RRTConnect's samples differ)."""
+    w = untangle_trial.world
+    joints = planning_joints(w, "left", with_torso=False)
+    ik = ArmIK(w, "left").solve(w, w.rope_point(0.2), np.random.default_rng(1))
+    assert ik.success
+    goal = ik.solutions[0]
+    first = plan_motion(w, joints, goal, seed=7)
+    other = plan_motion(w, joints, goal, seed=8)
+    plan_motion(w, joints, goal)  # the process's own sequence moves on
+    again = plan_motion(w, joints, goal, seed=7)
+    assert first.success and other.success
+    np.testing.assert_array_equal(again.path, first.path)
+    assert again.checks == first.checks
+    assert other.path.shape != first.path.shape or not np.array_equal(other.path, first.path)
+    with pytest.raises(ValueError, match=r"seed: expected an integer in \[0, 2\*\*64 - 2\]"):
+        plan_motion(w, joints, goal, seed=-1)
+
+
 def test_motion_config_rejects_impossible_values():
     with pytest.raises(ValueError, match="max_checks: expected a positive count, got 0"):
         MotionConfig(max_checks=0)

@@ -5,10 +5,12 @@ would serialise on the GIL; each worker is a process holding its own copy of the
 data (scenes, robots and physics settings are plain frozen dataclasses). A candidate travels as its start snapshot's
 arrays and comes back as its end snapshot, signature and the quantities the grasp cost needs.
 
-Reproducibility: every candidate gets its own generator seed drawn from the trial's generator, and OMPL's global
-generator is seeded once per worker. Candidates are dealt to the workers round-robin and each worker is a
-single-process queue, so every worker sees the same candidates in the same order on every run with the same seed,
-whatever the timing. (The results differ from a sequential run, where all plans share one OMPL sequence.)
+Reproducibility: every candidate gets its own generator seed drawn from the trial's generator, and each of its
+motion queries restarts OMPL's global generator from a seed drawn from that (:func:`ropeplan.planning.motion.
+restart_ompl`); a candidate starts from its snapshot, whose integration state includes the solver's warm start. So a
+candidate's simulation depends on its start, its seed and the settings alone: not on which worker runs it, what that
+worker ran before, or how many workers there are, and it is the same as in a sequential run. Candidates therefore go
+to whichever worker is idle (:meth:`CandidatePool.stream`), and PlanGrasp may leave out those that cannot be chosen.
 
 The TAMP baseline's look-ahead runs after all candidates are simulated (:meth:`CandidatePool.look_ahead`): a feasible
 candidate comes back with its exact end state (:meth:`ropeplan.sim.World.keep`, about 0.4 MB pickled), and any idle
@@ -141,11 +143,30 @@ class CandidatePool:
     ) -> list[SimulatedCandidate]:
         """Simulate ``candidates`` from ``start`` with their ``seeds`` under ``config`` (a PlanGraspConfig). With
         ``keep``, each feasible one comes back with its exact end state (``kept``), for :meth:`look_ahead`."""
-        futures: list[Future[SimulatedCandidate]] = [
-            self._executors[i % self.workers].submit(_simulate, start, c, int(s), config, keep)
-            for i, (c, s) in enumerate(zip(candidates, seeds, strict=True))
-        ]
-        return [f.result() for f in futures]
+        out: dict[int, SimulatedCandidate] = {}
+        jobs = [(k, c, int(s)) for k, (c, s) in enumerate(zip(candidates, seeds, strict=True))]
+        self.stream(start, jobs, config, keep=keep, skip=lambda k: False, done=out.__setitem__)
+        return [out[k] for k in range(len(jobs))]
+
+    def stream(
+        self,
+        start: Snapshot,
+        jobs: Sequence[tuple[int, Any, int]],
+        config: Any,
+        *,
+        skip: Callable[[int], bool],
+        done: Callable[[int, SimulatedCandidate], None],
+        keep: bool = False,
+    ) -> None:
+        """Simulate ``jobs`` (a caller's key, a candidate, its seed) from ``start``, in that order, each on the next
+        idle worker. Before one is sent, ``skip(key)`` may drop it; each result comes back through ``done(key,
+        result)`` as it arrives. A result does not depend on which worker made it or when; which ones ``skip``
+        drops may."""
+        self._dispatch(
+            [(key, (_simulate, start, c, seed, config, keep)) for key, c, seed in jobs],
+            skip=skip,
+            done=lambda key, r: done(key, self._timed(r)),
+        )
 
     def look_ahead(
         self,
@@ -159,25 +180,45 @@ class CandidatePool:
         state), in that order, each on the next idle worker. Before one is sent, ``skip(key)`` may drop it; each
         value comes back through ``done(key, value)`` as it arrives. The values do not depend on which worker ran
         them or when; which ones ``skip`` drops may."""
-        queue = list(states)
-        running: dict[Future[tuple[float, dict[str, float]]], tuple[int, int]] = {}
+
+        def finished(key: int, out: tuple[float, dict[str, float]]) -> None:
+            value, phase_times = out
+            CLOCK.add(phase_times)
+            done(key, value)
+
+        self._dispatch([(key, (_look_ahead, kept, config)) for key, kept in states], skip=skip, done=finished)
+
+    @staticmethod
+    def _timed(r: SimulatedCandidate) -> SimulatedCandidate:
+        CLOCK.add(r.phase_times)  # the workers' seconds, per phase
+        return r
+
+    def _dispatch(
+        self,
+        jobs: Sequence[tuple[int, tuple[Any, ...]]],
+        *,
+        skip: Callable[[int], bool],
+        done: Callable[[int, Any], None],
+    ) -> None:
+        """Send each job (a key, a function and its arguments) to the next idle worker, in order, unless
+        ``skip(key)``; ``done(key, value)`` as each returns."""
+        queue = list(jobs)
+        running: dict[Future[Any], tuple[int, int]] = {}
 
         def send(w: int) -> None:
             while queue:
-                key, kept = queue.pop(0)
+                key, call = queue.pop(0)
                 if not skip(key):
-                    running[self._executors[w].submit(_look_ahead, kept, config)] = (w, key)
+                    running[self._executors[w].submit(*call)] = (w, key)
                     return
 
         for w in range(self.workers):
             send(w)
         while running:
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
-            for f in finished:
+            for f in sorted(finished, key=lambda f: running[f][1]):
                 w, key = running.pop(f)
-                value, phase_times = f.result()
-                CLOCK.add(phase_times)
-                done(key, value)
+                done(key, f.result())
                 send(w)
 
     def close(self) -> None:

@@ -290,7 +290,7 @@ def execute_grasp(
     result = solver.solve(world, target, rng)
     failure: Failure | None = None
     if result.success:
-        plan, reasons = _first_plan(world, joints, result, cfg.motion)
+        plan, reasons = _first_plan(world, joints, result, cfg.motion, rng=rng)
         if plan is None:
             n = len(result.solutions)
             failure = Failure(
@@ -303,7 +303,7 @@ def execute_grasp(
         whole = WholeBodyIK(world, gripper, holding, cfg.ik)
         wresult = whole.solve(world, target, rng)
         if wresult.success:
-            plan, reasons = _first_plan(world, whole.joints, wresult, cfg.motion, hold=holding)
+            plan, reasons = _first_plan(world, whole.joints, wresult, cfg.motion, rng=rng, hold=holding)
             if plan is None:
                 n = len(wresult.solutions)
                 more = Failure(
@@ -366,7 +366,7 @@ def reach_towards(
     result = ArmIK(world, gripper, ik, joints=joints).solve(world, target, rng)
     if not result.success:
         return outcome(Failure(FailureKind.IK_FAILED, "IK failed", f": {result.reason}"))
-    plan, reasons = _first_plan(world, joints, result, cfg.motion)
+    plan, reasons = _first_plan(world, joints, result, cfg.motion, rng=rng)
     if plan is None:
         n = len(result.solutions)
         return outcome(
@@ -404,16 +404,23 @@ def _nearer(loc: float, world: World, holding: tuple[str, ...], target: float | 
 
 
 def _first_plan(
-    world: World, joints: tuple[str, ...], ik: IKResult, motion: MotionConfig, *, hold: tuple[str, ...] = ()
+    world: World,
+    joints: tuple[str, ...],
+    ik: IKResult,
+    motion: MotionConfig,
+    *,
+    rng: np.random.Generator,
+    hold: tuple[str, ...] = (),
 ) -> tuple[MotionPlan | None, list[str]]:
     """The plan to the first IK solution that has one (solutions come nearest first), and why the others failed;
     with ``motion.all_goals``, one query to all of them, and, if its path fails the finer check, another to the
-    rest (a query that finds no path has spent the budget on all of them: that is the end)."""
+    rest (a query that finds no path has spent the budget on all of them: that is the end). Each query restarts
+    OMPL's generator from a seed drawn from ``rng``, so the plans depend on ``rng`` alone."""
     reasons: list[str] = []
     if motion.all_goals and len(ik.solutions) > 1:
         remaining = list(ik.solutions)
         while remaining:
-            plan = plan_motion(world, joints, np.array(remaining), config=motion, hold=hold)
+            plan = plan_motion(world, joints, np.array(remaining), config=motion, hold=hold, seed=_ompl_seed(rng))
             if plan.success:
                 return plan, reasons
             reasons.append(plan.reason)
@@ -422,8 +429,13 @@ def _first_plan(
             remaining.pop(plan.goal)
         return None, reasons
     for q in ik.solutions:
-        candidate = plan_motion(world, joints, q, config=motion, hold=hold)
+        candidate = plan_motion(world, joints, q, config=motion, hold=hold, seed=_ompl_seed(rng))
         if candidate.success:
             return candidate, reasons
         reasons.append(candidate.reason)
     return None, reasons
+
+
+def _ompl_seed(rng: np.random.Generator) -> int:
+    """A seed for one motion query (OMPL's generator takes seed + 1 up to 2**64 - 1)."""
+    return int(rng.integers(0, 2**63))

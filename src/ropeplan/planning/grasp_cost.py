@@ -7,7 +7,7 @@ r"""The grasp cost of Eq. (graspCost) with the authors' constants (facts 8.3), a
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -100,6 +100,14 @@ def score(
     return terms
 
 
+def best_feasible(results: Sequence[CandidateResult]) -> CandidateResult | None:
+    """The cheapest feasible, changed candidate (the first of equal costs), or None."""
+    feasible = [r for r in results if r.feasible and "unchanged" not in r.terms]
+    if not feasible:
+        return None
+    return min(feasible, key=lambda r: r.cost)  # min keeps the first of equal costs: deterministic ties
+
+
 def _unchanged(c: GraspCandidate, start_locs: Mapping[str, float | None], tol: float) -> bool:
     """A MOVE to (almost) the loc the gripper already holds."""
     for g, s in c.strategy.items():
@@ -122,4 +130,4 @@ def signature_distance(a: GLSignature, b: GLSignature) -> float:
     return float(best + len(large) - len(small))
 
 
-__all__ = ["CandidateResult", "GraspCostWeights", "geodesic", "score", "signature_distance"]
+__all__ = ["CandidateResult", "GraspCostWeights", "best_feasible", "geodesic", "score", "signature_distance"]

@@ -12,10 +12,16 @@ planner makes is projected onto the manifold of grasp-keeping configurations. Th
 densely for both collision and the hold tolerance (``MotionConfig.hold``), between its waypoints too, since that is
 where a tracking controller runs.
 
-OMPL's random generator is global: :func:`seed_ompl` must run before the first planner is built in a process, and
-then the sequence of plans in that process is reproducible. Planning and simplification stop at a budget of
-validity checks, not at a wall-clock limit, so a plan does not depend on how fast or how loaded the machine is (a
-query that succeeds on a quiet machine would otherwise return "Approximate solution" beside a running benchmark).
+OMPL's random generator is global, and each planner, sampler and simplifier draws its own seed from it when it is
+built. ``plan_motion(..., seed=s)`` restarts that generator from ``s`` first (:func:`restart_ompl`), so a plan
+depends on its own seed and nothing else: not on what was planned before in the process, nor in which process it
+runs (PlanGrasp's candidates plan this way, each from seeds of its own generator, so they can be simulated in any
+order and on any number of workers). Without a seed the plan continues the process's sequence, which
+:func:`seed_ompl` makes reproducible when it runs before the first planner.
+
+Planning and simplification stop at a budget of validity checks, not at a wall-clock limit, so a plan does not
+depend on how fast or how loaded the machine is (a query that succeeds on a quiet machine would otherwise return
+"Approximate solution" beside a running benchmark).
 A wall-clock limit stays as a guard against a pathologically slow checker; at the defaults it does not bind.
 """
 
@@ -53,6 +59,22 @@ def seed_ompl(seed: int) -> bool:
     ou.RNG.setSeed(int(seed) + 1)  # OMPL rejects 0
     _seeded = int(seed)
     return True
+
+
+def restart_ompl(seed: int) -> None:
+    """Restart OMPL's global generator from ``seed``: every planner built afterwards draws the same numbers as after
+    any other restart from ``seed``, whatever ran before (OMPL's seed generator is re-seeded; its complaint that
+    sampling had already started is silenced, since the restart is the point)."""
+    from ompl import util as ou
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2**64 - 2:
+        raise ValueError(f"seed: expected an integer in [0, 2**64 - 2] (OMPL's seed is seed + 1), got {seed!r}")
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        ou.RNG.setSeed(int(seed) + 1)  # OMPL rejects 0
+    finally:
+        ou.setLogLevel(level)
 
 
 @dataclass(frozen=True)
@@ -144,8 +166,12 @@ def plan_motion(
     *,
     config: MotionConfig | None = None,
     hold: tuple[str, ...] = (),
+    seed: int | None = None,
 ) -> MotionPlan:
     """RRTConnect for ``joints`` from their current angles to ``goal``, simplified and re-checked finer.
+
+    With ``seed``, OMPL's generator is restarted from it before the planner is built (:func:`restart_ompl`): the plan
+    is then the same wherever and after whatever it runs.
 
     ``goal`` is one ``(J,)`` joint vector, or several, ``(m, J)``: then one query plans to whichever it connects
     first (OMPL's ``GoalStates``: RRTConnect roots its goal tree at each valid one), for one budget of checks
@@ -179,6 +205,8 @@ def plan_motion(
             f"goal: expected a finite ({n},) joint vector or (m, {n}) vectors, m >= 1, got shape {q_goals.shape}"
         )
     q_goals = np.atleast_2d(q_goals).copy()
+    if seed is not None:
+        restart_ompl(seed)
     t0 = time.perf_counter()
     empty = np.zeros((0, n))
     held = HoldKinematics(world, joints, tuple(hold)) if hold else None

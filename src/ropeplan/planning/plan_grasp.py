@@ -22,19 +22,21 @@ against the :mod:`ropeplan.planning.blocklist`; their names are re-exported here
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ropeplan.control import MPPIConfig, MujocoRollout
 from ropeplan.planning.blocklist import Blocklist
-from ropeplan.planning.candidate_pool import CandidatePool
+from ropeplan.planning.candidate_pool import CandidatePool, SimulatedCandidate
+from ropeplan.planning.candidate_search import CandidateSearch, Raw
 from ropeplan.planning.execution import ExecutionConfig
 from ropeplan.planning.grasp_cost import (
     CandidateResult,
     GraspCostWeights,
     _unchanged,
+    best_feasible,
     geodesic,
     score,
     signature_distance,
@@ -47,7 +49,6 @@ from ropeplan.planning.strategies import (
     strategies,
 )
 from ropeplan.sim.world import KeptState, World
-from ropeplan.timing import CLOCK
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
 
@@ -61,7 +62,10 @@ class PlanGraspConfig:
     look-ahead's MPPI settings, seed 0 as in the authors' code), tamp_fixture (None: the look-ahead heads for the
     scene's goal; an obstacle loop's name: for its centre, with the threading cost), motion_frames (0, or the
     simulated seconds between the states recorded of each candidate's motion, for a video that shows the executed
-    grasp change: :mod:`ropeplan.tasks.recording`; recording changes nothing else)."""
+    grasp change: :mod:`ropeplan.tasks.recording`; recording changes nothing else), lazy (simulate only the
+    candidates that can be chosen, cheapest bound first: :mod:`ropeplan.planning.candidate_search`; the choice and
+    its cost are those of simulating all, which False does, as the paper's PlanGrasp; the TAMP baseline simulates
+    all and looks ahead lazily instead)."""
 
     per_strategy: int = 17
     weights: GraspCostWeights = field(default_factory=GraspCostWeights)
@@ -71,6 +75,7 @@ class PlanGraspConfig:
     tamp_mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(seed=0))
     tamp_fixture: str | None = None
     motion_frames: float = 0.0
+    lazy: bool = True
 
     def __post_init__(self) -> None:
         check_fields(
@@ -83,10 +88,21 @@ class PlanGraspConfig:
 
 @dataclass(frozen=True)
 class GraspPlan:
-    """Attributes: best (the chosen candidate's result, or None if none is feasible), results (all, in order)."""
+    """Attributes: best (the chosen candidate's result, or None if none is feasible), results (all, in order; with
+    lazy simulation, those not needed show the reason ``"not simulated"``), search (what simulates them when a
+    revision needs them: :meth:`revised`)."""
 
     best: CandidateResult | None
     results: tuple[CandidateResult, ...]
+    search: CandidateSearch | None = field(default=None, compare=False, repr=False)
+
+    def revised(self, results: Sequence[CandidateResult]) -> GraspPlan:
+        """A plan of the same candidates with ``results`` (terms added by a method: only ever added, never
+        lowered), its best chosen again; candidates not simulated yet are simulated where the new costs need them."""
+        if self.search is None:
+            return GraspPlan(best_feasible(results), tuple(results))
+        best, out = self.search.complete(results)
+        return GraspPlan(best, out, self.search)
 
     def rescore(self, blocklist: Blocklist, weights: GraspCostWeights) -> GraspPlan:
         """The same candidates, re-scored after the blocklist changed (Alg. 1 line 11: no re-simulation)."""
@@ -97,15 +113,7 @@ class GraspPlan:
                 if blocklist.blocks(r.signature, r.candidate.locs):
                     terms["blocklisted"] = weights.blocklisted
             updated.append(dataclasses.replace(r, terms=terms))
-        return GraspPlan(best_feasible(updated), tuple(updated))
-
-
-def best_feasible(results: Sequence[CandidateResult]) -> CandidateResult | None:
-    """The cheapest feasible, changed candidate (the first of equal costs), or None."""
-    feasible = [r for r in results if r.feasible and "unchanged" not in r.terms]
-    if not feasible:
-        return None
-    return min(feasible, key=lambda r: r.cost)  # min keeps the first of equal costs: deterministic ties
+        return self.revised(updated)
 
 
 def plan_grasp(
@@ -140,22 +148,30 @@ def plan_grasp(
                 raise ValueError(f"candidates: {dict(c.locs)} does not name the grippers {sorted(start_locs)}")
     seeds = rng.integers(0, 2**62, size=len(candidates))
     # a MOVE to the loc a gripper already holds is priced out before anything is simulated
-    todo = [i for i, c in enumerate(candidates) if not _unchanged(c, start_locs, cfg.weights.loc_tolerance)]
-    simulated: dict[int, tuple[CandidateResult, np.ndarray | None, np.ndarray | None]] = {}
+    todo = {i for i, c in enumerate(candidates) if not _unchanged(c, start_locs, cfg.weights.loc_tolerance)}
     looking = cfg.tamp_horizon > 0
     kept: dict[int, KeptState] = {}
-    if pool is not None:
-        outs = pool.simulate(start, [candidates[i] for i in todo], [int(seeds[i]) for i in todo], cfg, keep=looking)
-        for i, o in zip(todo, outs, strict=True):
-            CLOCK.add(o.phase_times)  # the workers' seconds, per phase
-            r = CandidateResult(
-                candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure, motion=o.motion
-            )
-            simulated[i] = (r, o.end_qpos, o.end_rope)
-            if o.kept is not None:
-                kept[i] = o.kept
-    else:
-        for i in todo:
+
+    def run(keys: Sequence[int], skip: Callable[[int], bool], done: Callable[[int, Raw], None]) -> None:
+        if pool is not None:
+
+            def arrived(i: int, o: SimulatedCandidate) -> None:
+                c = candidates[i]
+                r = CandidateResult(
+                    c, o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure, motion=o.motion
+                )
+                if o.kept is not None:
+                    kept[i] = o.kept
+                done(i, (r, o.end_qpos, o.end_rope))
+
+            jobs = [(i, candidates[i], int(seeds[i])) for i in keys]
+            pool.stream(start, jobs, cfg, skip=skip, done=arrived, keep=looking)
+            return
+        ran = False
+        for i in keys:
+            if skip(i):
+                continue
+            ran = True
             r = simulate_candidate(
                 world,
                 start,
@@ -166,17 +182,14 @@ def plan_grasp(
             )
             end_qpos = world.data.qpos[world.robot_qpos_index].copy() if r.feasible else None
             end_rope = world.rope_points() if r.feasible else None
-            simulated[i] = (r, end_qpos, end_rope)
             if r.feasible and looking:
                 kept[i] = world.keep()
-    results = []
-    for i, cand in enumerate(candidates):
-        if i not in simulated:
-            results.append(
-                CandidateResult(cand, False, "unchanged", None, None, 0.0, {"unchanged": cfg.weights.unchanged})
-            )
-            continue
-        r, end_qpos, end_rope = simulated[i]
+            done(i, (r, end_qpos, end_rope))
+        if ran:
+            world.restore(start)
+
+    def scored(i: int, raw: Raw) -> CandidateResult:
+        r, end_qpos, end_rope = raw
         terms = score(
             r,
             start_locs=start_locs,
@@ -189,22 +202,34 @@ def plan_grasp(
             goal_signature=goal_signature,
             weights=cfg.weights,
         )
-        results.append(dataclasses.replace(r, terms=terms))
+        return dataclasses.replace(r, terms=terms)
+
+    bounds = [cfg.weights.geodesic * geodesic(c.locs, keypoint_loc) for c in candidates]
+    search = CandidateSearch(candidates, bounds, run, scored)
+    unchanged = {"unchanged": cfg.weights.unchanged}
+    results = [
+        search.placeholder(i) if i in todo else CandidateResult(c, False, "unchanged", None, None, 0.0, dict(unchanged))
+        for i, c in enumerate(candidates)
+    ]
+    if cfg.lazy and not looking:
+        return GraspPlan(None, tuple(results), search).revised(results)
+    simulated: dict[int, Raw] = {}
+    run(sorted(todo), lambda i: False, simulated.__setitem__)
+    results = [scored(i, simulated[i]) if i in simulated else r for i, r in enumerate(results)]
     if looking:
-        search = LookaheadSearch(results, cfg.tamp_weight)
+        ahead = LookaheadSearch(results, cfg.tamp_weight)
         if pool is not None:
-            pool.look_ahead([(i, kept.pop(i)) for i in search.order], cfg, skip=search.skip, done=search.done)
+            pool.look_ahead([(i, kept.pop(i)) for i in ahead.order], cfg, skip=ahead.skip, done=ahead.done)
         else:
             with MujocoRollout() as backend:
-                for i in search.order:
-                    if not search.skip(i):
+                for i in ahead.order:
+                    if not ahead.skip(i):
                         world.resume(kept.pop(i))
                         mppi, fixture = cfg.tamp_mppi, cfg.tamp_fixture
                         value = lookahead(world, horizon=cfg.tamp_horizon, mppi=mppi, backend=backend, fixture=fixture)
-                        search.done(i, value)
-        results = search.results()
-    if pool is None:
-        world.restore(start)
+                        ahead.done(i, value)
+            world.restore(start)
+        results = ahead.results()
     return GraspPlan(best_feasible(results), tuple(results))
 
 

@@ -26,7 +26,7 @@ from ropeplan.planning.execution import reach_towards
 from ropeplan.planning.failures import Failure, FailureKind
 from ropeplan.planning.grasp_cost import CandidateResult, GraspCostWeights, geodesic
 from ropeplan.planning.ik import goal_reach
-from ropeplan.planning.plan_grasp import GraspPlan, best_feasible, signature_distance
+from ropeplan.planning.plan_grasp import GraspPlan, signature_distance
 from ropeplan.planning.simulate import MotionFrames
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot, World
@@ -108,10 +108,9 @@ class ReachTerm:
 
     def __call__(self, plan: GraspPlan) -> GraspPlan:
         world, scene = self.world, self.world.scene
-        results = list(plan.results)
         start = world.snapshot()
         try:
-            while (best := best_feasible(results)) is not None:
+            while (best := plan.best) is not None:
                 if not self._concerns(best) or id(best.end) in self._answers:
                     break
                 assert best.end is not None
@@ -125,11 +124,13 @@ class ReachTerm:
                 )
                 self._answers[id(best.end)] = (best.end, reach.reachable)
                 if not reach.reachable:
+                    results = list(plan.results)
                     i = next(k for k, r in enumerate(results) if r is best)
                     results[i] = dataclasses.replace(best, terms={**best.terms, REACH_TERM: self.weight})
+                    plan = plan.revised(results)
         finally:
             world.restore(start)
-        return GraspPlan(best_feasible(results), tuple(results))
+        return plan
 
 
 def reach_scored(plan: GraspPlan, world: World, *, weight: float, hanging: bool = True) -> GraspPlan:
@@ -196,7 +197,7 @@ class SignaturePolicy(BuiltinPolicy):
         if reach is not None:
             plan = reach(plan)
         if tried:
-            plan = GraspPlan(plan.best, tried + plan.results)
+            plan = GraspPlan(plan.best, tried + plan.results, plan.search)
         if method.always_blocklist:
             return plan
 
