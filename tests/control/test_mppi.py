@@ -59,6 +59,9 @@ def test_mppi_config_validation():
         MPPIConfig(duration=0.5)
     with pytest.raises(ValueError, match="ctrl_range"):
         MPPI(np.zeros((3, 3)))
+    for bad in (0.0, -0.04, float("nan"), "0.04"):
+        with pytest.raises(ValueError, match="rollout_timestep: expected a positive number of seconds or None"):
+            MPPIConfig(rollout_timestep=bad)
 
 
 def test_field_angle_prefers_motion_along_the_field():

@@ -35,6 +35,42 @@ def test_rollouts_match_stepping_by_hand(backend, untangle_trial):
     w.restore(untangle_trial.initial)
 
 
+def test_coarse_rollouts_match_stepping_a_coarse_copy_by_hand(backend, untangle_trial):
+    """At ``timestep`` = 2x the world's, a rollout is what stepping a copy of the model at that step gives (half as
+    many steps per control step), with the grasp anchors the world has now; the world's own model keeps its step."""
+    import copy
+
+    w = untangle_trial.world
+    w.restore(untangle_trial.initial)
+    w.release("right")
+    w.grasp("right", 0.9)  # new anchors after the copy was first made
+    backend.rollout(w, np.zeros((1, 2, 18)), np.array([0.2]), timestep=2 * w.sim.timestep)
+    w.grasp("right", 0.8)
+    start = w.snapshot()
+    rng = np.random.default_rng(1)
+    controls = rng.uniform(-0.1, 0.1, size=(2, 3, 18))
+    res = backend.rollout(w, controls, np.array([0.2, 0.2]), timestep=2 * w.sim.timestep)
+    assert w.model.opt.timestep == w.sim.timestep
+    np.testing.assert_allclose(res.durations, [0.2, 0.2])
+    coarse = copy.copy(w.model)
+    coarse.opt.timestep = 2 * w.sim.timestep
+    layout = w.sensor_layout()
+    import mujoco
+
+    for k in range(2):
+        w.restore(start)
+        d = copy.copy(w.data)
+        for t in range(3):
+            d.ctrl[w.actuator_ids] = controls[k, t]
+            mujoco.mj_step(coarse, d, nstep=5)
+            np.testing.assert_allclose(res.rope[k, t + 1], d.sensordata[layout["rope"]].reshape(-1, 3), atol=1e-12)
+    fine = backend.rollout(w, controls, np.array([0.2, 0.2]))
+    assert np.abs(fine.rope[:, -1] - res.rope[:, -1]).max() > 0  # another prediction, not the world's
+    with pytest.raises(ValueError, match="timestep: expected a positive number"):
+        backend.rollout(w, controls, np.array([0.2, 0.2]), timestep=0.0)
+    w.restore(untangle_trial.initial)
+
+
 def test_grasp_is_carried_into_rollouts(backend, untangle_trial):
     w = untangle_trial.world
     w.restore(untangle_trial.initial)

@@ -50,6 +50,9 @@ class MPPIConfig:
             Set 0.03 to reproduce the paper.
         duration_range: (min, max) duration, s.
         seed: seeds the controller's generator.
+        rollout_timestep: the physics step of the samples' rollouts, s (None: the world's). The world steps at
+            its own (0.02 s); the default 0.04 s predicts at half the cost (README, "MPPI": what it keeps). A
+            control step is simulated as round(duration / rollout_timestep) steps.
     """
 
     horizon: int = 15
@@ -61,6 +64,7 @@ class MPPIConfig:
     duration_std: float = 0.0
     duration_range: tuple[float, float] = (0.1, 0.3)
     seed: int = 0
+    rollout_timestep: float | None = 0.04
 
     def __post_init__(self) -> None:
         if self.horizon < 1 or self.samples < 1:
@@ -69,6 +73,14 @@ class MPPIConfig:
             raise ValueError(f"temperature: expected a positive number, got {self.temperature}")
         check_fields(self, positive=("temperature", "noise_variance", "min_variance"), non_negative=("duration_std",))
         as_seed(self.seed, "MPPIConfig.seed")
+        if self.rollout_timestep is not None and not (
+            isinstance(self.rollout_timestep, (int, float))
+            and np.isfinite(self.rollout_timestep)
+            and self.rollout_timestep > 0
+        ):
+            raise ValueError(
+                f"rollout_timestep: expected a positive number of seconds or None, got {self.rollout_timestep!r}"
+            )
         lo, hi = self.duration_range
         if not 0 < lo <= self.duration <= hi:
             raise ValueError(f"duration: {self.duration} must lie in duration_range {self.duration_range}")
@@ -152,7 +164,7 @@ class MPPI:
         """Sample, simulate from the world's current state (which is not changed), score, update; return the
         command to execute now."""
         controls, durations = self.sample()
-        result = backend.rollout(world, controls, durations)
+        result = backend.rollout(world, controls, durations, self.config.rollout_timestep)
         total, per_term = cost.evaluate(result)
         w = self.update(controls, result.durations, total)
         return MPPICommand(

@@ -7,6 +7,11 @@ counts, finger angles, and which samples went unstable. :class:`MujocoRollout` r
 come from sensors that MuJoCo evaluates inside the rollout, so nothing is recomputed in Python. A GPU backend (MJX,
 MuJoCo Warp) only has to implement :class:`RolloutBackend`.
 
+Rollouts may run at a coarser physics step than the world (``timestep``; MPPI's ``rollout_timestep``): a copy of the
+world's model at that step predicts, the world steps at its own. Samples then cost proportionally less, and the
+rollouts are a prediction model, not the plant: MuJoCo keeps contacts and constraints stable at the coarser step by
+softening them (a constraint's time constant is at least two steps).
+
 Grasps inside rollouts follow the paper (facts 6.2): the grasp state is decided once, from the initial state, by
 :meth:`ropeplan.sim.World.update_grasps`, and carried into every sample through ``mjSTATE_EQ_ACTIVE``. Samples are
 grouped by their control-step length (in physics steps) and each group runs in one call, so no sample simulates
@@ -19,6 +24,7 @@ are never silently reset to a plausible pose.
 
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -68,8 +74,15 @@ class RolloutResult:
 class RolloutBackend(Protocol):
     """Simulates control sequences from a world's current state without changing it."""
 
-    def rollout(self, world: World, controls: NDArray[np.float64], durations: NDArray[np.float64]) -> RolloutResult:
-        """Simulate ``controls`` (K, H, nu) with per-sample control-step ``durations`` (K,) seconds."""
+    def rollout(
+        self,
+        world: World,
+        controls: NDArray[np.float64],
+        durations: NDArray[np.float64],
+        timestep: float | None = None,
+    ) -> RolloutResult:
+        """Simulate ``controls`` (K, H, nu) with per-sample control-step ``durations`` (K,) seconds, at the physics
+        step ``timestep`` (None: the world's own)."""
         ...
 
     def close(self) -> None: ...
@@ -87,6 +100,7 @@ class MujocoRollout:
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._datas: list[mujoco.MjData] = []
         self._model: mujoco.MjModel | None = None
+        self._coarse: tuple[mujoco.MjModel, mujoco.MjModel] | None = None
 
     def close(self) -> None:
         self._pool.close()
@@ -103,8 +117,30 @@ class MujocoRollout:
             self._datas = [mujoco.MjData(model) for _ in range(self.nthread)]
         return self._datas
 
-    def rollout(self, world: World, controls: NDArray[np.float64], durations: NDArray[np.float64]) -> RolloutResult:
-        m, d = world.model, world.data
+    def _model_for(self, world: World, timestep: float | None) -> mujoco.MjModel:
+        """The world's model, or with another ``timestep`` a copy of it at that step (the grasp anchors, which the
+        world changes as it grasps, copied over on every call)."""
+        m = world.model
+        if timestep is None or timestep == m.opt.timestep:
+            return m
+        if self._coarse is None or self._coarse[0] is not m or self._coarse[1].opt.timestep != timestep:
+            coarse = copy.copy(m)
+            coarse.opt.timestep = timestep
+            self._coarse = (m, coarse)
+        coarse = self._coarse[1]
+        coarse.eq_data[:] = m.eq_data
+        return coarse
+
+    def rollout(
+        self,
+        world: World,
+        controls: NDArray[np.float64],
+        durations: NDArray[np.float64],
+        timestep: float | None = None,
+    ) -> RolloutResult:
+        if timestep is not None and not (np.isfinite(timestep) and timestep > 0):
+            raise ValueError(f"timestep: expected a positive number of seconds or None, got {timestep!r}")
+        m, d = self._model_for(world, timestep), world.data
         controls = np.asarray(controls, dtype=np.float64)
         durations = np.asarray(durations, dtype=np.float64)
         n_act = len(world.robot.actuators)
