@@ -16,7 +16,10 @@ from tests.scenes import UNTANGLE_ANY
 
 
 def _candidates(n: int) -> list[GraspCandidate]:
-    return [GraspCandidate({"left": Strategy.GRASP, "right": Strategy.STAY}, {"left": k / n, "right": 1.0}) for k in range(n)]
+    return [
+        GraspCandidate({"left": Strategy.GRASP, "right": Strategy.STAY}, {"left": k / n, "right": 1.0})
+        for k in range(n)
+    ]
 
 
 class Fake:
@@ -35,7 +38,11 @@ class Fake:
 
     def raw(self, k: int) -> tuple[CandidateResult, None, None]:
         c = self.cands[k]
-        return CandidateResult(c, self.feasible[k], "ok" if self.feasible[k] else "IK failed", None, None, 1.0), None, None
+        return (
+            CandidateResult(c, self.feasible[k], "ok" if self.feasible[k] else "IK failed", None, None, 1.0),
+            None,
+            None,
+        )
 
     def score(self, k: int, raw) -> CandidateResult:
         r = raw[0]
@@ -167,7 +174,9 @@ def _plan(world, *, lazy: bool, pool=None, per_strategy: int = 3):
     from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
 
     cfg = PlanGraspConfig(per_strategy=per_strategy, lazy=lazy)
-    return plan_grasp(world, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(3), config=cfg, pool=pool)
+    return plan_grasp(
+        world, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(3), config=cfg, pool=pool
+    )
 
 
 @pytest.mark.slow
