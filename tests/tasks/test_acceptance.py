@@ -96,3 +96,18 @@ def test_a_goal_beyond_the_cables_reach_is_no_trap_and_costs_no_mppi(tmp_path, m
     assert acceptance.trap_test(far.scene, 0)(far, 1) == why
     near = make_trial(UNTANGLE_ANY, 0).world  # the old trial 0: its goal 0.873 m away
     assert acceptance.out_of_reach(near) is None
+
+
+def test_the_trap_test_predicts_at_the_worlds_step_whatever_the_loops_mppi(monkeypatch):
+    """The loop's MPPI predicts at 0.04 s; the trap test's at the world's step (None), so the trials do not move with
+    the controller's speed settings; its cache key leaves out the settings it does not read."""
+    import ropeplan.tasks.point_reaching as point_reaching
+    from ropeplan.tasks.point_reaching import PointReachingConfig
+
+    assert PointReachingConfig().mppi.rollout_timestep == 0.04
+    seen = []
+    monkeypatch.setattr(point_reaching, "point_reaching", lambda world, **kw: seen.append(kw["config"]))
+    acceptance.mppi_alone(SimpleNamespace(), seed=3, iterations=7)
+    (config,) = seen
+    assert config.mppi.rollout_timestep is None and config.max_iterations == 7
+    assert config.mppi == acceptance.trap_loop().mppi

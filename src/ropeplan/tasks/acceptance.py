@@ -61,12 +61,23 @@ def cache_dir() -> Path:
     return Path(base) / "ropeplan"
 
 
+def trap_loop() -> Any:
+    """The loop configuration of the trap test: the point-reaching loop's, with MPPI predicting at the world's own
+    physics step (``rollout_timestep=None``). Which states are trials is part of the task, so it does not move with
+    the controller's speed settings: the trials stay those made before MPPI predicted at a coarser step."""
+    from ropeplan.tasks.point_reaching import PointReachingConfig
+
+    loop = PointReachingConfig()
+    return dataclasses.replace(loop, mppi=dataclasses.replace(loop.mppi, rollout_timestep=None))
+
+
 def mppi_alone(world: World, *, seed: int, iterations: int) -> Any:
     """MPPI alone from the world's state with the grasps it holds, for at most ``iterations`` (the trap test's
-    run; the world is advanced). Returns its :class:`~ropeplan.tasks.point_reaching.TrialRecord`."""
-    from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
+    run, with :func:`trap_loop`'s settings; the world is advanced). Returns its
+    :class:`~ropeplan.tasks.point_reaching.TrialRecord`."""
+    from ropeplan.tasks.point_reaching import METHODS, point_reaching
 
-    config = PointReachingConfig(max_iterations=iterations, planning_workers=1)
+    config = dataclasses.replace(trap_loop(), max_iterations=iterations, planning_workers=1)
     return point_reaching(world, method=METHODS["no-signature"], seed=seed, config=config, planning=False)
 
 
@@ -99,15 +110,21 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
     """The ``accept`` test of :func:`~ropeplan.sim.make_trial` for ``scene``'s ``acceptance="trap"``: a state whose
     goal is out of the cable's reach (:func:`out_of_reach`, checked first) is rejected; otherwise MPPI alone decides,
     its verdicts cached (the reach check is not: it costs nothing)."""
-    from ropeplan.tasks.point_reaching import PointReachingConfig
-
     versions = software_versions()
+    loop = json.loads(json.dumps(dataclasses.asdict(trap_loop())))
+    # settings added after the verdicts of this rule were first cached, which do not change them (the test's MPPI
+    # always predicts at the world's step; it plans nothing), are left out of the key, so those verdicts hold
+    del (
+        loop["mppi"]["rollout_timestep"],
+        loop["plan_grasp"]["lazy"],
+        loop["plan_grasp"]["tamp_mppi"]["rollout_timestep"],
+    )
     key = {
         "rule": RULE_VERSION,
         "scene": json.loads(json.dumps(dataclasses.asdict(scene))),
         "seed": int(seed),
         "robot": "val" if robot is None else type(robot).__name__,
-        "loop": json.loads(json.dumps(dataclasses.asdict(PointReachingConfig()))),
+        "loop": loop,
         "software": {k: versions.get(k) for k in ("mujoco", "numpy")},
     }
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:32]
@@ -162,4 +179,4 @@ def _write(path: Path, data: dict[str, Any]) -> None:
         Path(tmp).unlink(missing_ok=True)
 
 
-__all__ = ["CACHE_ENV", "cache_dir", "make_task_trial", "mppi_alone", "trap_test"]
+__all__ = ["CACHE_ENV", "cache_dir", "make_task_trial", "mppi_alone", "trap_loop", "trap_test"]
