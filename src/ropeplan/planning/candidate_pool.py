@@ -125,7 +125,9 @@ class CandidatePool:
     Args:
         scene, robot, sim: what the trial's world was built from (``robot`` None means the default robot).
         workers: processes (default: one per core).
-        seed: seeds OMPL in worker k with ``seed * 1000 + k``.
+        seed: seeds OMPL in worker k with ``seed * 1000 + k``, for plans made without a seed of their own (a
+            candidate's motion queries each restart OMPL from a seed of the candidate's generator, so its results do
+            not depend on this seed or on the number of workers).
     """
 
     def __init__(self, scene: Any, robot: Any, sim: SimConfig, *, workers: int | None = None, seed: int = 0) -> None:
