@@ -12,7 +12,10 @@ so both see the same machine load. A profile is one or more of these joined by `
 
 - ``all-goals``: one motion query to all of a grasp's IK solutions (``MotionConfig(all_goals=True)``);
 - ``budget-15k``: 15,000 validity checks a query and 3,750 for the simplification (default 60,000 and 15,000);
-- ``k16``: 16 MPPI samples (default 32).
+- ``k16``: 16 MPPI samples (default 32);
+- ``lazy``: seeded plans, and PlanGrasp simulating only the candidates that can be chosen (``lazy_planning``);
+- ``coarse``: MPPI predicting at 0.2 / 7 s, seven physics steps a control step (``rollout_timestep``; default: the
+  world's 0.02 s).
 
 On Pulling and Untangle the parts are set on the method (``PointReachingMethod``'s speed settings, which the loop's
 configuration gets from it); on Threading, whose methods have none, on the loop's configuration. The default run of
@@ -41,6 +44,8 @@ SETTINGS: dict[str, dict[str, Any]] = {
     "all-goals": {"all_goals": True},
     "budget-15k": {"motion_checks": 15_000, "simplify_checks": 3_750},
     "k16": {"mppi_samples": 16},
+    "lazy": {"lazy_planning": True},
+    "coarse": {"rollout_timestep": 0.2 / 7},
 }
 """Each profile part's speed settings (those of ``PointReachingMethod`` and ``with_speed_settings``)."""
 

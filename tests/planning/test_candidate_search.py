@@ -170,10 +170,35 @@ def test_search_checks_its_bounds():
         CandidateSearch(_candidates(3), [0.0, 1.0], lambda k, s, d: None, lambda k, r: r[0])
 
 
+def test_lazy_planning_needs_seeded_plans_and_the_speed_setting_sets_both():
+    from ropeplan.planning.execution import ExecutionConfig
+    from ropeplan.planning.plan_grasp import PlanGraspConfig
+    from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig
+
+    with pytest.raises(ValueError, match=r"PlanGraspConfig.lazy: needs execution=ExecutionConfig\(seeded_plans=True\)"):
+        PlanGraspConfig(lazy=True)
+    with pytest.raises(ValueError, match=r"PlanGraspConfig.lazy: expected True or False"):
+        PlanGraspConfig(lazy=1, execution=ExecutionConfig(seeded_plans=True))
+    with pytest.raises(ValueError, match=r"ExecutionConfig.seeded_plans: expected True or False"):
+        ExecutionConfig(seeded_plans="yes")
+    import dataclasses
+
+    with pytest.raises(ValueError, match=r"PointReachingMethod.lazy_planning: expected True or False"):
+        dataclasses.replace(METHODS["signature"], lazy_planning="yes")
+    fast = dataclasses.replace(METHODS["signature"], lazy_planning=True, rollout_timestep=0.2 / 7)
+    loop = fast.loop_config(PointReachingConfig())
+    assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
+    assert loop.mppi.rollout_timestep == loop.plan_grasp.tamp_mppi.rollout_timestep == 0.2 / 7
+    plain = METHODS["signature"].loop_config(PointReachingConfig())
+    assert plain == PointReachingConfig()  # the built-in method keeps the loop's: the records of docs/results
+    assert not plain.plan_grasp.lazy and plain.mppi.rollout_timestep is None
+
+
 def _plan(world, *, lazy: bool, pool=None, per_strategy: int = 3):
+    from ropeplan.planning.execution import ExecutionConfig
     from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
 
-    cfg = PlanGraspConfig(per_strategy=per_strategy, lazy=lazy)
+    cfg = PlanGraspConfig(per_strategy=per_strategy, lazy=lazy, execution=ExecutionConfig(seeded_plans=True))
     return plan_grasp(
         world, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(3), config=cfg, pool=pool
     )

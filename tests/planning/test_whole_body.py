@@ -182,7 +182,8 @@ def test_a_constrained_plan_stops_at_its_budget_of_constraint_evaluations(handov
     release(world, "left")
     ik = WholeBodyIK(world, "left", ("right",))
     goal = ik.solve(world, world.rope_point(1.0), np.random.default_rng(0)).solutions[-1]
-    starved = plan_motion(world, ik.joints, goal, config=MotionConfig(hold_evaluations=300), hold=("right",))
+    # seeded: a query this starved still succeeds now and then in one RRTConnect iteration, depending on the samples
+    starved = plan_motion(world, ik.joints, goal, config=MotionConfig(hold_evaluations=300), hold=("right",), seed=0)
     assert not starved.success and starved.reason.startswith("no path")
     # the condition is evaluated between RRTConnect iterations; one iteration extends a tree by up to 10 projected
     # steps and its connect phase by more, each projection up to 50 Newton steps (100 evaluations)

@@ -99,12 +99,10 @@ def test_a_goal_beyond_the_cables_reach_is_no_trap_and_costs_no_mppi(tmp_path, m
 
 
 def test_the_trap_test_predicts_at_the_worlds_step_whatever_the_loops_mppi(monkeypatch):
-    """The loop's MPPI predicts at 0.04 s; the trap test's at the world's step (None), so the trials do not move with
-    the controller's speed settings; its cache key leaves out the settings it does not read."""
+    """The trap test's MPPI predicts at the world's step (None) whatever a method's speed settings, so the trials do
+    not move with them."""
     import ropeplan.tasks.point_reaching as point_reaching
-    from ropeplan.tasks.point_reaching import PointReachingConfig
 
-    assert PointReachingConfig().mppi.rollout_timestep == 0.04
     seen = []
     monkeypatch.setattr(point_reaching, "point_reaching", lambda world, **kw: seen.append(kw["config"]))
     acceptance.mppi_alone(SimpleNamespace(), seed=3, iterations=7)

@@ -50,9 +50,10 @@ class MPPIConfig:
             Set 0.03 to reproduce the paper.
         duration_range: (min, max) duration, s.
         seed: seeds the controller's generator.
-        rollout_timestep: the physics step of the samples' rollouts, s (None: the world's). The world steps at
-            its own (0.02 s); the default 0.04 s predicts at half the cost (README, "MPPI": what it keeps). A
-            control step is simulated as round(duration / rollout_timestep) steps.
+        rollout_timestep: the physics step of the samples' rollouts, s (None, the default: the world's). The world
+            steps at its own (0.02 s); 0.2 / 7 s (seven steps a control step) predicts at 70 % of the cost (README,
+            "Speed": what whole trials keep). A control step is simulated as round(duration / rollout_timestep)
+            steps.
     """
 
     horizon: int = 15
@@ -64,7 +65,7 @@ class MPPIConfig:
     duration_std: float = 0.0
     duration_range: tuple[float, float] = (0.1, 0.3)
     seed: int = 0
-    rollout_timestep: float | None = 0.04
+    rollout_timestep: float | None = None
 
     def __post_init__(self) -> None:
         if self.horizon < 1 or self.samples < 1:

@@ -5,12 +5,17 @@ would serialise on the GIL; each worker is a process holding its own copy of the
 data (scenes, robots and physics settings are plain frozen dataclasses). A candidate travels as its start snapshot's
 arrays and comes back as its end snapshot, signature and the quantities the grasp cost needs.
 
-Reproducibility: every candidate gets its own generator seed drawn from the trial's generator, and each of its
-motion queries restarts OMPL's global generator from a seed drawn from that (:func:`ropeplan.planning.motion.
-restart_ompl`); a candidate starts from its snapshot, whose integration state includes the solver's warm start. So a
-candidate's simulation depends on its start, its seed and the settings alone: not on which worker runs it, what that
-worker ran before, or how many workers there are, and it is the same as in a sequential run. Candidates therefore go
-to whichever worker is idle (:meth:`CandidatePool.stream`), and PlanGrasp may leave out those that cannot be chosen.
+Reproducibility: every candidate gets its own generator seed drawn from the trial's generator. By default OMPL's
+global generator is seeded once per worker and a candidate's plans continue its worker's sequence; candidates are
+then dealt to the workers round-robin and each worker is a single-process queue, so every worker sees the same
+candidates in the same order on every run with the same seed, whatever the timing (:meth:`CandidatePool.simulate`;
+the results differ from a sequential run, where all plans share one OMPL sequence). With seeded plans
+(``ExecutionConfig.seeded_plans``) each motion query restarts OMPL's generator from a seed of the candidate's own
+generator (:func:`ropeplan.planning.motion.restart_ompl`), and a candidate starts from its snapshot, whose
+integration state includes the solver's warm start: its simulation then depends on its start, its seed and the
+settings alone, not on the worker, what the worker ran before, or how many workers there are, and it is the same
+as in a sequential run. Such candidates go to whichever worker is idle (:meth:`CandidatePool.stream`), and PlanGrasp
+may leave out those that cannot be chosen (``PlanGraspConfig.lazy``).
 
 The TAMP baseline's look-ahead runs after all candidates are simulated (:meth:`CandidatePool.look_ahead`): a feasible
 candidate comes back with its exact end state (:meth:`ropeplan.sim.World.keep`, about 0.4 MB pickled), and any idle
@@ -143,12 +148,15 @@ class CandidatePool:
     def simulate(
         self, start: Snapshot, candidates: Sequence[Any], seeds: Sequence[int], config: Any, *, keep: bool = False
     ) -> list[SimulatedCandidate]:
-        """Simulate ``candidates`` from ``start`` with their ``seeds`` under ``config`` (a PlanGraspConfig). With
-        ``keep``, each feasible one comes back with its exact end state (``kept``), for :meth:`look_ahead`."""
-        out: dict[int, SimulatedCandidate] = {}
-        jobs = [(k, c, int(s)) for k, (c, s) in enumerate(zip(candidates, seeds, strict=True))]
-        self.stream(start, jobs, config, keep=keep, skip=lambda k: False, done=out.__setitem__)
-        return [out[k] for k in range(len(jobs))]
+        """Simulate ``candidates`` from ``start`` with their ``seeds`` under ``config`` (a PlanGraspConfig), dealt to
+        the workers round-robin (each worker a queue: the same worker sees the same candidates in the same order on
+        every run, which keeps plans that continue a worker's OMPL sequence reproducible). With ``keep``, each
+        feasible one comes back with its exact end state (``kept``), for :meth:`look_ahead`."""
+        futures: list[Future[SimulatedCandidate]] = [
+            self._executors[i % self.workers].submit(_simulate, start, c, int(s), config, keep)
+            for i, (c, s) in enumerate(zip(candidates, seeds, strict=True))
+        ]
+        return [self._timed(f.result()) for f in futures]
 
     def stream(
         self,

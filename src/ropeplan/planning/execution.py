@@ -55,6 +55,11 @@ class ExecutionConfig:
             the other gripper keeps the tip; that gives a new multiset signature, which the blocklist does not
             hold, without changing the trap, and such regrasps cost the trial.
         ik: IK settings. motion: motion-planning settings (``motion.hold``: how far a held tool may stray).
+        seeded_plans: each motion query restarts OMPL's generator from a seed drawn from the grasp's generator
+            (``rng``), so a grasp change depends on its own seed only, not on what was planned before in the process
+            (:func:`~ropeplan.planning.motion.restart_ompl`; what :class:`~ropeplan.planning.plan_grasp.
+            PlanGraspConfig`'s ``lazy`` needs). False: the plans continue the process's OMPL sequence, as the
+            records of docs/results were made.
     """
 
     finger_speed: float = 0.4
@@ -73,8 +78,11 @@ class ExecutionConfig:
     whole_body_closer_to: float | None = None
     ik: IKConfig = field(default_factory=IKConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
+    seeded_plans: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.seeded_plans, bool):
+            raise ValueError(f"ExecutionConfig.seeded_plans: expected True or False, got {self.seeded_plans!r}")
         check_fields(
             self,
             positive=(
@@ -290,7 +298,7 @@ def execute_grasp(
     result = solver.solve(world, target, rng)
     failure: Failure | None = None
     if result.success:
-        plan, reasons = _first_plan(world, joints, result, cfg.motion, rng=rng)
+        plan, reasons = _first_plan(world, joints, result, cfg.motion, rng=_seeding(cfg, rng))
         if plan is None:
             n = len(result.solutions)
             failure = Failure(
@@ -303,7 +311,7 @@ def execute_grasp(
         whole = WholeBodyIK(world, gripper, holding, cfg.ik)
         wresult = whole.solve(world, target, rng)
         if wresult.success:
-            plan, reasons = _first_plan(world, whole.joints, wresult, cfg.motion, rng=rng, hold=holding)
+            plan, reasons = _first_plan(world, whole.joints, wresult, cfg.motion, rng=_seeding(cfg, rng), hold=holding)
             if plan is None:
                 n = len(wresult.solutions)
                 more = Failure(
@@ -366,7 +374,7 @@ def reach_towards(
     result = ArmIK(world, gripper, ik, joints=joints).solve(world, target, rng)
     if not result.success:
         return outcome(Failure(FailureKind.IK_FAILED, "IK failed", f": {result.reason}"))
-    plan, reasons = _first_plan(world, joints, result, cfg.motion, rng=rng)
+    plan, reasons = _first_plan(world, joints, result, cfg.motion, rng=_seeding(cfg, rng))
     if plan is None:
         n = len(result.solutions)
         return outcome(
@@ -409,13 +417,14 @@ def _first_plan(
     ik: IKResult,
     motion: MotionConfig,
     *,
-    rng: np.random.Generator,
+    rng: np.random.Generator | None,
     hold: tuple[str, ...] = (),
 ) -> tuple[MotionPlan | None, list[str]]:
     """The plan to the first IK solution that has one (solutions come nearest first), and why the others failed;
     with ``motion.all_goals``, one query to all of them, and, if its path fails the finer check, another to the
-    rest (a query that finds no path has spent the budget on all of them: that is the end). Each query restarts
-    OMPL's generator from a seed drawn from ``rng``, so the plans depend on ``rng`` alone."""
+    rest (a query that finds no path has spent the budget on all of them: that is the end). With ``rng``, each query
+    restarts OMPL's generator from a seed drawn from it, so the plans depend on ``rng`` alone; None: the process's
+    OMPL sequence goes on."""
     reasons: list[str] = []
     if motion.all_goals and len(ik.solutions) > 1:
         remaining = list(ik.solutions)
@@ -436,6 +445,11 @@ def _first_plan(
     return None, reasons
 
 
-def _ompl_seed(rng: np.random.Generator) -> int:
-    """A seed for one motion query (OMPL's generator takes seed + 1 up to 2**64 - 1)."""
-    return int(rng.integers(0, 2**63))
+def _seeding(cfg: ExecutionConfig, rng: np.random.Generator) -> np.random.Generator | None:
+    """The generator motion queries draw their OMPL seeds from (``cfg.seeded_plans``), or None."""
+    return rng if cfg.seeded_plans else None
+
+
+def _ompl_seed(rng: np.random.Generator | None) -> int | None:
+    """A seed for one motion query (OMPL's generator takes seed + 1 up to 2**64 - 1), or None without ``rng``."""
+    return None if rng is None else int(rng.integers(0, 2**63))

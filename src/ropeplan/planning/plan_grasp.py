@@ -63,9 +63,11 @@ class PlanGraspConfig:
     scene's goal; an obstacle loop's name: for its centre, with the threading cost), motion_frames (0, or the
     simulated seconds between the states recorded of each candidate's motion, for a video that shows the executed
     grasp change: :mod:`ropeplan.tasks.recording`; recording changes nothing else), lazy (simulate only the
-    candidates that can be chosen, cheapest bound first: :mod:`ropeplan.planning.candidate_search`; the choice and
-    its cost are those of simulating all, which False does, as the paper's PlanGrasp; the TAMP baseline simulates
-    all and looks ahead lazily instead)."""
+    candidates that can be chosen, cheapest bound first, each on whichever worker is idle:
+    :mod:`ropeplan.planning.candidate_search`; the choice and its cost are those of simulating all, which False does,
+    as the paper's PlanGrasp, dealing the candidates to the workers in a fixed order; it needs
+    ``execution.seeded_plans``, so that a candidate does not depend on the others; the TAMP baseline simulates all
+    and looks ahead lazily instead)."""
 
     per_strategy: int = 17
     weights: GraspCostWeights = field(default_factory=GraspCostWeights)
@@ -75,7 +77,7 @@ class PlanGraspConfig:
     tamp_mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(seed=0))
     tamp_fixture: str | None = None
     motion_frames: float = 0.0
-    lazy: bool = True
+    lazy: bool = False
 
     def __post_init__(self) -> None:
         check_fields(
@@ -84,6 +86,13 @@ class PlanGraspConfig:
             counts=("per_strategy",),
             non_negative_counts=("tamp_horizon",),
         )
+        if not isinstance(self.lazy, bool):
+            raise ValueError(f"PlanGraspConfig.lazy: expected True or False, got {self.lazy!r}")
+        if self.lazy and not self.execution.seeded_plans:
+            raise ValueError(
+                "PlanGraspConfig.lazy: needs execution=ExecutionConfig(seeded_plans=True): a candidate left out must "
+                "not change the others' plans"
+            )
 
 
 @dataclass(frozen=True)
@@ -172,21 +181,24 @@ def plan_grasp(
             if skip(i):
                 continue
             ran = True
-            r = simulate_candidate(
-                world,
-                start,
-                candidates[i],
-                rng=np.random.default_rng(int(seeds[i])),
-                config=cfg.execution,
-                frames_every=cfg.motion_frames,
-            )
-            end_qpos = world.data.qpos[world.robot_qpos_index].copy() if r.feasible else None
-            end_rope = world.rope_points() if r.feasible else None
-            if r.feasible and looking:
-                kept[i] = world.keep()
-            done(i, (r, end_qpos, end_rope))
+            done(i, _simulated_here(i))
         if ran:
             world.restore(start)
+
+    def _simulated_here(i: int) -> Raw:
+        r = simulate_candidate(
+            world,
+            start,
+            candidates[i],
+            rng=np.random.default_rng(int(seeds[i])),
+            config=cfg.execution,
+            frames_every=cfg.motion_frames,
+        )
+        end_qpos = world.data.qpos[world.robot_qpos_index].copy() if r.feasible else None
+        end_rope = world.rope_points() if r.feasible else None
+        if r.feasible and looking:
+            kept[i] = world.keep()
+        return r, end_qpos, end_rope
 
     def scored(i: int, raw: Raw) -> CandidateResult:
         r, end_qpos, end_rope = raw
@@ -213,8 +225,21 @@ def plan_grasp(
     ]
     if cfg.lazy and not looking:
         return GraspPlan(None, tuple(results), search).revised(results)
+    # every candidate, as the paper's PlanGrasp: in the workers dealt round-robin, or one after another here
     simulated: dict[int, Raw] = {}
-    run(sorted(todo), lambda i: False, simulated.__setitem__)
+    if pool is not None:
+        keys = sorted(todo)
+        outs = pool.simulate(start, [candidates[i] for i in keys], [int(seeds[i]) for i in keys], cfg, keep=looking)
+        for i, o in zip(keys, outs, strict=True):
+            r = CandidateResult(
+                candidates[i], o.feasible, o.reason, o.end, o.signature, o.sim_time, failure=o.failure, motion=o.motion
+            )
+            simulated[i] = (r, o.end_qpos, o.end_rope)
+            if o.kept is not None:
+                kept[i] = o.kept
+    else:
+        for i in sorted(todo):
+            simulated[i] = _simulated_here(i)
     results = [scored(i, simulated[i]) if i in simulated else r for i, r in enumerate(results)]
     if looking:
         ahead = LookaheadSearch(results, cfg.tamp_weight)
@@ -228,8 +253,9 @@ def plan_grasp(
                         mppi, fixture = cfg.tamp_mppi, cfg.tamp_fixture
                         value = lookahead(world, horizon=cfg.tamp_horizon, mppi=mppi, backend=backend, fixture=fixture)
                         ahead.done(i, value)
-            world.restore(start)
         results = ahead.results()
+    if pool is None:
+        world.restore(start)
     return GraspPlan(best_feasible(results), tuple(results))
 
 

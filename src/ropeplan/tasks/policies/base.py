@@ -91,6 +91,12 @@ class PointReachingMethod:
             built-in method runs. Measured for ``signature`` on Untangle seeds 0-24 (README, "Whole trials"): K = 16
             with the three planning settings lost seeds 4 and 8 of the first ten to the iteration limit, the
             planning settings alone seed 21 (23/25 against 24/25), so ``signature`` keeps the loop's.
+        lazy_planning, rollout_timestep: two more speed settings (:func:`with_speed_settings`): seeded plans and
+            PlanGrasp simulating only the candidates that can be chosen (``PlanGraspConfig.lazy``, the choice of
+            simulating all), and MPPI predicting at a coarser physics step (``MPPIConfig.rollout_timestep``). Both
+            change the trials (the plans' random numbers, the controller's predictions); measured for ``signature``
+            with 0.2 / 7 s on seeds 0-24 (README, "Speed"): Untangle 23/25, Threading 24/25 (see there), at a median
+            real-time factor of about 2.5 against 0.8 and 1.2, so the built-in methods keep the loop's.
     """
 
     name: str = "signature"
@@ -111,6 +117,8 @@ class PointReachingMethod:
     all_goals: bool = False
     motion_checks: int | None = None
     simplify_checks: int | None = None
+    lazy_planning: bool = False
+    rollout_timestep: float | None = None
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
@@ -118,8 +126,9 @@ class PointReachingMethod:
         check_fields(self, non_negative=("near_goal", "reach_gain", "reach_cost"), counts=("reach_attempts",))
         given = tuple(n for n in ("mppi_samples", "motion_checks", "simplify_checks") if getattr(self, n) is not None)
         check_fields(self, counts=given)
-        if not isinstance(self.all_goals, bool):
-            raise ValueError(f"PointReachingMethod.all_goals: expected True or False, got {self.all_goals!r}")
+        for flag in ("all_goals", "lazy_planning"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"PointReachingMethod.{flag}: expected True or False, got {getattr(self, flag)!r}")
 
     def loop_config(self, config: Any) -> Any:
         """``config`` (a :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`) with this method's speed
@@ -130,6 +139,8 @@ class PointReachingMethod:
             all_goals=self.all_goals,
             motion_checks=self.motion_checks,
             simplify_checks=self.simplify_checks,
+            lazy_planning=self.lazy_planning,
+            rollout_timestep=self.rollout_timestep,
         )
 
     def blocklist(self) -> Blocklist:
@@ -144,12 +155,25 @@ def with_speed_settings(
     all_goals: bool = False,
     motion_checks: int | None = None,
     simplify_checks: int | None = None,
+    lazy_planning: bool = False,
+    rollout_timestep: float | None = None,
 ) -> Any:
     """A loop's configuration (any with ``mppi`` and ``plan_grasp``: Alg. 1's or Alg. 2's) with MPPI's sample count,
-    one motion query to all IK solutions and the motion checks set as given (None, False: as ``config`` has them);
-    ``config`` itself when nothing is set."""
+    one motion query to all IK solutions, the motion checks, seeded plans with lazy PlanGrasp (``lazy_planning``)
+    and MPPI's prediction step (``rollout_timestep``) set as given (None, False: as ``config`` has them); ``config``
+    itself when nothing is set. The look-ahead MPPI of the TAMP baseline predicts at the same step."""
     if mppi_samples is not None:
         config = replace(config, mppi=replace(config.mppi, samples=mppi_samples))
+    if rollout_timestep is not None:
+        pg = config.plan_grasp
+        config = replace(
+            config,
+            mppi=replace(config.mppi, rollout_timestep=rollout_timestep),
+            plan_grasp=replace(pg, tamp_mppi=replace(pg.tamp_mppi, rollout_timestep=rollout_timestep)),
+        )
+    if lazy_planning:
+        pg = config.plan_grasp
+        config = replace(config, plan_grasp=replace(pg, lazy=True, execution=replace(pg.execution, seeded_plans=True)))
     changes: dict[str, Any] = {"all_goals": True} if all_goals else {}
     if motion_checks is not None:
         changes["max_checks"] = motion_checks
