@@ -8,7 +8,8 @@ candidate found so far (or equal to it with a later position, which loses the ti
 chosen). What is chosen, and its cost, are then what simulating every candidate gives.
 
 That holds because a candidate's simulation does not depend on which others were simulated before it or where:
-each has its own generator seed, and its motion queries restart OMPL's generator from seeds of that generator
+each has its own generator seed, and with seeded plans (``ExecutionConfig.seeded_plans``, which
+``PlanGraspConfig.lazy`` requires) its motion queries restart OMPL's generator from seeds of that generator
 (:mod:`ropeplan.planning.candidate_pool`).
 
 The choice can change after PlanGrasp: a method adds terms to the best (the reach term of

@@ -15,9 +15,10 @@ where a tracking controller runs.
 OMPL's random generator is global, and each planner, sampler and simplifier draws its own seed from it when it is
 built. ``plan_motion(..., seed=s)`` restarts that generator from ``s`` first (:func:`restart_ompl`), so a plan
 depends on its own seed and nothing else: not on what was planned before in the process, nor in which process it
-runs (PlanGrasp's candidates plan this way, each from seeds of its own generator, so they can be simulated in any
-order and on any number of workers). Without a seed the plan continues the process's sequence, which
-:func:`seed_ompl` makes reproducible when it runs before the first planner.
+runs (with ``ExecutionConfig.seeded_plans``, PlanGrasp's candidates plan this way, each from seeds of its own
+generator, so they can be simulated in any order and on any number of workers). Without a seed the plan continues
+the process's sequence, which :func:`seed_ompl` makes reproducible when it runs before the first planner (the
+default, with which the records of docs/results were made).
 
 Planning and simplification stop at a budget of validity checks, not at a wall-clock limit, so a plan does not
 depend on how fast or how loaded the machine is (a query that succeeds on a quiet machine would otherwise return
