@@ -49,6 +49,12 @@ ADDED_SETTINGS: dict[str, Any] = {
     "all_goals": False,
     "motion_checks": None,
     "simplify_checks": None,
+    "lazy_planning": False,
+    "rollout_timestep": None,
+    "mppi.rollout_timestep": None,
+    "plan_grasp.tamp_mppi.rollout_timestep": None,
+    "plan_grasp.lazy": False,
+    "plan_grasp.execution.seeded_plans": False,
 }
 """Settings added to a configuration after records were made without them, each with the value that reproduces
 the behaviour from before it existed (checked by a person): ``whole_body_closer_to`` = None is the unrestricted
@@ -63,7 +69,11 @@ untangled class fail as any other, ``reach_moves`` = False plans no reach move (
 ``plan_grasp.motion_frames`` = 0 records no motion for a video, which never changed a trial;
 ``plan_grasp.execution.motion.all_goals`` = False plans to a grasp's IK solutions one query each, nearest first;
 an Alg. 1 method's ``mppi_samples``, ``motion_checks`` and ``simplify_checks`` = None and ``all_goals`` = False
-keep the loop's settings, as every method ran before methods had speed settings of their own.
+keep the loop's settings, as every method ran before methods had speed settings of their own; so do its
+``lazy_planning`` = False and ``rollout_timestep`` = None, and in the loop's configuration MPPI's (and the
+look-ahead's) ``rollout_timestep`` = None predicts at the world's step, ``plan_grasp.lazy`` = False simulates every
+candidate and ``plan_grasp.execution.seeded_plans`` = False plans on the process's OMPL sequence, as before
+(2026-12-21).
 A record that lacks one of these is compared as if it had that value; any other missing, extra or different
 setting makes it another experiment."""
 
