@@ -177,3 +177,90 @@ def test_point_reaching_cost_terms_by_hand(untangle_trial):
     assert terms["grasp_pos"][0] == pytest.approx(0.0)  # the right tool is on loc 1 in every state
     # the idle left tool: |min squared distance to the rope - 0.1| = |0.25 - 0.1| per state, weight 0.3
     assert terms["idle_rope_distance"][0] == pytest.approx(0.3 * 3 * 0.15)
+
+
+class _CountingBackend:
+    """MujocoRollout, counting its calls."""
+
+    def __init__(self, backend: MujocoRollout) -> None:
+        self.backend, self.calls = backend, 0
+
+    def rollout(self, *args, **kwargs):
+        self.calls += 1
+        return self.backend.rollout(*args, **kwargs)
+
+
+def test_replan_every_executes_the_plan_between_updates(untangle_trial):
+    w = untangle_trial.world
+    cost = point_reaching_cost(goal_point=untangle_trial.scene.goal_point, keypoint_loc=1.0, grippers=w.robot.grippers)
+    w.restore(untangle_trial.initial)
+    mppi = MPPI.for_world(w, MPPIConfig(samples=8, horizon=6, seed=4, replan_every=3))
+    with MujocoRollout() as rollouts:
+        backend = _CountingBackend(rollouts)
+        first = mppi.command(w, cost, backend)
+        plan = mppi.mean.copy()  # the plan the update made: its next three commands are what executes
+        ctrls, calls = [first.ctrl], [backend.calls]
+        for _ in range(4):
+            assert w.control_step(ctrls[-1], first.duration)
+            mppi.roll()
+            cmd = mppi.command(w, cost, backend)
+            ctrls.append(cmd.ctrl)
+            calls.append(backend.calls)
+            if len(ctrls) <= 3:  # between updates: the same costs and rollouts as the update's
+                assert cmd.cost == first.cost and cmd.result is first.result and cmd.duration == first.duration
+        assert calls == [1, 1, 1, 2, 2]  # sampled before steps 0 and 3 only
+        np.testing.assert_array_equal(np.array(ctrls[:3]), plan[:3])
+        assert not np.array_equal(ctrls[3], plan[3])  # step 3's command comes from a new update
+        mppi.reset()  # a reset (after a grasp change) updates at once
+        mppi.command(w, cost, backend)
+        assert backend.calls == 3
+    w.restore(untangle_trial.initial)
+
+
+def test_replan_every_one_is_the_update_before_every_step(untangle_trial):
+    # the default: the same commands as a controller that never heard of the setting, step after step
+    w = untangle_trial.world
+    cost = point_reaching_cost(goal_point=untangle_trial.scene.goal_point, keypoint_loc=1.0, grippers=w.robot.grippers)
+    runs = []
+    with MujocoRollout() as rollouts:
+        plain = MPPIConfig(samples=8, horizon=4, seed=5)
+        for config in (plain, MPPIConfig(samples=8, horizon=4, seed=5, replan_every=1)):
+            w.restore(untangle_trial.initial)
+            mppi, backend, ctrls = MPPI.for_world(w, config), _CountingBackend(rollouts), []
+            for _ in range(3):
+                ctrls.append(mppi.command(w, cost, backend).ctrl)
+                assert w.control_step(ctrls[-1], mppi.duration)
+                mppi.roll()
+            runs.append((np.array(ctrls), backend.calls))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1] == 3
+    w.restore(untangle_trial.initial)
+
+
+def test_replan_every_validation():
+    for bad in (0, -1, 2.0, True, "2"):
+        with pytest.raises(ValueError, match="replan_every"):
+            MPPIConfig(replan_every=bad)
+    with pytest.raises(ValueError, match=r"replan_every: expected 1 to the horizon \(4\), got 5"):
+        MPPIConfig(horizon=4, replan_every=5)
+
+
+def test_rollout_fine_steps_validation_and_use(untangle_trial):
+    for bad in (1.5, True, "2"):
+        with pytest.raises(ValueError, match="rollout_fine_steps: expected a whole number"):
+            MPPIConfig(rollout_fine_steps=bad)
+    for bad in (-1, 5):
+        with pytest.raises(ValueError, match=rf"rollout_fine_steps: expected 0 to the horizon \(4\), got {bad}"):
+            MPPIConfig(horizon=4, rollout_fine_steps=bad)
+    # MPPI simulates its samples as the backend does with those settings: the same generator, the same rollouts
+    w = untangle_trial.world
+    w.restore(untangle_trial.initial)
+    cost = point_reaching_cost(goal_point=untangle_trial.scene.goal_point, keypoint_loc=1.0, grippers=w.robot.grippers)
+    config = MPPIConfig(samples=4, horizon=4, seed=6, rollout_timestep=2 * w.sim.timestep, rollout_fine_steps=2)
+    with MujocoRollout() as backend:
+        command = MPPI.for_world(w, config).command(w, cost, backend)
+        mppi = MPPI.for_world(w, config)
+        controls, durations = mppi.sample()
+        by_hand = backend.rollout(w, controls, durations, 2 * w.sim.timestep, fine_steps=2)
+    np.testing.assert_array_equal(command.result.rope, by_hand.rope)
+    w.restore(untangle_trial.initial)

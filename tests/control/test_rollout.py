@@ -71,6 +71,51 @@ def test_coarse_rollouts_match_stepping_a_coarse_copy_by_hand(backend, untangle_
     w.restore(untangle_trial.initial)
 
 
+def test_fine_then_coarse_rollouts_match_stepping_by_hand(backend, untangle_trial):
+    """With ``fine_steps``, the first control steps are the world's own prediction (the same as a rollout without a
+    coarse step) and the rest what a copy of the model at the coarse step gives from where they ended (its solver
+    started from the world's warm start, as every rollout call is)."""
+    import copy
+
+    import mujoco
+
+    from ropeplan.control.rollout import WARMSTART
+
+    w = untangle_trial.world
+    w.restore(untangle_trial.initial)
+    start = w.snapshot()
+    rng = np.random.default_rng(2)
+    controls = rng.uniform(-0.1, 0.1, size=(2, 4, 18))
+    durations = np.array([0.2, 0.2])
+    res = backend.rollout(w, controls, durations, timestep=2 * w.sim.timestep, fine_steps=2)
+    own = backend.rollout(w, controls, durations)
+    np.testing.assert_array_equal(res.rope[:, :3], own.rope[:, :3])  # the fine stretch: the world's prediction
+    np.testing.assert_array_equal(res.durations, own.durations)
+    assert np.abs(res.rope[:, -1] - own.rope[:, -1]).max() > 0  # the coarse stretch predicts otherwise
+    coarse = copy.copy(w.model)
+    coarse.opt.timestep = 2 * w.sim.timestep
+    layout = w.sensor_layout()
+    for k in range(2):
+        w.restore(start)
+        d = copy.copy(w.data)
+        warm = getattr(d, WARMSTART).copy()
+        for t in range(4):
+            d.ctrl[w.actuator_ids] = controls[k, t]
+            if t == 2:
+                getattr(d, WARMSTART)[:] = warm
+            mujoco.mj_step(w.model if t < 2 else coarse, d, nstep=10 if t < 2 else 5)
+            np.testing.assert_allclose(res.rope[k, t + 1], d.sensordata[layout["rope"]].reshape(-1, 3), atol=1e-12)
+    assert not res.unstable.any()
+    # fine_steps matter only with a coarse step; all of the horizon fine is the world's prediction
+    np.testing.assert_array_equal(backend.rollout(w, controls, durations, fine_steps=2).rope, own.rope)
+    whole = backend.rollout(w, controls, durations, timestep=2 * w.sim.timestep, fine_steps=4)
+    np.testing.assert_array_equal(whole.rope, own.rope)
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="fine_steps: expected a whole number"):
+            backend.rollout(w, controls, durations, timestep=2 * w.sim.timestep, fine_steps=bad)
+    w.restore(untangle_trial.initial)
+
+
 def test_grasp_is_carried_into_rollouts(backend, untangle_trial):
     w = untangle_trial.world
     w.restore(untangle_trial.initial)

@@ -192,6 +192,39 @@ def test_lazy_planning_needs_seeded_plans_and_the_speed_setting_sets_both():
     plain = METHODS["signature"].loop_config(PointReachingConfig())
     assert plain == PointReachingConfig()  # the built-in method keeps the loop's: the records of docs/results
     assert not plain.plan_grasp.lazy and plain.mppi.rollout_timestep is None
+    # the MPPI speed settings go to the loop's MPPI and the look-ahead's alike
+    mppi = dataclasses.replace(METHODS["signature"], rollout_timestep=0.04, rollout_fine_steps=5, replan_every=2)
+    loop = mppi.loop_config(PointReachingConfig())
+    for config in (loop.mppi, loop.plan_grasp.tamp_mppi):
+        assert (config.rollout_timestep, config.rollout_fine_steps, config.replan_every) == (0.04, 5, 2)
+    assert not loop.plan_grasp.lazy
+    with pytest.raises(ValueError, match=r"PointReachingMethod.rollout_fine_steps: expected"):
+        dataclasses.replace(METHODS["signature"], rollout_fine_steps=-1)
+    with pytest.raises(ValueError, match=r"PointReachingMethod.replan_every: expected"):
+        dataclasses.replace(METHODS["signature"], replan_every=0)
+
+
+def test_a_threading_method_lays_its_speed_settings_over_the_loop():
+    import dataclasses
+
+    from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig
+
+    loop = ThreadingConfig(max_iterations=7)
+    for method in THREADING_METHODS.values():  # the built-in methods keep the loop's: the records of docs/results
+        assert method.loop_config(loop) is loop
+    fast = dataclasses.replace(THREADING_METHODS["signature"], mppi_samples=24, lazy_planning=True, replan_every=2)
+    made = fast.loop_config(loop)
+    assert made.plan_grasp.lazy and made.plan_grasp.execution.seeded_plans
+    assert (made.mppi.samples, made.mppi.replan_every, made.plan_grasp.tamp_mppi.replan_every) == (24, 2, 2)
+    assert made.mppi.noise_variance == loop.mppi.noise_variance  # the threading noise stays
+    assert made.plan_grasp.weights == loop.plan_grasp.weights
+    for bad, why in (
+        ({"mppi_samples": 0}, "ThreadingMethod.mppi_samples: expected"),
+        ({"replan_every": 0}, "ThreadingMethod.replan_every: expected"),
+        ({"lazy_planning": "yes"}, "ThreadingMethod.lazy_planning: expected True or False"),
+    ):
+        with pytest.raises(ValueError, match=why):
+            dataclasses.replace(THREADING_METHODS["signature"], **bad)
 
 
 def _plan(world, *, lazy: bool, pool=None, per_strategy: int = 3):

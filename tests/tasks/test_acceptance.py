@@ -108,4 +108,5 @@ def test_the_trap_test_predicts_at_the_worlds_step_whatever_the_loops_mppi(monke
     acceptance.mppi_alone(SimpleNamespace(), seed=3, iterations=7)
     (config,) = seen
     assert config.mppi.rollout_timestep is None and config.max_iterations == 7
+    assert config.mppi.replan_every == 1 and config.mppi.rollout_fine_steps == 0
     assert config.mppi == acceptance.trap_loop().mppi

@@ -95,6 +95,8 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "simplify_checks": None,
         "lazy_planning": False,
         "rollout_timestep": None,
+        "rollout_fine_steps": None,
+        "replan_every": None,
     }
     signature = METHODS["signature"]  # ropeplan's reach rule
     assert signature.hanging and signature.one_grasp_classes and signature.unlinked_open

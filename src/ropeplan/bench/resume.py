@@ -55,6 +55,12 @@ ADDED_SETTINGS: dict[str, Any] = {
     "plan_grasp.tamp_mppi.rollout_timestep": None,
     "plan_grasp.lazy": False,
     "plan_grasp.execution.seeded_plans": False,
+    "replan_every": None,
+    "mppi.replan_every": 1,
+    "plan_grasp.tamp_mppi.replan_every": 1,
+    "rollout_fine_steps": None,
+    "mppi.rollout_fine_steps": 0,
+    "plan_grasp.tamp_mppi.rollout_fine_steps": 0,
 }
 """Settings added to a configuration after records were made without them, each with the value that reproduces
 the behaviour from before it existed (checked by a person): ``whole_body_closer_to`` = None is the unrestricted
@@ -73,6 +79,10 @@ keep the loop's settings, as every method ran before methods had speed settings 
 ``lazy_planning`` = False and ``rollout_timestep`` = None, and in the loop's configuration MPPI's (and the
 look-ahead's) ``rollout_timestep`` = None predicts at the world's step, ``plan_grasp.lazy`` = False simulates every
 candidate and ``plan_grasp.execution.seeded_plans`` = False plans on the process's OMPL sequence, as before
+(2026-12-21); a method's ``replan_every`` and ``rollout_fine_steps`` = None keep the loop's, and the loop's MPPI
+(and look-ahead) ``replan_every`` = 1 updates the plan before every control step and ``rollout_fine_steps`` = 0
+(which matters only with a ``rollout_timestep``) simulates every control step at the one step, as before; a
+Threading method's ``mppi_samples`` = None and ``lazy_planning`` = False are the same as a Point-reaching method's
 (2026-12-21).
 A record that lacks one of these is compared as if it had that value; any other missing, extra or different
 setting makes it another experiment."""

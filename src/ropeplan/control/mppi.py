@@ -19,7 +19,7 @@ It returns :math:`\mu_0` and :math:`\tau`; :meth:`MPPI.roll` shifts :math:`\mu` 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -54,6 +54,17 @@ class MPPIConfig:
             steps at its own (0.02 s); 0.2 / 7 s (seven steps a control step) predicts at 70 % of the cost (README,
             "Speed": what whole trials keep). A control step is simulated as round(duration / rollout_timestep)
             steps.
+        rollout_fine_steps: with a ``rollout_timestep``, the first this many control steps of every sample are
+            simulated at the world's own step and only the rest at ``rollout_timestep`` (0, the default: all of
+            them coarse). The command executed next is then predicted as the world will execute it, and the far
+            part of the horizon costs less.
+        replan_every: how many control steps each update of the plan serves (1, the default: the paper's, an
+            update before every step). With n > 1 the samples are drawn and simulated before every n-th step only;
+            the steps between execute the plan's next commands as it stands (rolled one step each), so MPPI costs
+            1/n of the wall time per simulated second. The samples are simulated on the world's own model, so the
+            plan's commands do in the world what they did in its rollouts; what is lost is the feedback of the
+            updates skipped. After :meth:`reset` the next step updates; a cost changed in between is seen at the
+            next update.
     """
 
     horizon: int = 15
@@ -66,10 +77,22 @@ class MPPIConfig:
     duration_range: tuple[float, float] = (0.1, 0.3)
     seed: int = 0
     rollout_timestep: float | None = None
+    rollout_fine_steps: int = 0
+    replan_every: int = 1
 
     def __post_init__(self) -> None:
         if self.horizon < 1 or self.samples < 1:
             raise ValueError(f"horizon and samples must be positive, got {self.horizon} and {self.samples}")
+        if isinstance(self.rollout_fine_steps, bool) or not isinstance(self.rollout_fine_steps, (int, np.integer)):
+            raise ValueError(f"rollout_fine_steps: expected a whole number, got {self.rollout_fine_steps!r}")
+        if not 0 <= self.rollout_fine_steps <= self.horizon:
+            raise ValueError(
+                f"rollout_fine_steps: expected 0 to the horizon ({self.horizon}), got {self.rollout_fine_steps}"
+            )
+        if isinstance(self.replan_every, bool) or not isinstance(self.replan_every, (int, np.integer)):
+            raise ValueError(f"replan_every: expected a whole number of control steps, got {self.replan_every!r}")
+        if not 1 <= self.replan_every <= self.horizon:
+            raise ValueError(f"replan_every: expected 1 to the horizon ({self.horizon}), got {self.replan_every}")
         if not self.temperature > 0:
             raise ValueError(f"temperature: expected a positive number, got {self.temperature}")
         check_fields(self, positive=("temperature", "noise_variance", "min_variance"), non_negative=("duration_std",))
@@ -133,6 +156,8 @@ class MPPI:
         self.mean = np.zeros((c.horizon, self.nu))
         self.variance = np.full(self.nu, c.noise_variance)
         self.duration = c.duration
+        self._last: MPPICommand | None = None  # the last update's command, while the plan serves more steps
+        self._served = 0  # control steps the last update has served
 
     def roll(self) -> None:
         """Shift the plan one step after the first command was executed; the last step becomes zero."""
@@ -163,12 +188,21 @@ class MPPI:
     @phase("mppi")
     def command(self, world: World, cost: Cost, backend: RolloutBackend) -> MPPICommand:
         """Sample, simulate from the world's current state (which is not changed), score, update; return the
-        command to execute now."""
+        command to execute now. Between updates (``config.replan_every`` > 1) the plan's next command, with the
+        last update's costs and rollouts."""
+        last = self._last
+        if last is not None and self._served < self.config.replan_every:
+            self._served += 1
+            return replace(last, ctrl=self.mean[0].copy(), duration=self.duration)
         controls, durations = self.sample()
-        result = backend.rollout(world, controls, durations, self.config.rollout_timestep)
+        c = self.config
+        if c.rollout_fine_steps and c.rollout_timestep is not None:
+            result = backend.rollout(world, controls, durations, c.rollout_timestep, fine_steps=c.rollout_fine_steps)
+        else:
+            result = backend.rollout(world, controls, durations, c.rollout_timestep)
         total, per_term = cost.evaluate(result)
         w = self.update(controls, result.durations, total)
-        return MPPICommand(
+        command = MPPICommand(
             ctrl=self.mean[0].copy(),
             duration=self.duration,
             cost=float(w @ total),
@@ -177,3 +211,6 @@ class MPPI:
             unstable=int(result.unstable.sum()),
             result=result,
         )
+        if self.config.replan_every > 1:
+            self._last, self._served = command, 1
+        return command

@@ -80,9 +80,11 @@ class RolloutBackend(Protocol):
         controls: NDArray[np.float64],
         durations: NDArray[np.float64],
         timestep: float | None = None,
+        fine_steps: int = 0,
     ) -> RolloutResult:
         """Simulate ``controls`` (K, H, nu) with per-sample control-step ``durations`` (K,) seconds, at the physics
-        step ``timestep`` (None: the world's own)."""
+        step ``timestep`` (None: the world's own); with a ``timestep``, the first ``fine_steps`` control steps at
+        the world's own step and the rest at ``timestep``."""
         ...
 
     def close(self) -> None: ...
@@ -137,10 +139,11 @@ class MujocoRollout:
         controls: NDArray[np.float64],
         durations: NDArray[np.float64],
         timestep: float | None = None,
+        fine_steps: int = 0,
     ) -> RolloutResult:
         if timestep is not None and not (np.isfinite(timestep) and timestep > 0):
             raise ValueError(f"timestep: expected a positive number of seconds or None, got {timestep!r}")
-        m, d = self._model_for(world, timestep), world.data
+        d = world.data
         controls = np.asarray(controls, dtype=np.float64)
         durations = np.asarray(durations, dtype=np.float64)
         n_act = len(world.robot.actuators)
@@ -151,49 +154,62 @@ class MujocoRollout:
             raise ValueError(f"durations: expected shape ({k_samples},), got {durations.shape}")
         if not (np.all(np.isfinite(controls)) and np.all(np.isfinite(durations))):
             raise ValueError("controls/durations: contain NaN or infinite values")
-        dt = m.opt.timestep
-        per_step = np.maximum(1, np.round(durations / dt).astype(int))  # physics steps per control step
+        if isinstance(fine_steps, bool) or not isinstance(fine_steps, (int, np.integer)) or fine_steps < 0:
+            raise ValueError(f"fine_steps: expected a whole number of control steps >= 0, got {fine_steps!r}")
+        fine = world.model
+        coarse = self._model_for(world, timestep)
+        # (model, first control step, end) of each stretch of the horizon: the world's step, then the coarse one
+        split = horizon if coarse is fine else min(int(fine_steps), horizon)
+        stretches = [(m, a, b) for m, a, b in ((fine, 0, split), (coarse, split, horizon)) if b > a]
 
         full = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        x0 = np.empty(mujoco.mj_stateSize(m, full))
-        mujoco.mj_getState(m, d, x0, full)
+        x0 = np.empty(mujoco.mj_stateSize(fine, full))
+        mujoco.mj_getState(fine, d, x0, full)
         spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_EQ_ACTIVE
-        width = mujoco.mj_stateSize(m, spec)
+        width = mujoco.mj_stateSize(fine, spec)
         # the solver's warm start is not part of the physics state; passing the world's makes every sample start
         # exactly as stepping the world would (and independent of what the thread's MjData ran before)
         warmstart = getattr(d, WARMSTART)
         # readouts at the end of each control step; t = 0 is the world's current state and sensors
-        sens = np.empty((k_samples, horizon + 1, m.nsensordata))
+        sens = np.empty((k_samples, horizon + 1, fine.nsensordata))
         st = np.empty((k_samples, horizon + 1, x0.size))
         sens[:, 0], st[:, 0] = d.sensordata, x0
-        # samples with the same step length run in one call, so no sample is padded with steps nobody reads
-        for steps in np.unique(per_step):
-            group = np.flatnonzero(per_step == steps)
-            nstep = int(steps) * horizon
-            control = np.zeros((len(group), nstep, width))
-            control[..., m.nu :] = d.eq_active
-            control[..., world.actuator_ids] = np.repeat(controls[group], steps, axis=1)
-            state = np.empty((len(group), nstep, x0.size))
-            sensordata = np.empty((len(group), nstep, m.nsensordata))
-            self._pool.rollout(
-                m,
-                self._data_for(m),
-                np.tile(x0, (len(group), 1)),
-                control,
-                control_spec=spec,
-                state=state,
-                sensordata=sensordata,
-                initial_warmstart=np.tile(warmstart, (len(group), 1)),
-            )
-            ends = steps * np.arange(1, horizon + 1) - 1
-            sens[group, 1:] = sensordata[:, ends]
-            st[group, 1:] = state[:, ends]
+        end_time = np.full(k_samples, x0[0])
+        first_steps = None  # physics steps of the first control step, the one executed in the world
+        for m, a, b in stretches:
+            dt = m.opt.timestep
+            per_step = np.maximum(1, np.round(durations / dt).astype(int))  # physics steps per control step
+            end_time += per_step * (b - a) * dt
+            first_steps = (per_step, dt) if first_steps is None else first_steps
+            # samples with the same step length run in one call, so no sample is padded with steps nobody reads
+            for steps in np.unique(per_step):
+                group = np.flatnonzero(per_step == steps)
+                nstep = int(steps) * (b - a)
+                control = np.zeros((len(group), nstep, width))
+                control[..., m.nu :] = d.eq_active
+                control[..., world.actuator_ids] = np.repeat(controls[group, a:b], steps, axis=1)
+                state = np.empty((len(group), nstep, x0.size))
+                sensordata = np.empty((len(group), nstep, m.nsensordata))
+                self._pool.rollout(
+                    m,
+                    self._data_for(m),
+                    st[group, a],
+                    control,
+                    control_spec=spec,
+                    state=state,
+                    sensordata=sensordata,
+                    initial_warmstart=np.tile(warmstart, (len(group), 1)),
+                )
+                ends = steps * np.arange(1, b - a + 1) - 1
+                sens[group, a + 1 : b + 1] = sensordata[:, ends]
+                st[group, a + 1 : b + 1] = state[:, ends]
+        assert first_steps is not None  # horizon >= 1
         layout = world.sensor_layout()
         n_rope = len(world.rope_bodies) + 1
         n_g = len(world.robot.grippers)
-        qpos = st[..., 1 : 1 + m.nq]
-        qvel = st[..., 1 + m.nq : 1 + m.nq + m.nv]
-        time_ok = np.isclose(st[:, -1, 0], x0[0] + per_step * horizon * dt, atol=0.5 * dt)
+        qpos = st[..., 1 : 1 + fine.nq]
+        qvel = st[..., 1 + fine.nq : 1 + fine.nq + fine.nv]
+        time_ok = np.isclose(st[:, -1, 0], end_time, atol=0.5 * fine.opt.timestep)
         finite = np.all(np.isfinite(st), axis=(1, 2))
         with np.errstate(invalid="ignore"):
             slow = np.all(np.abs(qvel) < MAX_SPEED, axis=(1, 2))
@@ -210,5 +226,5 @@ class MujocoRollout:
             grasp_locs=np.array([np.nan if locs[g] is None else locs[g] for g in names]),
             unstable=unstable,
             controls=controls,
-            durations=per_step * dt,
+            durations=first_steps[0] * first_steps[1],
         )

@@ -63,12 +63,13 @@ def cache_dir() -> Path:
 
 def trap_loop() -> Any:
     """The loop configuration of the trap test: the point-reaching loop's, with MPPI predicting at the world's own
-    physics step (``rollout_timestep=None``). Which states are trials is part of the task, so it does not move with
-    the controller's speed settings: the trials stay those made before MPPI predicted at a coarser step."""
+    physics step (``rollout_timestep=None``) and updating its plan before every control step (``replan_every=1``).
+    Which states are trials is part of the task, so it does not move with the controller's speed settings: the
+    trials stay those made before MPPI had them."""
     from ropeplan.tasks.point_reaching import PointReachingConfig
 
     loop = PointReachingConfig()
-    return dataclasses.replace(loop, mppi=dataclasses.replace(loop.mppi, rollout_timestep=None))
+    return dataclasses.replace(loop, mppi=dataclasses.replace(loop.mppi, rollout_timestep=None, replan_every=1))
 
 
 def mppi_alone(world: World, *, seed: int, iterations: int) -> Any:
@@ -116,8 +117,12 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
     # always predicts at the world's step; it plans nothing), are left out of the key, so those verdicts hold
     del (
         loop["mppi"]["rollout_timestep"],
+        loop["mppi"]["replan_every"],
+        loop["mppi"]["rollout_fine_steps"],
         loop["plan_grasp"]["lazy"],
         loop["plan_grasp"]["tamp_mppi"]["rollout_timestep"],
+        loop["plan_grasp"]["tamp_mppi"]["replan_every"],
+        loop["plan_grasp"]["tamp_mppi"]["rollout_fine_steps"],
     )
     key = {
         "rule": RULE_VERSION,

@@ -365,6 +365,7 @@ def threading(
             f"world: the threading task needs a threading scene (obstacle loops to thread in order), got {scene.name!r}"
         )
     policy = threading_policy(method) if isinstance(method, ThreadingMethod) else method
+    cfg = policy.method.loop_config(cfg)
     record = TrialRecord.start(world, policy.name, seed)
     with ExitStack() as resources:
         pool = None

@@ -97,6 +97,10 @@ class PointReachingMethod:
             change the trials (the plans' random numbers, the controller's predictions); measured for ``signature``
             with 0.2 / 7 s on seeds 0-24 (README, "Speed"): Untangle 23/25, Threading 24/25 (see there), at a median
             real-time factor of about 2.5 against 0.8 and 1.2, so the built-in methods keep the loop's.
+        rollout_fine_steps: with a ``rollout_timestep``, the control steps each sample first simulates at the
+            world's own step (``MPPIConfig.rollout_fine_steps``; None keeps the loop's: 0).
+        replan_every: MPPI updates its plan before every n-th control step only (``MPPIConfig.replan_every``;
+            None keeps the loop's: an update before every step).
     """
 
     name: str = "signature"
@@ -119,13 +123,21 @@ class PointReachingMethod:
     simplify_checks: int | None = None
     lazy_planning: bool = False
     rollout_timestep: float | None = None
+    rollout_fine_steps: int | None = None
+    replan_every: int | None = None
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
             raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
         check_fields(self, non_negative=("near_goal", "reach_gain", "reach_cost"), counts=("reach_attempts",))
-        given = tuple(n for n in ("mppi_samples", "motion_checks", "simplify_checks") if getattr(self, n) is not None)
+        given = tuple(
+            n
+            for n in ("mppi_samples", "motion_checks", "simplify_checks", "replan_every")
+            if getattr(self, n) is not None
+        )
         check_fields(self, counts=given)
+        if self.rollout_fine_steps is not None:
+            check_fields(self, non_negative_counts=("rollout_fine_steps",))
         for flag in ("all_goals", "lazy_planning"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"PointReachingMethod.{flag}: expected True or False, got {getattr(self, flag)!r}")
@@ -141,6 +153,8 @@ class PointReachingMethod:
             simplify_checks=self.simplify_checks,
             lazy_planning=self.lazy_planning,
             rollout_timestep=self.rollout_timestep,
+            rollout_fine_steps=self.rollout_fine_steps,
+            replan_every=self.replan_every,
         )
 
     def blocklist(self) -> Blocklist:
@@ -157,11 +171,15 @@ def with_speed_settings(
     simplify_checks: int | None = None,
     lazy_planning: bool = False,
     rollout_timestep: float | None = None,
+    rollout_fine_steps: int | None = None,
+    replan_every: int | None = None,
 ) -> Any:
     """A loop's configuration (any with ``mppi`` and ``plan_grasp``: Alg. 1's or Alg. 2's) with MPPI's sample count,
-    one motion query to all IK solutions, the motion checks, seeded plans with lazy PlanGrasp (``lazy_planning``)
-    and MPPI's prediction step (``rollout_timestep``) set as given (None, False: as ``config`` has them); ``config``
-    itself when nothing is set. The look-ahead MPPI of the TAMP baseline predicts at the same step."""
+    one motion query to all IK solutions, the motion checks, seeded plans with lazy PlanGrasp (``lazy_planning``),
+    MPPI's prediction step (``rollout_timestep``, after ``rollout_fine_steps`` control steps at the world's) and how
+    many control steps an update of its plan serves (``replan_every``) set as given (None, False: as ``config`` has
+    them); ``config`` itself when nothing is set. The look-ahead MPPI of the TAMP baseline predicts at the same step
+    and updates as often."""
     if mppi_samples is not None:
         config = replace(config, mppi=replace(config.mppi, samples=mppi_samples))
     if rollout_timestep is not None:
@@ -170,6 +188,18 @@ def with_speed_settings(
             config,
             mppi=replace(config.mppi, rollout_timestep=rollout_timestep),
             plan_grasp=replace(pg, tamp_mppi=replace(pg.tamp_mppi, rollout_timestep=rollout_timestep)),
+        )
+    mppi_changes = {
+        name: value
+        for name, value in (("rollout_fine_steps", rollout_fine_steps), ("replan_every", replan_every))
+        if value is not None
+    }
+    if mppi_changes:
+        pg = config.plan_grasp
+        config = replace(
+            config,
+            mppi=replace(config.mppi, **mppi_changes),
+            plan_grasp=replace(pg, tamp_mppi=replace(pg.tamp_mppi, **mppi_changes)),
         )
     if lazy_planning:
         pg = config.plan_grasp

@@ -29,7 +29,9 @@ import numpy as np
 
 from ropeplan.planning.plan_grasp import GraspPlan
 from ropeplan.sim.world import World
+from ropeplan.tasks.policies.base import with_speed_settings
 from ropeplan.topology import GLSignature
+from ropeplan.validation import check_fields
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,11 @@ class ThreadingMethod:
             needed 74 and one stopped 8 cm short at the limit.
         lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: PlanGrasp's ``tamp_mppi``, 2 degrees);
             the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
+        mppi_samples, lazy_planning, replan_every: speed settings laid over the loop's configuration
+            (:meth:`loop_config`, :func:`~ropeplan.tasks.policies.base.with_speed_settings`): MPPI's sample count K,
+            seeded plans with PlanGrasp simulating only the candidates that can be chosen, and MPPI updating its
+            plan before every n-th control step only (None, False: the loop's, as every method ran before they
+            existed).
     """
 
     name: str = "signature"
@@ -78,8 +85,14 @@ class ThreadingMethod:
     tip_slack: float = 0.0
     final_handover: bool = False
     lookahead_noise: float | None = None
+    mppi_samples: int | None = None
+    lazy_planning: bool = False
+    replan_every: int | None = None
 
     def __post_init__(self) -> None:
+        if not isinstance(self.lazy_planning, bool):
+            raise ValueError(f"ThreadingMethod.lazy_planning: expected True or False, got {self.lazy_planning!r}")
+        check_fields(self, counts=tuple(n for n in ("mppi_samples", "replan_every") if getattr(self, n) is not None))
         if self.lookahead_noise is not None and not self.lookahead_noise > 0:
             raise ValueError(f"lookahead_noise: expected a positive variance or None, got {self.lookahead_noise}")
         if self.planner not in ("signature", "wang", "tamp"):
@@ -94,6 +107,13 @@ class ThreadingMethod:
             )
         if not 0.0 <= self.tip_slack < 1.0:
             raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
+
+    def loop_config(self, config: Any) -> Any:
+        """``config`` (a :class:`~ropeplan.tasks.threading.ThreadingConfig`) with this method's speed settings laid
+        over it; ``config`` itself when it has none."""
+        return with_speed_settings(
+            config, mppi_samples=self.mppi_samples, lazy_planning=self.lazy_planning, replan_every=self.replan_every
+        )
 
 
 class ThreadingEpisode(Protocol):
