@@ -218,10 +218,18 @@ def test_a_threading_method_lays_its_speed_settings_over_the_loop():
     assert (made.mppi.samples, made.mppi.replan_every, made.plan_grasp.tamp_mppi.replan_every) == (24, 2, 2)
     assert made.mppi.noise_variance == loop.mppi.noise_variance  # the threading noise stays
     assert made.plan_grasp.weights == loop.plan_grasp.weights
+    coarse = dataclasses.replace(
+        THREADING_METHODS["signature"], all_goals=True, rollout_timestep=0.04, rollout_fine_steps=5
+    ).loop_config(loop)
+    assert (coarse.mppi.rollout_timestep, coarse.mppi.rollout_fine_steps) == (0.04, 5)
+    assert coarse.plan_grasp.execution.motion.all_goals and not coarse.plan_grasp.lazy
     for bad, why in (
         ({"mppi_samples": 0}, "ThreadingMethod.mppi_samples: expected"),
         ({"replan_every": 0}, "ThreadingMethod.replan_every: expected"),
         ({"lazy_planning": "yes"}, "ThreadingMethod.lazy_planning: expected True or False"),
+        ({"all_goals": 1}, "ThreadingMethod.all_goals: expected True or False"),
+        ({"rollout_timestep": 0.0}, "ThreadingMethod.rollout_timestep: expected a positive number"),
+        ({"rollout_fine_steps": -1}, "ThreadingMethod.rollout_fine_steps: expected"),
     ):
         with pytest.raises(ValueError, match=why):
             dataclasses.replace(THREADING_METHODS["signature"], **bad)

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -103,6 +104,57 @@ def test_grasp_cost_prefers_the_goal_signature():
     assert plan.best.candidate.locs["left"] == 0.6
     plan = _scored([near_wrong, far_right], Blocklist())  # without a goal signature, nearer wins
     assert plan.best.candidate.locs["left"] == 0.95
+
+
+def test_the_relink_term_prices_a_new_entanglement():
+    from dataclasses import replace
+
+    start = GLSignature.from_elements([(1, 0, 0)])  # tangled on obstacle loop 0
+    other = _result({"left": 0.95, "right": None}, GLSignature.from_elements([(0, 0, 1)]))  # loop 2 instead: new
+    more = _result({"left": 0.9, "right": None}, GLSignature.from_elements([(1, 0, 0), (0, 1, 0)]))  # 0 and now 1
+    same = _result({"left": 0.8, "right": None}, GLSignature.from_elements([(2, 0, 0)]))  # loop 0 only: not new
+    free = _result({"left": 0.6, "right": None}, GLSignature.from_elements([(0, 0, 0)]))
+
+    def terms(r, weights, start_signature=start):
+        return score(
+            r,
+            start_locs={"left": None, "right": 1.0},
+            start_qpos=np.zeros(3),
+            start_rope=np.zeros((4, 3)),
+            end_qpos=None,
+            end_rope=None,
+            keypoint_loc=1.0,
+            blocklist=Blocklist(),
+            goal_signature=None,
+            weights=weights,
+            start_signature=start_signature,
+        )
+
+    w = replace(GraspCostWeights(), relink=100.0)
+    assert [terms(r, w).get("relink", 0.0) for r in (other, more, same, free)] == [100.0, 100.0, 0.0, 0.0]
+    assert terms(other, w)["geodesic"] == pytest.approx(30.0 * 0.05)
+    assert "relink" not in terms(other, GraspCostWeights())  # the paper's cost does not look
+    assert "relink" not in terms(other, w, start_signature=None)
+    assert GLSignature.from_elements([(1, 0, 0), (0, 0, 3)]).linked() == {0, 2}
+    assert GLSignature().linked() == frozenset()
+    with pytest.raises(ValueError, match=r"GraspCostWeights\.relink"):
+        GraspCostWeights(relink=-1.0)
+
+
+def test_relink_cost_reaches_plangrasp_through_the_method():
+    import dataclasses
+
+    from ropeplan.planning.plan_grasp import PlanGraspConfig
+    from ropeplan.tasks.point_reaching import METHODS, builtin_policy
+    from ropeplan.tasks.policies.base import TrapContext
+
+    world = SimpleNamespace(scene=SimpleNamespace(keypoint_loc=1.0))
+    context = TrapContext(world, 0, np.random.default_rng(0), PlanGraspConfig(), 0.025, None)
+    method = dataclasses.replace(METHODS["signature"], relink_cost=100.0)
+    assert builtin_policy(method).plan_config(context).weights.relink == 100.0
+    assert builtin_policy(METHODS["signature"]).plan_config(context).weights == GraspCostWeights()
+    with pytest.raises(ValueError, match=r"PointReachingMethod\.relink_cost"):
+        dataclasses.replace(METHODS["signature"], relink_cost=-1.0)
 
 
 def test_infeasible_and_blocklisted_candidates_are_priced_out():

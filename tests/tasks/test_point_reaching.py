@@ -89,6 +89,7 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "reach_gain": 0.05,
         "reach_attempts": 3,
         "reach_cost": 0.0,
+        "relink_cost": 0.0,
         "mppi_samples": None,
         "all_goals": False,
         "motion_checks": None,

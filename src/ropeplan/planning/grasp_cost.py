@@ -32,6 +32,9 @@ class GraspCostWeights:
     joint_motion: float = 0.01
     rope_motion: float = 6.0
     loc_tolerance: float = 0.025
+    relink: float = 0.0
+    """Added to a feasible candidate whose signature links an obstacle loop that the start's does not (a new
+    entanglement); 0, the paper's cost, does not look (``PointReachingMethod.relink_cost``)."""
 
     def __post_init__(self) -> None:
         check_fields(self, non_negative=tuple(f.name for f in fields(self)))
@@ -81,8 +84,10 @@ def score(
     blocklist: Blocklist,
     goal_signature: GLSignature | None,
     weights: GraspCostWeights,
+    start_signature: GLSignature | None = None,
 ) -> dict[str, float]:
-    """The cost terms of one candidate (Eq. graspCost with the authors' constants)."""
+    """The cost terms of one candidate (Eq. graspCost with the authors' constants; with ``weights.relink`` and the
+    start's signature, the relink term: :attr:`GraspCostWeights.relink`)."""
     c = result.candidate
     if _unchanged(c, start_locs, weights.loc_tolerance):
         return {"unchanged": weights.unchanged}
@@ -93,6 +98,8 @@ def score(
         terms["blocklisted"] = weights.blocklisted
     if goal_signature is not None:
         terms["goal_signature"] = weights.goal_signature * signature_distance(result.signature, goal_signature)
+    if weights.relink and start_signature is not None and result.signature.linked() - start_signature.linked():
+        terms["relink"] = weights.relink
     if end_qpos is not None and end_rope is not None:
         terms["joint_motion"] = weights.joint_motion * float(np.clip(np.sum((end_qpos - start_qpos) ** 2), 0, 50))
         drope = float(np.linalg.norm(end_rope - start_rope, axis=1).mean())

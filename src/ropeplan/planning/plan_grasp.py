@@ -148,6 +148,7 @@ def plan_grasp(
     start_locs = world.grasp_locs()
     start_qpos = world.data.qpos[world.robot_qpos_index].copy()
     start_rope = world.rope_points()
+    start_signature = world.signature() if cfg.weights.relink else None
     if candidates is None:
         candidates = sample_candidates(start_locs, keypoint_loc, per_strategy=cfg.per_strategy, rng=rng)
     else:
@@ -213,6 +214,7 @@ def plan_grasp(
             blocklist=blocklist,
             goal_signature=goal_signature,
             weights=cfg.weights,
+            start_signature=start_signature,
         )
         return dataclasses.replace(r, terms=terms)
 

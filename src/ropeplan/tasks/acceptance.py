@@ -123,6 +123,7 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
         loop["plan_grasp"]["tamp_mppi"]["rollout_timestep"],
         loop["plan_grasp"]["tamp_mppi"]["replan_every"],
         loop["plan_grasp"]["tamp_mppi"]["rollout_fine_steps"],
+        loop["plan_grasp"]["weights"]["relink"],
     )
     key = {
         "rule": RULE_VERSION,

@@ -110,6 +110,10 @@ class GLSignature:
         The untangled class of Untangle, and every class of a scene without obstacle loops."""
         return not any(any(h) for h in self._elements)
 
+    def linked(self) -> frozenset[int]:
+        """The obstacle loops (by index) that some grasp loop links: a nonzero entry of some element."""
+        return frozenset(i for h in self._elements for i, n in enumerate(h) if n)
+
     def counts(self) -> Counter[HSig]:
         """The multiset as element -> multiplicity."""
         return Counter(self._elements)

@@ -83,6 +83,11 @@ class PointReachingMethod:
             (:func:`~ropeplan.planning.ik.goal_reach`, its ``hanging`` target; ``signature``'s: 30, the geodesic
             term of a whole rope length); 0: the paper's cost, which does not know which arm can reach the goal
             (docs/tasks.md).
+        relink_cost: added to the cost of every feasible candidate whose signature links an obstacle loop that the
+            trap's signature does not (:attr:`~ropeplan.planning.grasp_cost.GraspCostWeights.relink`): a grasp
+            change that tangles the cable somewhere new. 0: the paper's cost, which prices only the classes that
+            failed (the blocklist), so a change from the untangled class, or from a blocklisted one, into a class
+            tangled elsewhere costs no more than one that stays untangled (docs/tasks.md).
         mppi_samples, all_goals, motion_checks, simplify_checks: the method's own speed settings, laid over the
             loop's configuration (:meth:`loop_config`): MPPI's sample count K, one motion query to all of a grasp's
             IK solutions (:class:`~ropeplan.planning.motion.MotionConfig`'s ``all_goals``), and the validity checks
@@ -117,6 +122,7 @@ class PointReachingMethod:
     reach_gain: float = 0.05
     reach_attempts: int = 3
     reach_cost: float = 0.0
+    relink_cost: float = 0.0
     mppi_samples: int | None = None
     all_goals: bool = False
     motion_checks: int | None = None
@@ -129,7 +135,9 @@ class PointReachingMethod:
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
             raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
-        check_fields(self, non_negative=("near_goal", "reach_gain", "reach_cost"), counts=("reach_attempts",))
+        check_fields(
+            self, non_negative=("near_goal", "reach_gain", "reach_cost", "relink_cost"), counts=("reach_attempts",)
+        )
         given = tuple(
             n
             for n in ("mppi_samples", "motion_checks", "simplify_checks", "replan_every")
@@ -331,6 +339,8 @@ class BuiltinPolicy(RegraspPolicy):
             whole_body=self.method.whole_body,
             whole_body_closer_to=context.world.scene.keypoint_loc,
         )
+        if self.method.relink_cost:
+            cfg = replace(cfg, weights=replace(cfg.weights, relink=self.method.relink_cost))
         return replace(cfg, execution=execution)
 
 

@@ -68,11 +68,13 @@ class ThreadingMethod:
             needed 74 and one stopped 8 cm short at the limit.
         lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: PlanGrasp's ``tamp_mppi``, 2 degrees);
             the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
-        mppi_samples, lazy_planning, replan_every: speed settings laid over the loop's configuration
-            (:meth:`loop_config`, :func:`~ropeplan.tasks.policies.base.with_speed_settings`): MPPI's sample count K,
-            seeded plans with PlanGrasp simulating only the candidates that can be chosen, and MPPI updating its
-            plan before every n-th control step only (None, False: the loop's, as every method ran before they
-            existed).
+        mppi_samples, all_goals, lazy_planning, rollout_timestep, rollout_fine_steps, replan_every: speed settings
+            laid over the loop's configuration (:meth:`loop_config`,
+            :func:`~ropeplan.tasks.policies.base.with_speed_settings`), as a Point-reaching method's: MPPI's sample
+            count K, one motion query to all of a grasp's IK solutions, seeded plans with PlanGrasp simulating only
+            the candidates that can be chosen, MPPI's prediction step (after ``rollout_fine_steps`` control steps at
+            the world's) and MPPI updating its plan before every n-th control step only (None, False: the loop's,
+            as every method ran before they existed).
     """
 
     name: str = "signature"
@@ -86,13 +88,21 @@ class ThreadingMethod:
     final_handover: bool = False
     lookahead_noise: float | None = None
     mppi_samples: int | None = None
+    all_goals: bool = False
     lazy_planning: bool = False
+    rollout_timestep: float | None = None
+    rollout_fine_steps: int | None = None
     replan_every: int | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.lazy_planning, bool):
-            raise ValueError(f"ThreadingMethod.lazy_planning: expected True or False, got {self.lazy_planning!r}")
+        for flag in ("all_goals", "lazy_planning"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"ThreadingMethod.{flag}: expected True or False, got {getattr(self, flag)!r}")
         check_fields(self, counts=tuple(n for n in ("mppi_samples", "replan_every") if getattr(self, n) is not None))
+        if self.rollout_timestep is not None:
+            check_fields(self, positive=("rollout_timestep",))
+        if self.rollout_fine_steps is not None:
+            check_fields(self, non_negative_counts=("rollout_fine_steps",))
         if self.lookahead_noise is not None and not self.lookahead_noise > 0:
             raise ValueError(f"lookahead_noise: expected a positive variance or None, got {self.lookahead_noise}")
         if self.planner not in ("signature", "wang", "tamp"):
@@ -112,7 +122,13 @@ class ThreadingMethod:
         """``config`` (a :class:`~ropeplan.tasks.threading.ThreadingConfig`) with this method's speed settings laid
         over it; ``config`` itself when it has none."""
         return with_speed_settings(
-            config, mppi_samples=self.mppi_samples, lazy_planning=self.lazy_planning, replan_every=self.replan_every
+            config,
+            mppi_samples=self.mppi_samples,
+            all_goals=self.all_goals,
+            lazy_planning=self.lazy_planning,
+            rollout_timestep=self.rollout_timestep,
+            rollout_fine_steps=self.rollout_fine_steps,
+            replan_every=self.replan_every,
         )
 
 
