@@ -15,10 +15,16 @@ so both see the same machine load. A profile is one or more of these joined by `
 - ``k16``: 16 MPPI samples (default 32);
 - ``lazy``: seeded plans, and PlanGrasp simulating only the candidates that can be chosen (``lazy_planning``);
 - ``coarse``: MPPI predicting at 0.2 / 7 s, seven physics steps a control step (``rollout_timestep``; default: the
-  world's 0.02 s).
+  world's 0.02 s);
+- ``k24``: 24 MPPI samples;
+- ``fine5``: MPPI predicting the first 5 control steps at the world's step and the rest at 0.04 s
+  (``rollout_timestep``, ``rollout_fine_steps``);
+- ``relink``: the relink term at 100 (``relink_cost``; a change to the method, not a speed setting; Pulling and
+  Untangle only).
 
-On Pulling and Untangle the parts are set on the method (``PointReachingMethod``'s speed settings, which the loop's
-configuration gets from it); on Threading, whose methods have none, on the loop's configuration. The default run of
+The parts are set on the method (``PointReachingMethod``'s or ``ThreadingMethod``'s settings, which the loop's
+configuration gets from it); on Threading, the motion budgets, which its methods do not have, on the loop's
+configuration. The default run of
 a seed makes the same trial as ``ropeplan bench`` (the same record but for timings), so its success can be checked
 against docs/results. Printed: a line per seed and setting, the successes, the seeds that flipped either way and
 the median real-time factors. Wall times are this machine's: run it with nothing else running to compare with the
@@ -46,6 +52,9 @@ SETTINGS: dict[str, dict[str, Any]] = {
     "k16": {"mppi_samples": 16},
     "lazy": {"lazy_planning": True},
     "coarse": {"rollout_timestep": 0.2 / 7},
+    "k24": {"mppi_samples": 24},
+    "fine5": {"rollout_timestep": 0.04, "rollout_fine_steps": 5},
+    "relink": {"relink_cost": 100.0},
 }
 """Each profile part's speed settings (those of ``PointReachingMethod`` and ``with_speed_settings``)."""
 
@@ -73,8 +82,14 @@ def one_trial(task: str, method: str, seed: int, profile: str, iterations: int |
         from ropeplan.tasks.policies.base import with_speed_settings
         from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
 
-        cfg = with_speed_settings(ThreadingConfig(max_iterations=iterations), **profile_settings(profile))
-        record = threading(world, method=THREADING_METHODS[method], seed=seed, config=cfg)
+        settings = profile_settings(profile)
+        own = {f.name for f in dataclasses.fields(THREADING_METHODS[method])}
+        loop = {k: v for k, v in settings.items() if k not in own}
+        if "relink_cost" in loop:
+            raise ValueError("profile: relink is a setting of the Pulling and Untangle methods")
+        chosen = dataclasses.replace(THREADING_METHODS[method], **{k: v for k, v in settings.items() if k in own})
+        cfg = with_speed_settings(ThreadingConfig(max_iterations=iterations), **loop)
+        record = threading(world, method=chosen, seed=seed, config=cfg)
     else:
         from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
 

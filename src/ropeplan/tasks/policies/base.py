@@ -100,10 +100,12 @@ class PointReachingMethod:
             PlanGrasp simulating only the candidates that can be chosen (``PlanGraspConfig.lazy``, the choice of
             simulating all), and MPPI predicting at a coarser physics step (``MPPIConfig.rollout_timestep``). Both
             change the trials (the plans' random numbers, the controller's predictions); measured for ``signature``
-            with 0.2 / 7 s on seeds 0-24 (README, "Speed"): Untangle 23/25, Threading 24/25 (see there), at a median
-            real-time factor of about 2.5 against 0.8 and 1.2, so the built-in methods keep the loop's.
+            with 0.2 / 7 s (README, "Speed"): Untangle 23/25 against 24/25 at a median real-time factor of 2.55
+            against 0.82, Threading 13/16 of the first 16 seeds (3 lost), so the built-in methods keep the loop's.
         rollout_fine_steps: with a ``rollout_timestep``, the control steps each sample first simulates at the
-            world's own step (``MPPIConfig.rollout_fine_steps``; None keeps the loop's: 0).
+            world's own step (``MPPIConfig.rollout_fine_steps``; None keeps the loop's: 0). Measured with lazy
+            planning, ``all_goals`` and 0.04 s after 5 fine steps (README, "Speed"): Untangle 9/11 (4 and 8 lost),
+            23/25 with the relink term.
         replan_every: MPPI updates its plan before every n-th control step only (``MPPIConfig.replan_every``;
             None keeps the loop's: an update before every step).
     """
