@@ -365,7 +365,8 @@ def threading(
             f"world: the threading task needs a threading scene (obstacle loops to thread in order), got {scene.name!r}"
         )
     policy = threading_policy(method) if isinstance(method, ThreadingMethod) else method
-    cfg = policy.method.loop_config(cfg)
+    if isinstance(own := getattr(policy, "method", None), ThreadingMethod):
+        cfg = own.loop_config(cfg)  # the method's speed settings, if it has any
     record = TrialRecord.start(world, policy.name, seed)
     with ExitStack() as resources:
         pool = None
