@@ -91,9 +91,9 @@ def one_trial(task: str, method: str, seed: int, profile: str, iterations: int |
         cfg = with_speed_settings(ThreadingConfig(max_iterations=iterations), **loop)
         record = threading(world, method=chosen, seed=seed, config=cfg)
     else:
-        from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, point_reaching
+        from ropeplan.tasks.point_reaching import PointReachingConfig, methods_of, point_reaching
 
-        chosen = dataclasses.replace(METHODS[method], **profile_settings(profile))
+        chosen = dataclasses.replace(methods_of(task)[method], **profile_settings(profile))
         record = point_reaching(world, method=chosen, seed=seed, config=PointReachingConfig(max_iterations=iterations))
     wall = time.perf_counter() - t0
     return {

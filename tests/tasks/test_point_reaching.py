@@ -336,3 +336,24 @@ def test_a_reach_move_takes_the_tip_out_from_under_the_shelf_where_mppi_stayed()
 def test_reach_moves_are_the_signature_methods_own():
     assert METHODS["signature"].reach_moves
     assert not any(m.reach_moves for name, m in METHODS.items() if name != "signature")
+
+
+def test_untangle_signature_has_the_relink_term_and_lazy_planning_and_pulling_keeps_its_own():
+    """``signature`` on Untangle is the method of docs/results' Untangle row (25/25): the relink term and lazy
+    planning to all IK solutions at once; Pulling's row was made with the loop's planning and no relink term."""
+    from ropeplan.tasks.point_reaching import UNTANGLE_METHODS, PointReachingConfig, methods_of
+    from ropeplan.tasks.registry import method_config
+
+    untangle = UNTANGLE_METHODS["signature"]
+    assert (untangle.relink_cost, untangle.lazy_planning, untangle.all_goals) == (100.0, True, True)
+    assert dataclasses.replace(untangle, relink_cost=0.0, lazy_planning=False, all_goals=False) == METHODS["signature"]
+    assert methods_of("untangle") is UNTANGLE_METHODS and methods_of("pulling") is METHODS
+    assert methods_of("point_reaching") is METHODS  # a scene file's task
+    assert {k: v for k, v in UNTANGLE_METHODS.items() if k != "signature"} == {
+        k: v for k, v in METHODS.items() if k != "signature"
+    }
+    assert method_config("untangle", "signature")["relink_cost"] == 100.0
+    assert method_config("pulling", "signature")["relink_cost"] == 0.0
+    loop = untangle.loop_config(PointReachingConfig())
+    assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
+    assert loop.plan_grasp.execution.motion.all_goals and loop.mppi == PointReachingConfig().mppi

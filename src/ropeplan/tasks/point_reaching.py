@@ -10,6 +10,7 @@ limit or on instability, with the reason recorded.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from contextlib import ExitStack, closing
@@ -49,6 +50,21 @@ METHODS = {
     "tamp5": PointReachingMethod("tamp5", use_signature=False, tamp_horizon=5),
     "tamp50": PointReachingMethod("tamp50", use_signature=False, tamp_horizon=50),
 }
+"""Alg. 1's methods as they run on Pulling (and, but for ``signature``, on Untangle)."""
+
+UNTANGLE_METHODS = {
+    **METHODS,
+    "signature": dataclasses.replace(METHODS["signature"], relink_cost=100.0, lazy_planning=True, all_goals=True),
+}
+"""Alg. 1's methods on Untangle: ``signature`` with the relink term and lazy planning to all IK solutions at once
+(measured there on seeds 0-24: 25/25 against 24/25 without them, docs/RESULTS.md); Pulling, which has no obstacle
+loop to relink and whose row was made without the planning settings, keeps :data:`METHODS`."""
+
+
+def methods_of(task: str) -> dict[str, PointReachingMethod]:
+    """The built-in Alg. 1 methods of ``task``: :data:`UNTANGLE_METHODS` for "untangle", :data:`METHODS` for
+    Pulling and a scene file's point reaching."""
+    return UNTANGLE_METHODS if task == "untangle" else METHODS
 
 
 def builtin_policy(method: PointReachingMethod) -> RegraspPolicy:
@@ -199,8 +215,10 @@ def _record_blocklist(record: TrialRecord, policy: RegraspPolicy) -> None:
 __all__ = [
     "BLOCKLIST_RULES",
     "METHODS",
+    "UNTANGLE_METHODS",
     "PointReachingConfig",
     "PointReachingMethod",
     "builtin_policy",
+    "methods_of",
     "point_reaching",
 ]

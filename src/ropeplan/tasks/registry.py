@@ -9,7 +9,7 @@ from typing import Any
 from ropeplan.sim.scene_file import FILE_TASKS
 from ropeplan.sim.world import World
 from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS, method_names
-from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig, PointReachingMethod, point_reaching
+from ropeplan.tasks.point_reaching import PointReachingConfig, PointReachingMethod, methods_of, point_reaching
 from ropeplan.tasks.policies.base import RegraspPolicy
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
 from ropeplan.tasks.policies.threading_base import ThreadingPolicy
@@ -44,7 +44,7 @@ def methods_for(task: str) -> dict[str, Any]:
         ValueError: for an unknown task.
     """
     names = method_names(task)
-    known = METHODS if task != "threading" else THREADING_METHODS
+    known = methods_of(task) if task != "threading" else THREADING_METHODS
     return {name: known[name] for name in names}
 
 
@@ -117,7 +117,7 @@ def run_task(
         pcfg = PointReachingConfig(max_iterations=max_iterations)
         pcfg = dataclasses.replace(pcfg, plan_grasp=recording(pcfg.plan_grasp, recorder))
         policy: PointReachingMethod | RegraspPolicy | ThreadingPolicy = (
-            make_policy(method) if is_plugin_spec(method) else METHODS[method]
+            make_policy(method) if is_plugin_spec(method) else methods_of(task)[method]
         )
         assert not isinstance(policy, ThreadingPolicy)  # check_method refused a Threading policy here
         record = point_reaching(

@@ -95,13 +95,16 @@ class PointReachingMethod:
             keeps the loop's: K = 32, 60,000 and 15,000 checks, one query per solution, nearest first, as every
             built-in method runs. Measured for ``signature`` on Untangle seeds 0-24 (README, "Whole trials"): K = 16
             with the three planning settings lost seeds 4 and 8 of the first ten to the iteration limit, the
-            planning settings alone seed 21 (23/25 against 24/25), so ``signature`` keeps the loop's.
+            planning settings alone seed 21 (23/25 against 24/25), so ``signature`` keeps the loop's (on Untangle
+            it has ``all_goals`` with lazy planning and the relink term: ``UNTANGLE_METHODS``).
         lazy_planning, rollout_timestep: two more speed settings (:func:`with_speed_settings`): seeded plans and
             PlanGrasp simulating only the candidates that can be chosen (``PlanGraspConfig.lazy``, the choice of
             simulating all), and MPPI predicting at a coarser physics step (``MPPIConfig.rollout_timestep``). Both
             change the trials (the plans' random numbers, the controller's predictions); measured for ``signature``
             with 0.2 / 7 s (README, "Speed"): Untangle 23/25 against 24/25 at a median real-time factor of 2.55
-            against 0.82, Threading 13/16 of the first 16 seeds (3 lost), so the built-in methods keep the loop's.
+            against 0.82, Threading 13/16 of the first 16 seeds (3 lost), so no built-in method predicts coarsely;
+            lazy planning with ``all_goals`` and the relink term kept every Untangle success (25/25), and is
+            ``signature``'s on Untangle.
         rollout_fine_steps: with a ``rollout_timestep``, the control steps each sample first simulates at the
             world's own step (``MPPIConfig.rollout_fine_steps``; None keeps the loop's: 0). Measured with lazy
             planning, ``all_goals`` and 0.04 s after 5 fine steps (README, "Speed"): Untangle 9/11 (4 and 8 lost),
