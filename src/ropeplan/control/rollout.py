@@ -71,6 +71,11 @@ class RolloutResult:
     durations: NDArray[np.float64]
 
 
+def _physics_steps(durations: NDArray[np.float64], dt: float) -> NDArray[np.int_]:
+    """Physics steps of ``dt`` per control step of each duration (at least one)."""
+    return np.maximum(1, np.round(durations / dt).astype(int))
+
+
 class RolloutBackend(Protocol):
     """Simulates control sequences from a world's current state without changing it."""
 
@@ -100,8 +105,8 @@ class MujocoRollout:
     def __init__(self, nthread: int | None = None) -> None:
         self.nthread = max(1, int(nthread or os.cpu_count() or 1))
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
-        self._datas: list[mujoco.MjData] = []
-        self._model: mujoco.MjModel | None = None
+        # one MjData per thread for each model rolled out (the world's and its coarse copy), kept with its model
+        self._datas: dict[int, tuple[mujoco.MjModel, list[mujoco.MjData]]] = {}
         self._coarse: tuple[mujoco.MjModel, mujoco.MjModel] | None = None
 
     def close(self) -> None:
@@ -114,10 +119,12 @@ class MujocoRollout:
         self.close()
 
     def _data_for(self, model: mujoco.MjModel) -> list[mujoco.MjData]:
-        if self._model is not model:
-            self._model = model
-            self._datas = [mujoco.MjData(model) for _ in range(self.nthread)]
-        return self._datas
+        kept = self._datas.get(id(model))
+        if kept is None or kept[0] is not model:
+            if len(self._datas) >= 2:  # another world's models: drop the old ones
+                self._datas.clear()
+            kept = self._datas[id(model)] = (model, [mujoco.MjData(model) for _ in range(self.nthread)])
+        return kept[1]
 
     def _model_for(self, world: World, timestep: float | None) -> mujoco.MjModel:
         """The world's model, or with another ``timestep`` a copy of it at that step (the grasp anchors, which the
@@ -175,12 +182,10 @@ class MujocoRollout:
         st = np.empty((k_samples, horizon + 1, x0.size))
         sens[:, 0], st[:, 0] = d.sensordata, x0
         end_time = np.full(k_samples, x0[0])
-        first_steps = None  # physics steps of the first control step, the one executed in the world
         for m, a, b in stretches:
             dt = m.opt.timestep
-            per_step = np.maximum(1, np.round(durations / dt).astype(int))  # physics steps per control step
+            per_step = _physics_steps(durations, dt)
             end_time += per_step * (b - a) * dt
-            first_steps = (per_step, dt) if first_steps is None else first_steps
             # samples with the same step length run in one call, so no sample is padded with steps nobody reads
             for steps in np.unique(per_step):
                 group = np.flatnonzero(per_step == steps)
@@ -203,7 +208,6 @@ class MujocoRollout:
                 ends = steps * np.arange(1, b - a + 1) - 1
                 sens[group, a + 1 : b + 1] = sensordata[:, ends]
                 st[group, a + 1 : b + 1] = state[:, ends]
-        assert first_steps is not None  # horizon >= 1
         layout = world.sensor_layout()
         n_rope = len(world.rope_bodies) + 1
         n_g = len(world.robot.grippers)
@@ -226,5 +230,6 @@ class MujocoRollout:
             grasp_locs=np.array([np.nan if locs[g] is None else locs[g] for g in names]),
             unstable=unstable,
             controls=controls,
-            durations=first_steps[0] * first_steps[1],
+            # the first control step's, the one the world executes
+            durations=_physics_steps(durations, stretches[0][0].opt.timestep) * stretches[0][0].opt.timestep,
         )
