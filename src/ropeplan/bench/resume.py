@@ -63,6 +63,8 @@ ADDED_SETTINGS: dict[str, Any] = {
     "plan_grasp.tamp_mppi.rollout_fine_steps": 0,
     "relink_cost": 0.0,
     "plan_grasp.weights.relink": 0.0,
+    "control_duration": None,
+    "mppi_horizon": None,
 }
 """Settings added to a configuration after records were made without them, each with the value that reproduces
 the behaviour from before it existed (checked by a person): ``whole_body_closer_to`` = None is the unrestricted
@@ -87,7 +89,8 @@ candidate and ``plan_grasp.execution.seeded_plans`` = False plans on the process
 Threading method's ``mppi_samples``, ``rollout_timestep``, ``rollout_fine_steps`` = None and ``all_goals``,
 ``lazy_planning`` = False are the same as a Point-reaching method's
 (2026-12-21); an Alg. 1 method's ``relink_cost`` = 0 and the grasp cost's ``relink`` weight = 0 add no relink term,
-the paper's cost (2026-12-21).
+the paper's cost (2026-12-21); a method's ``control_duration`` and ``mppi_horizon`` = None keep the loop's MPPI
+control step and horizon (2026-12-21).
 A record that lacks one of these is compared as if it had that value; any other missing, extra or different
 setting makes it another experiment."""
 

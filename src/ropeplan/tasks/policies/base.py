@@ -111,6 +111,9 @@ class PointReachingMethod:
             23/25 with the relink term.
         replan_every: MPPI updates its plan before every n-th control step only (``MPPIConfig.replan_every``;
             None keeps the loop's: an update before every step).
+        control_duration, mppi_horizon: MPPI's control step (``MPPIConfig.duration``, s) and its horizon in those
+            steps (``MPPIConfig.horizon``); None keeps the loop's: 0.2 s and 15 steps. 0.3 s with 10 steps looks as
+            far ahead (3 s) for the same physics per update, and one update serves 1.5 times the simulated time.
     """
 
     name: str = "signature"
@@ -136,6 +139,8 @@ class PointReachingMethod:
     rollout_timestep: float | None = None
     rollout_fine_steps: int | None = None
     replan_every: int | None = None
+    control_duration: float | None = None
+    mppi_horizon: int | None = None
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
@@ -145,10 +150,12 @@ class PointReachingMethod:
         )
         given = tuple(
             n
-            for n in ("mppi_samples", "motion_checks", "simplify_checks", "replan_every")
+            for n in ("mppi_samples", "motion_checks", "simplify_checks", "replan_every", "mppi_horizon")
             if getattr(self, n) is not None
         )
         check_fields(self, counts=given)
+        if self.control_duration is not None:
+            check_fields(self, positive=("control_duration",))
         if self.rollout_fine_steps is not None:
             check_fields(self, non_negative_counts=("rollout_fine_steps",))
         for flag in ("all_goals", "lazy_planning"):
@@ -168,6 +175,8 @@ class PointReachingMethod:
             rollout_timestep=self.rollout_timestep,
             rollout_fine_steps=self.rollout_fine_steps,
             replan_every=self.replan_every,
+            control_duration=self.control_duration,
+            mppi_horizon=self.mppi_horizon,
         )
 
     def blocklist(self) -> Blocklist:
@@ -186,13 +195,16 @@ def with_speed_settings(
     rollout_timestep: float | None = None,
     rollout_fine_steps: int | None = None,
     replan_every: int | None = None,
+    control_duration: float | None = None,
+    mppi_horizon: int | None = None,
 ) -> Any:
     """A loop's configuration (any with ``mppi`` and ``plan_grasp``: Alg. 1's or Alg. 2's) with MPPI's sample count,
     one motion query to all IK solutions, the motion checks, seeded plans with lazy PlanGrasp (``lazy_planning``),
     MPPI's prediction step (``rollout_timestep``, after ``rollout_fine_steps`` control steps at the world's) and how
-    many control steps an update of its plan serves (``replan_every``) set as given (None, False: as ``config`` has
-    them); ``config`` itself when nothing is set. The look-ahead MPPI of the TAMP baseline predicts at the same step
-    and updates as often."""
+    many control steps an update of its plan serves (``replan_every``), its control step (``control_duration``, s)
+    and horizon (``mppi_horizon``, control steps) set as given (None, False: as ``config`` has them); ``config``
+    itself when nothing is set. The look-ahead MPPI of the TAMP baseline predicts at the same step, updates as
+    often and has the same control step and horizon."""
     if mppi_samples is not None:
         config = replace(config, mppi=replace(config.mppi, samples=mppi_samples))
     if rollout_timestep is not None:
@@ -204,7 +216,12 @@ def with_speed_settings(
         )
     mppi_changes = {
         name: value
-        for name, value in (("rollout_fine_steps", rollout_fine_steps), ("replan_every", replan_every))
+        for name, value in (
+            ("rollout_fine_steps", rollout_fine_steps),
+            ("replan_every", replan_every),
+            ("duration", control_duration),
+            ("horizon", mppi_horizon),
+        )
         if value is not None
     }
     if mppi_changes:

@@ -68,13 +68,14 @@ class ThreadingMethod:
             needed 74 and one stopped 8 cm short at the limit.
         lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: PlanGrasp's ``tamp_mppi``, 2 degrees);
             the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
-        mppi_samples, all_goals, lazy_planning, rollout_timestep, rollout_fine_steps, replan_every: speed settings
+        mppi_samples, all_goals, lazy_planning, rollout_timestep, rollout_fine_steps, replan_every,
+        control_duration, mppi_horizon: speed settings
             laid over the loop's configuration (:meth:`loop_config`,
             :func:`~ropeplan.tasks.policies.base.with_speed_settings`), as a Point-reaching method's: MPPI's sample
             count K, one motion query to all of a grasp's IK solutions, seeded plans with PlanGrasp simulating only
             the candidates that can be chosen, MPPI's prediction step (after ``rollout_fine_steps`` control steps at
-            the world's) and MPPI updating its plan before every n-th control step only (None, False: the loop's,
-            as every method ran before they existed).
+            the world's), MPPI updating its plan before every n-th control step only, and MPPI's control step (s)
+            and horizon (control steps) (None, False: the loop's, as every method ran before they existed).
     """
 
     name: str = "signature"
@@ -93,14 +94,18 @@ class ThreadingMethod:
     rollout_timestep: float | None = None
     rollout_fine_steps: int | None = None
     replan_every: int | None = None
+    control_duration: float | None = None
+    mppi_horizon: int | None = None
 
     def __post_init__(self) -> None:
         for flag in ("all_goals", "lazy_planning"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"ThreadingMethod.{flag}: expected True or False, got {getattr(self, flag)!r}")
-        check_fields(self, counts=tuple(n for n in ("mppi_samples", "replan_every") if getattr(self, n) is not None))
-        if self.rollout_timestep is not None:
-            check_fields(self, positive=("rollout_timestep",))
+        counted = ("mppi_samples", "replan_every", "mppi_horizon")
+        check_fields(self, counts=tuple(n for n in counted if getattr(self, n) is not None))
+        for name in ("rollout_timestep", "control_duration"):
+            if getattr(self, name) is not None:
+                check_fields(self, positive=(name,))
         if self.rollout_fine_steps is not None:
             check_fields(self, non_negative_counts=("rollout_fine_steps",))
         if self.lookahead_noise is not None and not self.lookahead_noise > 0:
@@ -129,6 +134,8 @@ class ThreadingMethod:
             rollout_timestep=self.rollout_timestep,
             rollout_fine_steps=self.rollout_fine_steps,
             replan_every=self.replan_every,
+            control_duration=self.control_duration,
+            mppi_horizon=self.mppi_horizon,
         )
 
 
