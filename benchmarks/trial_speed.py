@@ -19,6 +19,8 @@ so both see the same machine load. A profile is one or more of these joined by `
 - ``k24``: 24 MPPI samples;
 - ``fine5``: MPPI predicting the first 5 control steps at the world's step and the rest at 0.04 s
   (``rollout_timestep``, ``rollout_fine_steps``);
+- ``step03``: MPPI's control step 0.3 s with a 10-step horizon (``control_duration``, ``mppi_horizon``; default
+  0.2 s and 15 steps: the same 3 s look-ahead and physics per update);
 - ``relink``: the relink term at 100 (``relink_cost``; a change to the method, not a speed setting; Pulling and
   Untangle only).
 
@@ -55,6 +57,7 @@ SETTINGS: dict[str, dict[str, Any]] = {
     "k24": {"mppi_samples": 24},
     "fine5": {"rollout_timestep": 0.04, "rollout_fine_steps": 5},
     "relink": {"relink_cost": 100.0},
+    "step03": {"control_duration": 0.3, "mppi_horizon": 10},
 }
 """Each profile part's speed settings (those of ``PointReachingMethod`` and ``with_speed_settings``)."""
 

@@ -219,11 +219,20 @@ def test_a_threading_method_lays_its_speed_settings_over_the_loop():
     assert made.mppi.noise_variance == loop.mppi.noise_variance  # the threading noise stays
     assert made.plan_grasp.weights == loop.plan_grasp.weights
     coarse = dataclasses.replace(
-        THREADING_METHODS["signature"], all_goals=True, rollout_timestep=0.04, rollout_fine_steps=5
+        THREADING_METHODS["signature"], all_goals=True, rollout_timestep=0.04, rollout_fine_steps=5, lazy_planning=False
     ).loop_config(loop)
     assert (coarse.mppi.rollout_timestep, coarse.mppi.rollout_fine_steps) == (0.04, 5)
     assert coarse.plan_grasp.execution.motion.all_goals and not coarse.plan_grasp.lazy
+    # a longer control step with a shorter horizon: the controller and the look-ahead alike, the rest kept
+    longer = dataclasses.replace(THREADING_METHODS["signature"], control_duration=0.3, mppi_horizon=10)
+    made = longer.loop_config(loop)
+    assert (made.mppi.duration, made.mppi.horizon) == (0.3, 10)
+    assert (made.plan_grasp.tamp_mppi.duration, made.plan_grasp.tamp_mppi.horizon) == (0.3, 10)
+    assert made.mppi.samples == loop.mppi.samples and made.mppi.noise_variance == loop.mppi.noise_variance
+    assert (loop.mppi.duration, loop.mppi.horizon) == (0.2, 15)
     for bad, why in (
+        ({"control_duration": 0.0}, "ThreadingMethod.control_duration: expected a positive number"),
+        ({"mppi_horizon": 0}, "ThreadingMethod.mppi_horizon: expected"),
         ({"mppi_samples": 0}, "ThreadingMethod.mppi_samples: expected"),
         ({"replan_every": 0}, "ThreadingMethod.replan_every: expected"),
         ({"lazy_planning": "yes"}, "ThreadingMethod.lazy_planning: expected True or False"),

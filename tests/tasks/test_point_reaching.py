@@ -123,6 +123,13 @@ def test_a_method_lays_its_speed_settings_over_the_loop_and_the_built_in_methods
     mine = PointReachingMethod("mine", motion_checks=5_000).loop_config(loop)
     assert mine.mppi.samples == 32 and mine.plan_grasp.execution.motion.max_checks == 5_000
     assert mine.plan_grasp.execution.motion.simplify_checks == 15_000 and not mine.plan_grasp.execution.motion.all_goals
+    # MPPI's control step and horizon, for the controller and the TAMP look-ahead alike
+    longer = PointReachingMethod("longer", control_duration=0.3, mppi_horizon=10).loop_config(loop)
+    assert (longer.mppi.duration, longer.mppi.horizon, longer.mppi.samples) == (0.3, 10, 32)
+    assert (longer.plan_grasp.tamp_mppi.duration, longer.plan_grasp.tamp_mppi.horizon) == (0.3, 10)
+    assert (loop.mppi.duration, loop.mppi.horizon) == (0.2, 15)
+    with pytest.raises(ValueError, match=r"duration: 0.5 must lie in duration_range"):
+        PointReachingMethod("too long", control_duration=0.5).loop_config(loop)
 
 
 @pytest.mark.parametrize(
@@ -132,6 +139,8 @@ def test_a_method_lays_its_speed_settings_over_the_loop_and_the_built_in_methods
         ("motion_checks", 2.5, "PointReachingMethod.motion_checks: expected an integer of at least 1, got 2.5"),
         ("simplify_checks", -1, "PointReachingMethod.simplify_checks: expected an integer of at least 1, got -1"),
         ("all_goals", "yes", "PointReachingMethod.all_goals: expected True or False, got 'yes'"),
+        ("mppi_horizon", 0, "PointReachingMethod.mppi_horizon: expected an integer of at least 1, got 0"),
+        ("control_duration", -0.2, "PointReachingMethod.control_duration: expected a positive number, got -0.2"),
     ],
 )
 def test_a_methods_speed_settings_are_checked(field, value, expected):
@@ -339,14 +348,17 @@ def test_reach_moves_are_the_signature_methods_own():
 
 
 def test_untangle_signature_has_the_relink_term_and_lazy_planning_and_pulling_keeps_its_own():
-    """``signature`` on Untangle is the method of docs/results' Untangle row (25/25): the relink term and lazy
-    planning to all IK solutions at once; Pulling's row was made with the loop's planning and no relink term."""
+    """``signature`` on Untangle is the method of docs/results' Untangle row (25/25): the relink term, lazy
+    planning to all IK solutions at once and MPPI at 0.3 s control steps over 10; Pulling's row was made with the
+    loop's settings and no relink term."""
     from ropeplan.tasks.point_reaching import UNTANGLE_METHODS, PointReachingConfig, methods_of
     from ropeplan.tasks.registry import method_config
 
     untangle = UNTANGLE_METHODS["signature"]
     assert (untangle.relink_cost, untangle.lazy_planning, untangle.all_goals) == (100.0, True, True)
-    assert dataclasses.replace(untangle, relink_cost=0.0, lazy_planning=False, all_goals=False) == METHODS["signature"]
+    assert (untangle.control_duration, untangle.mppi_horizon) == (0.3, 10)
+    plain = {"relink_cost": 0.0, "lazy_planning": False, "all_goals": False, "control_duration": None}
+    assert dataclasses.replace(untangle, **plain, mppi_horizon=None) == METHODS["signature"]
     assert methods_of("untangle") is UNTANGLE_METHODS and methods_of("pulling") is METHODS
     assert methods_of("point_reaching") is METHODS  # a scene file's task
     assert {k: v for k, v in UNTANGLE_METHODS.items() if k != "signature"} == {
@@ -356,4 +368,5 @@ def test_untangle_signature_has_the_relink_term_and_lazy_planning_and_pulling_ke
     assert method_config("pulling", "signature")["relink_cost"] == 0.0
     loop = untangle.loop_config(PointReachingConfig())
     assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
-    assert loop.plan_grasp.execution.motion.all_goals and loop.mppi == PointReachingConfig().mppi
+    assert loop.plan_grasp.execution.motion.all_goals
+    assert loop.mppi == dataclasses.replace(PointReachingConfig().mppi, duration=0.3, horizon=10)

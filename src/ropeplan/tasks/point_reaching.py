@@ -54,11 +54,20 @@ METHODS = {
 
 UNTANGLE_METHODS = {
     **METHODS,
-    "signature": dataclasses.replace(METHODS["signature"], relink_cost=100.0, lazy_planning=True, all_goals=True),
+    "signature": dataclasses.replace(
+        METHODS["signature"],
+        relink_cost=100.0,
+        lazy_planning=True,
+        all_goals=True,
+        control_duration=0.3,
+        mppi_horizon=10,
+    ),
 }
-"""Alg. 1's methods on Untangle: ``signature`` with the relink term and lazy planning to all IK solutions at once
-(measured there on seeds 0-24: 25/25 against 24/25 without them, docs/RESULTS.md); Pulling, which has no obstacle
-loop to relink and whose row was made without the planning settings, keeps :data:`METHODS`."""
+"""Alg. 1's methods on Untangle: ``signature`` with the relink term, lazy planning to all IK solutions at once and
+MPPI at 0.3 s control steps over 10 (measured there on seeds 0-24: 25/25 against 24/25 without the first two, and
+25/25 at a median real-time factor of 1.65 against 1.03 with 0.2 s over 15: docs/RESULTS.md, README "Speed");
+Pulling, which has no obstacle loop to relink and whose row was made without the speed settings, keeps
+:data:`METHODS`."""
 
 
 def methods_of(task: str) -> dict[str, PointReachingMethod]:
