@@ -98,6 +98,8 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "rollout_timestep": None,
         "rollout_fine_steps": None,
         "replan_every": None,
+        "control_duration": None,
+        "mppi_horizon": None,
     }
     signature = METHODS["signature"]  # ropeplan's reach rule
     assert signature.hanging and signature.one_grasp_classes and signature.unlinked_open
