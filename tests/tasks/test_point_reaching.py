@@ -359,8 +359,8 @@ def test_untangle_signature_has_the_relink_term_and_lazy_planning_and_pulling_ke
     untangle = UNTANGLE_METHODS["signature"]
     assert (untangle.relink_cost, untangle.lazy_planning, untangle.all_goals) == (100.0, True, True)
     assert (untangle.control_duration, untangle.mppi_horizon) == (0.3, 10)
-    plain = {"relink_cost": 0.0, "lazy_planning": False, "all_goals": False, "control_duration": None}
-    assert dataclasses.replace(untangle, **plain, mppi_horizon=None) == METHODS["signature"]
+    plain = dict(relink_cost=0.0, lazy_planning=False, all_goals=False, control_duration=None, mppi_horizon=None)
+    assert dataclasses.replace(untangle, **plain) == METHODS["signature"]
     assert methods_of("untangle") is UNTANGLE_METHODS and methods_of("pulling") is METHODS
     assert methods_of("point_reaching") is METHODS  # a scene file's task
     assert {k: v for k, v in UNTANGLE_METHODS.items() if k != "signature"} == {
