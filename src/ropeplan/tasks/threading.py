@@ -381,6 +381,7 @@ def threading(
         rollouts = backend or resources.enter_context(closing(MujocoRollout()))
         limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
         final = state.subgoals[-1]
+        goal_noise = getattr(policy.method, "goal_noise", None)
         t_start, sim_start = time.perf_counter(), world.data.time
         trapped = False
         if recorder is not None:
@@ -408,8 +409,8 @@ def threading(
                     if planned and policy.tracks_signature:
                         state.sync(state.signature)  # the executed change's signature may complete the subgoal
                     changed = changed or planned
-                if changed:
-                    mppi.reset()
+                if changed:  # once every fixture is threaded, the method's goal noise (if any)
+                    mppi.reset(None if state.threading else goal_noise)
                 # a policy that keeps watching while stuck (Wang et al.'s: regrasp once a tool is near the fixture)
                 # leaves the detector running after a trap at which it did nothing; the others start it afresh
                 if changed or (trapped and not policy.keeps_trap_when_idle):

@@ -66,6 +66,13 @@ class ThreadingMethod:
             of the 50 ``signature`` trials before this, the 45 that ended holding with the left gripper needed
             5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
             needed 74 and one stopped 8 cm short at the limit.
+        goal_noise: MPPI's initial noise variance once every fixture is threaded, while it brings the tip to the
+            goal (None: the threading noise of the rest of the trial, as the paper). The paper threads with
+            deg2rad(1), a noise made for the small motions at a fixture; the way to the goal is a reach across the
+            workcell, which the point-reaching tasks do with deg2rad(2). A tip held by the right gripper after the
+            last fixture needs the torso to turn and the arm to cross to the left side: at deg2rad(1) its MPPI
+            closed 0.45 m to 0.22 m in 200 iterations (seed 32 at 0.3 s control steps), at deg2rad(2) to 0.07 m
+            in 100.
         lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: PlanGrasp's ``tamp_mppi``, 2 degrees);
             the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
         mppi_samples, all_goals, lazy_planning, rollout_timestep, rollout_fine_steps, replan_every,
@@ -87,6 +94,7 @@ class ThreadingMethod:
     pass_through_on_rejection: bool = False
     tip_slack: float = 0.0
     final_handover: bool = False
+    goal_noise: float | None = None
     lookahead_noise: float | None = None
     mppi_samples: int | None = None
     all_goals: bool = False
@@ -108,8 +116,10 @@ class ThreadingMethod:
                 check_fields(self, positive=(name,))
         if self.rollout_fine_steps is not None:
             check_fields(self, non_negative_counts=("rollout_fine_steps",))
-        if self.lookahead_noise is not None and not self.lookahead_noise > 0:
-            raise ValueError(f"lookahead_noise: expected a positive variance or None, got {self.lookahead_noise}")
+        for name in ("lookahead_noise", "goal_noise"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: expected a positive variance or None, got {value!r}")
         if self.planner not in ("signature", "wang", "tamp"):
             raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
         if (self.planner == "tamp") != (self.tamp_horizon > 0):
