@@ -35,6 +35,7 @@ ADDED_SETTINGS: dict[str, Any] = {
     "pass_through_free": None,
     "pass_through_on_rejection": False,
     "final_handover": False,
+    "goal_lookahead": 0,
     "goal_noise": None,
     "hanging": False,
     "one_grasp_classes": False,

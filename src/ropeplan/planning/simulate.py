@@ -83,11 +83,19 @@ def _simulate(
 
 
 def lookahead(
-    world: World, *, horizon: int, mppi: MPPIConfig, backend: RolloutBackend, fixture: str | None = None
+    world: World,
+    *,
+    horizon: int,
+    mppi: MPPIConfig,
+    backend: RolloutBackend,
+    fixture: str | None = None,
+    grasp_dynamics: bool = True,
 ) -> float:
     """Run ``horizon`` MPPI steps with the current grasps (executed in ``world``) and return the keypoint's final
     distance to the target: the TAMP baseline's evaluation of a candidate (facts 8.5). The target is the scene's goal,
-    or with ``fixture`` the centre of that obstacle loop, approached with the threading cost (facts 8.6)."""
+    or with ``fixture`` the centre of that obstacle loop, approached with the threading cost (facts 8.6).
+    ``grasp_dynamics``: as for :func:`~ropeplan.control.step.mpc_step` (the TAMP baseline's look-ahead has them;
+    the threading loop itself has none)."""
     scene = world.scene
     held = GraspGoal(dict(world.grasp_locs()))
     if fixture is None:
@@ -108,7 +116,7 @@ def lookahead(
         )
     controller = MPPI.for_world(world, mppi)
     for _ in range(horizon):
-        if not mpc_step(world, controller, cost, backend).stepped:
+        if not mpc_step(world, controller, cost, backend, grasp_dynamics=grasp_dynamics).stepped:
             return float("inf")
     return float(np.linalg.norm(world.keypoint() - goal))
 

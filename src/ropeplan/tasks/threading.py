@@ -47,7 +47,8 @@ from ropeplan.planning.plan_grasp import (
     PlanGraspConfig,
     plan_grasp,
 )
-from ropeplan.sim.world import World
+from ropeplan.planning.simulate import lookahead
+from ropeplan.sim.world import Snapshot, World
 from ropeplan.tasks.handovers import threading_candidates
 from ropeplan.tasks.policies import ThreadingMethod, ThreadingPolicy
 from ropeplan.tasks.policies.signature import SignatureThreading
@@ -255,6 +256,28 @@ class Episode:
         """Iterations without a new plan at the disc after one that executed nothing."""
         return self.cfg.disc_cooldown
 
+    def lookahead(self, horizon: int, start: Snapshot | None = None) -> float:
+        """The keypoint's distance to the goal after ``horizon`` MPPI steps towards it from ``start`` (None: the
+        world's state now) with the grasps held there: the loop's MPPI settings and its noise for the goal
+        (``goal_noise``), seed 0, no grasp dynamics (:func:`~ropeplan.planning.simulate.lookahead`); the world is
+        left as it was and the trial's generators are not drawn from."""
+        w, m = self.world, self.method
+        now = w.snapshot()
+        mppi = replace(self.cfg.mppi, seed=0)
+        if m.goal_noise is not None:
+            mppi = replace(mppi, noise_variance=m.goal_noise)
+        try:
+            if start is not None:
+                w.restore(start)
+            with closing(MujocoRollout()) as backend:
+                return lookahead(w, horizon=horizon, mppi=mppi, backend=backend, grasp_dynamics=False)
+        finally:
+            w.restore(now)
+
+    def note(self, what: str, **details: float) -> None:
+        """Record an event of this iteration in the trial's ``events`` (a policy's decision and its numbers)."""
+        self.record.events.append({"iteration": self.record.iterations, "what": what, **details})
+
     def execute(self, plan: GraspPlan) -> bool:
         """Make the best candidate's end state the world's (shown to the recorder first); False when there is
         none."""
@@ -382,6 +405,7 @@ def threading(
         limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
         final = state.subgoals[-1]
         goal_noise = getattr(policy.method, "goal_noise", None)
+        at_goal_asked = False  # whether the policy was asked at the goal stage since it began
         t_start, sim_start = time.perf_counter(), world.data.time
         trapped = False
         if recorder is not None:
@@ -398,9 +422,13 @@ def threading(
                     if record.distances[-1] < scene.goal_radius and live == final:
                         record.finish(TrialEnd.REACHED)
                         break
+                    if not at_goal_asked and not changed and live == final:
+                        at_goal_asked = True
+                        changed = policy.at_goal(state)
                     if trapped and not changed and live == final:  # a trap from before the last fixture does not count
                         changed = policy.at_final_trap(state) or changed
                 else:
+                    at_goal_asked = False
                     planned = False
                     if disc_penetrated(tip, world.skeleton[state.fixture]):
                         planned = policy.at_disc(state)

@@ -309,8 +309,10 @@ class SignatureThreading(ThreadingPolicy):
     - **At a trap**: hand-overs around ``l - 0.05`` (l: the held loc), executed unless the best would move the
       signature away from the subgoal, farther than the threading achieved so far (the authors execute it anyway,
       which can unthread a fixture); if none is executed, scootch.
-    - **After the last fixture** (only with ``final_handover``): a trap hands the tip over to the other gripper if
-      that keeps the final signature.
+    - **After the last fixture**: with ``goal_lookahead``, at once, the tip is handed over to the other gripper if
+      that keeps the final signature and MPPI's look-ahead towards the goal ends a goal radius nearer from there
+      than from the grasp held; with ``final_handover``, a trap hands the tip over if that keeps the final
+      signature.
     """
 
     tracks_signature = True
@@ -362,11 +364,33 @@ class SignatureThreading(ThreadingPolicy):
     def at_final_trap(self, episode: ThreadingEpisode) -> bool:
         if not self.method.final_handover:
             return False
+        plan = self._final_handover(episode)
+        return plan is not None and episode.execute(plan)
+
+    def at_goal(self, episode: ThreadingEpisode) -> bool:
+        """With ``goal_lookahead``: the tip handed to the other gripper if MPPI's look-ahead from there ends at
+        least one goal radius nearer the goal than from the grasp held now."""
+        horizon = self.method.goal_lookahead
+        if horizon == 0:
+            return False
+        plan = self._final_handover(episode)
+        if plan is None:
+            return False
+        assert plan.best is not None
+        after = episode.lookahead(horizon, plan.best.end)
+        now = episode.lookahead(horizon)
+        episode.note("goal look-ahead", keep=now, hand_over=after)
+        if not after <= now - episode.world.scene.goal_radius:
+            return False
+        return episode.execute(plan)
+
+    def _final_handover(self, episode: ThreadingEpisode) -> GraspPlan | None:
+        """The best hand-over at the tip, if it keeps the final signature (else None)."""
         plan = self._plan(episode, 1.0)
         best = plan.best
         if best is None or best.end is None or best.signature != episode.subgoals[-1]:
-            return False
-        return episode.execute(plan)
+            return None
+        return plan
 
 
 __all__ = [

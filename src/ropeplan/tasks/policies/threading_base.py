@@ -7,6 +7,7 @@ back, a subgoal counted). At each iteration it asks the method's policy:
 
 - :meth:`ThreadingPolicy.at_disc` when the tip has penetrated the current fixture's disc,
 - :meth:`ThreadingPolicy.at_trap` when the controller is trapped (and nothing was planned at the disc),
+- :meth:`ThreadingPolicy.at_goal` at the first iteration after the last fixture is threaded,
 - :meth:`ThreadingPolicy.at_final_trap` when trapped after the last fixture;
 
 each returns whether a grasp change was executed. A policy with ``tracks_signature`` counts a fixture when the live
@@ -28,7 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ropeplan.planning.plan_grasp import GraspPlan
-from ropeplan.sim.world import World
+from ropeplan.sim.world import Snapshot, World
 from ropeplan.tasks.policies.base import with_speed_settings
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
@@ -66,6 +67,16 @@ class ThreadingMethod:
             of the 50 ``signature`` trials before this, the 45 that ended holding with the left gripper needed
             5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
             needed 74 and one stopped 8 cm short at the limit.
+        goal_lookahead: once every fixture is threaded (at the first iteration in the final signature), the
+            best hand-over of the tip to the other gripper that keeps that signature (as ``final_handover``
+            plans it) is weighed against keeping the grasp: this many MPPI steps towards the goal are simulated
+            from each (the loop's MPPI settings, without grasp dynamics, from a generator of their own), and the
+            hand-over is executed if its keypoint ends at least one goal radius nearer the goal (0: never, as the
+            paper). The goal lies beyond the left arm's side of the workcell: a tip threaded through the last
+            fixture by the right gripper needs the torso to turn and the right arm to cross the workcell, which
+            MPPI did in 5 of 6 trials not within the iteration limit (0.3 s control steps, seeds 0-49), while the
+            left arm, handed the tip one iteration after the last fixture (seed 32), brought it to the goal in 8
+            MPPI steps.
         goal_noise: MPPI's initial noise variance once every fixture is threaded, while it brings the tip to the
             goal (None: the threading noise of the rest of the trial, as the paper). The paper threads with
             deg2rad(1), a noise made for the small motions at a fixture; the way to the goal is a reach across the
@@ -94,6 +105,7 @@ class ThreadingMethod:
     pass_through_on_rejection: bool = False
     tip_slack: float = 0.0
     final_handover: bool = False
+    goal_lookahead: int = 0
     goal_noise: float | None = None
     lookahead_noise: float | None = None
     mppi_samples: int | None = None
@@ -111,6 +123,7 @@ class ThreadingMethod:
                 raise ValueError(f"ThreadingMethod.{flag}: expected True or False, got {getattr(self, flag)!r}")
         counted = ("mppi_samples", "replan_every", "mppi_horizon")
         check_fields(self, counts=tuple(n for n in counted if getattr(self, n) is not None))
+        check_fields(self, non_negative_counts=("goal_lookahead",))
         for name in ("rollout_timestep", "control_duration"):
             if getattr(self, name) is not None:
                 check_fields(self, positive=(name,))
@@ -193,6 +206,10 @@ class ThreadingEpisode(Protocol):
 
     def execute(self, plan: GraspPlan) -> bool: ...
 
+    def lookahead(self, horizon: int, start: Snapshot | None = None) -> float: ...
+
+    def note(self, what: str, **details: float) -> None: ...
+
     def advance(self, how: str) -> None: ...
 
     def achieved(self) -> GLSignature: ...
@@ -237,6 +254,12 @@ class ThreadingPolicy(ABC):
     @abstractmethod
     def at_trap(self, episode: ThreadingEpisode) -> bool:
         """The controller is trapped while a fixture is the target. Returns whether a grasp change was executed."""
+
+    def at_goal(self, episode: ThreadingEpisode) -> bool:
+        """The first iteration after the last fixture is threaded, in its signature (again after a fall-back
+        and a new threading of it). Returns whether a grasp change was executed (by default nothing is planned, as
+        in the paper)."""
+        return False
 
     def at_final_trap(self, episode: ThreadingEpisode) -> bool:
         """Trapped after the last fixture, in its signature. Returns whether a grasp change was executed (by
