@@ -130,16 +130,6 @@ def test_mppi_update_by_hand():
     # a variance below the floor is raised to it
     mppi.update(np.repeat(mppi.mean[None], 3, axis=0), durations, costs)
     np.testing.assert_array_equal(mppi.variance, [1e-4, 1e-4])
-    # a reset forgets the plan: zero mean, the configured variance, or the one asked for
-    mppi.reset()
-    np.testing.assert_array_equal(mppi.mean, np.zeros((2, 2)))
-    np.testing.assert_array_equal(mppi.variance, [cfg.noise_variance] * 2)
-    mppi.reset(noise_variance=0.05)
-    np.testing.assert_array_equal(mppi.variance, [0.05, 0.05])
-    assert mppi.duration == 0.2
-    for bad in (0.0, -1.0, float("nan")):
-        with pytest.raises(ValueError, match="noise_variance: expected a positive variance or None"):
-            mppi.reset(noise_variance=bad)
 
 
 def test_point_reaching_cost_terms_by_hand(untangle_trial):

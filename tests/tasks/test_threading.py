@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -157,8 +155,6 @@ def test_pass_through_moves_the_threading_goal_past_the_fixture_along_the_disc_n
         ("pass_through", -0.01, "pass_through: expected a distance"),
         ("tip_slack", 1.0, "tip_slack: expected a loc"),
         ("pass_through_free", -0.1, "pass_through_free: expected a loc offset"),
-        ("goal_noise", 0.0, "goal_noise: expected a positive variance or None"),
-        ("goal_noise", float("nan"), "goal_noise: expected a positive variance or None"),
         ("lookahead_noise", -1.0, "lookahead_noise: expected a positive variance or None"),
     ],
 )
@@ -284,31 +280,20 @@ def test_the_iteration_limit_reason_says_how_the_method_counted_fixtures(method,
     assert record.reason == f"iteration limit (0 of 3 {counted}, signature {trial.world.signature()})"
 
 
-@pytest.mark.parametrize(("goal_noise", "expected"), [(None, [None, None]), (0.05, [None, 0.05])])
-def test_the_goal_noise_starts_mppi_once_every_fixture_is_threaded(monkeypatch, goal_noise, expected):
-    # the first iteration's live signature completes every subgoal (a stand-in for three hand-overs): MPPI is reset
-    # then, with the method's goal noise; the second iteration changes nothing and resets nothing
-    from ropeplan.control import MPPI
+def test_the_loop_asks_the_policy_at_the_goal_once_the_final_signature_is_live(monkeypatch):
+    # a live signature of {(1, 1, 1)} from the start (a stand-in for three hand-overs): iteration 0 completes the
+    # subgoals (and resets MPPI), iteration 1 asks the policy at the goal, iterations 2-3 do not ask again
     from ropeplan.sim import make_trial
 
-    resets: list[float | None] = []
-    reset = MPPI.reset
+    monkeypatch.setattr(Episode, "observe", lambda self: self.subgoals[-1])
+    asked: list[int] = []
 
-    def recorded(self, noise_variance=None):
-        resets.append(noise_variance)
-        reset(self, noise_variance)
-
-    monkeypatch.setattr(MPPI, "reset", recorded)
-
-    def sync(self, live):
-        if self.stage == len(self.subgoals):
+    class Asking(SignatureThreading):
+        def at_goal(self, episode):
+            asked.append(episode.record.iterations)
             return False
-        self.stage = len(self.subgoals)
-        return True
 
-    monkeypatch.setattr(Episode, "sync", sync)
     trial = make_trial("threading", 0)
-    method = dataclasses.replace(THREADING_METHODS["signature"], goal_noise=goal_noise)
-    config = ThreadingConfig(max_iterations=2, planning_workers=1)
-    threading(trial.world, method=method, seed=0, config=config)
-    assert resets == expected  # the constructor's reset, then the one when the stage reached the goal
+    policy = Asking(THREADING_METHODS["signature"])
+    threading(trial.world, method=policy, seed=0, config=ThreadingConfig(max_iterations=4, planning_workers=1))
+    assert asked == [1]

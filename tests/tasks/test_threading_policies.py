@@ -149,6 +149,52 @@ def test_the_signature_method_backs_off_unless_that_unthreads_more_than_it_has()
     assert not handing.at_final_trap(lost) and [c[0] for c in lost.calls] == ["plan"]
 
 
+class GoalEpisode(StubEpisode):
+    """Every fixture threaded; the look-ahead from the hand-over's end state and from now give ``after`` and
+    ``now``; the goal's radius is 0.065 m (Threading's)."""
+
+    def __init__(self, plan: GraspPlan, *, after: float, now: float) -> None:
+        super().__init__(plan)
+        self.stage = 3
+        self.world.scene = SimpleNamespace(goal_radius=0.065)
+        self.ahead = {True: after, False: now}
+        self.notes: list[tuple] = []
+
+    def lookahead(self, horizon, start=None):
+        self.calls.append(("lookahead", horizon, start is not None))
+        return self.ahead[start is not None]
+
+    def note(self, what, **details):
+        self.notes.append((what, details))
+
+
+@pytest.mark.parametrize(
+    ("after", "now", "executed"),
+    [(0.05, 0.36, True), (0.30, 0.36, False), (0.295, 0.36, True), (0.05, 0.05, False), (0.05, float("inf"), True)],
+)
+def test_the_goal_look_ahead_hands_the_tip_over_only_if_that_ends_a_goal_radius_nearer(after, now, executed):
+    sig = SignatureThreading(dataclasses.replace(THREADING_METHODS["signature"], goal_lookahead=6))
+    ep = GoalEpisode(_plan(GLSignature.from_elements([(1, 1, 1)])), after=after, now=now)
+    assert sig.at_goal(ep) is executed
+    planned = [("plan", 1.0, {"goal_signature": ep.subgoals[-1]}), ("lookahead", 6, True), ("lookahead", 6, False)]
+    assert ep.calls == planned + ([("execute", True)] if executed else [])
+    assert ep.notes == [("goal look-ahead", {"keep": now, "hand_over": after})]
+
+
+def test_the_goal_look_ahead_is_off_by_default_and_needs_a_hand_over_that_keeps_the_final_signature():
+    ep = GoalEpisode(_plan(GLSignature.from_elements([(1, 1, 1)])), after=0.0, now=1.0)
+    assert not SignatureThreading(THREADING_METHODS["signature-paper"]).at_goal(ep) and ep.calls == []
+    sig = SignatureThreading(dataclasses.replace(THREADING_METHODS["signature"], goal_lookahead=6))
+    lost = GoalEpisode(_plan(GLSignature.from_elements([(1, 1, 0)])), after=0.0, now=1.0)  # would lose fixture 3
+    assert not sig.at_goal(lost) and [c[0] for c in lost.calls] == ["plan"]
+    none = GoalEpisode(_plan(None), after=0.0, now=1.0)
+    assert not sig.at_goal(none) and [c[0] for c in none.calls] == ["plan"]
+    for policy in (WangThreading(THREADING_METHODS["wang"]), TampThreading(THREADING_METHODS["tamp5"])):
+        assert not policy.at_goal(ep)  # the baselines plan nothing after the last fixture, as in the paper
+    with pytest.raises(ValueError, match="goal_lookahead"):
+        dataclasses.replace(THREADING_METHODS["signature"], goal_lookahead=-1)
+
+
 def test_a_single_candidate_is_at_the_loc_asked_for():
     from ropeplan.tasks.handovers import threading_candidates
 

@@ -36,7 +36,6 @@ ADDED_SETTINGS: dict[str, Any] = {
     "pass_through_on_rejection": False,
     "final_handover": False,
     "goal_lookahead": 0,
-    "goal_noise": None,
     "hanging": False,
     "one_grasp_classes": False,
     "unlinked_open": False,

@@ -150,14 +150,11 @@ class MPPI:
     def for_world(cls, world: World, config: MPPIConfig | None = None) -> MPPI:
         return cls(world.model.actuator_ctrlrange[world.actuator_ids], config)
 
-    def reset(self, noise_variance: float | None = None) -> None:
-        """Forget the plan: zero mean, initial variance and duration. ``noise_variance`` starts the variance there
-        instead of at the configuration's (a stage of a task that needs larger motions than the rest)."""
+    def reset(self) -> None:
+        """Forget the plan: zero mean, initial variance and duration."""
         c = self.config
-        if noise_variance is not None and not (np.isfinite(noise_variance) and noise_variance > 0):
-            raise ValueError(f"noise_variance: expected a positive variance or None, got {noise_variance!r}")
         self.mean = np.zeros((c.horizon, self.nu))
-        self.variance = np.full(self.nu, c.noise_variance if noise_variance is None else float(noise_variance))
+        self.variance = np.full(self.nu, c.noise_variance)
         self.duration = c.duration
         self._last: MPPICommand | None = None  # the last update's command, while the plan serves more steps
         self._served = 0  # control steps the last update has served

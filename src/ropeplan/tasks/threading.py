@@ -258,14 +258,12 @@ class Episode:
 
     def lookahead(self, horizon: int, start: Snapshot | None = None) -> float:
         """The keypoint's distance to the goal after ``horizon`` MPPI steps towards it from ``start`` (None: the
-        world's state now) with the grasps held there: the loop's MPPI settings and its noise for the goal
-        (``goal_noise``), seed 0, no grasp dynamics (:func:`~ropeplan.planning.simulate.lookahead`); the world is
-        left as it was and the trial's generators are not drawn from."""
-        w, m = self.world, self.method
+        world's state now) with the grasps held there: the loop's MPPI settings, seed 0, no grasp dynamics
+        (:func:`~ropeplan.planning.simulate.lookahead`); the world is left as it was and the trial's generators
+        are not drawn from."""
+        w = self.world
         now = w.snapshot()
         mppi = replace(self.cfg.mppi, seed=0)
-        if m.goal_noise is not None:
-            mppi = replace(mppi, noise_variance=m.goal_noise)
         try:
             if start is not None:
                 w.restore(start)
@@ -404,7 +402,6 @@ def threading(
         rollouts = backend or resources.enter_context(closing(MujocoRollout()))
         limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
         final = state.subgoals[-1]
-        goal_noise = getattr(policy.method, "goal_noise", None)
         at_goal_asked = False  # whether the policy was asked at the goal stage since it began
         t_start, sim_start = time.perf_counter(), world.data.time
         trapped = False
@@ -437,8 +434,8 @@ def threading(
                     if planned and policy.tracks_signature:
                         state.sync(state.signature)  # the executed change's signature may complete the subgoal
                     changed = changed or planned
-                if changed:  # once every fixture is threaded, the method's goal noise (if any)
-                    mppi.reset(None if state.threading else goal_noise)
+                if changed:
+                    mppi.reset()
                 # a policy that keeps watching while stuck (Wang et al.'s: regrasp once a tool is near the fixture)
                 # leaves the detector running after a trap at which it did nothing; the others start it afresh
                 if changed or (trapped and not policy.keeps_trap_when_idle):

@@ -77,13 +77,6 @@ class ThreadingMethod:
             MPPI did in 5 of 6 trials not within the iteration limit (0.3 s control steps, seeds 0-49), while the
             left arm, handed the tip one iteration after the last fixture (seed 32), brought it to the goal in 8
             MPPI steps.
-        goal_noise: MPPI's initial noise variance once every fixture is threaded, while it brings the tip to the
-            goal (None: the threading noise of the rest of the trial, as the paper). The paper threads with
-            deg2rad(1), a noise made for the small motions at a fixture; the way to the goal is a reach across the
-            workcell, which the point-reaching tasks do with deg2rad(2). A tip held by the right gripper after the
-            last fixture needs the torso to turn and the arm to cross to the left side: at deg2rad(1) its MPPI
-            closed 0.45 m to 0.22 m in 200 iterations (seed 32 at 0.3 s control steps), at deg2rad(2) to 0.07 m
-            in 100.
         lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: PlanGrasp's ``tamp_mppi``, 2 degrees);
             the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
         mppi_samples, all_goals, lazy_planning, rollout_timestep, rollout_fine_steps, replan_every,
@@ -106,7 +99,6 @@ class ThreadingMethod:
     tip_slack: float = 0.0
     final_handover: bool = False
     goal_lookahead: int = 0
-    goal_noise: float | None = None
     lookahead_noise: float | None = None
     mppi_samples: int | None = None
     all_goals: bool = False
@@ -129,7 +121,7 @@ class ThreadingMethod:
                 check_fields(self, positive=(name,))
         if self.rollout_fine_steps is not None:
             check_fields(self, non_negative_counts=("rollout_fine_steps",))
-        for name in ("lookahead_noise", "goal_noise"):
+        for name in ("lookahead_noise",):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: expected a positive variance or None, got {value!r}")
