@@ -210,8 +210,10 @@ def test_a_threading_method_lays_its_speed_settings_over_the_loop():
     from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig
 
     loop = ThreadingConfig(max_iterations=7)
-    for method in THREADING_METHODS.values():  # the built-in methods keep the loop's: the records of docs/results
-        assert method.loop_config(loop) is loop
+    for name, method in THREADING_METHODS.items():  # the baselines keep the loop's: the records of docs/results
+        assert (method.loop_config(loop) is loop) == (name != "signature")
+    ours = THREADING_METHODS["signature"].loop_config(loop)  # lazy planning, 0.3 s over 10 (README, "Speed")
+    assert ours.plan_grasp.lazy and (ours.mppi.duration, ours.mppi.horizon, ours.mppi.samples) == (0.3, 10, 32)
     fast = dataclasses.replace(THREADING_METHODS["signature"], mppi_samples=24, lazy_planning=True, replan_every=2)
     made = fast.loop_config(loop)
     assert made.plan_grasp.lazy and made.plan_grasp.execution.seeded_plans

@@ -18,8 +18,10 @@ controller is trapped:
   stays at an earlier subgoal's for ``fallback_patience`` iterations sends the planner back to it. Every signature
   change without a grasp change is recorded in the trial's ``events``.
 
-After the last fixture, MPPI brings the tip to the goal; success needs the tip inside the goal radius **and** the
-final signature {(1, 1, 1)}. Failure at the iteration limit (325) or on instability, with the reason recorded.
+After the last fixture, MPPI brings the tip to the goal (``signature``, with ``goal_lookahead``: first the tip may be
+handed to the other gripper, if a short MPPI look-ahead says that brings it nearer the goal); success needs the tip
+inside the goal radius **and** the final signature {(1, 1, 1)}. Failure at the iteration limit (325) or on
+instability, with the reason recorded.
 
 Baselines (facts 8.6): ``wang`` (Wang et al.: on penetration, hand over to the tip directly, no sampling or costs,
 and count the fixture as threaded when that works; when trapped, regrasp behind the held loc only if a tool is
@@ -61,7 +63,17 @@ from ropeplan.topology import GLSignature
 THREADING_NOISE = float(np.deg2rad(1.0))
 """The paper's MPPI noise for threading (facts 8.6), also the TAMP look-ahead's there (as in the authors' code)."""
 THREADING_METHODS = {
-    "signature": ThreadingMethod(pass_through=0.06, pass_through_free=0.03, pass_through_on_rejection=True),
+    # lazy planning, MPPI at 0.3 s control steps over 10 and the goal look-ahead: 48/50 on seeds 0-49 as before
+    # (25/25 on 0-24 against 23/25), README "Speed"
+    "signature": ThreadingMethod(
+        pass_through=0.06,
+        pass_through_free=0.03,
+        pass_through_on_rejection=True,
+        lazy_planning=True,
+        control_duration=0.3,
+        mppi_horizon=10,
+        goal_lookahead=6,
+    ),
     "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
     "wang": ThreadingMethod("wang", "wang"),
     "tamp5": ThreadingMethod("tamp5", "tamp", 5, lookahead_noise=THREADING_NOISE),
