@@ -53,7 +53,7 @@ def test_threading_trial_10_succeeds_with_whole_body_handovers(tmp_path):
     assert record["success"], record["reason"]
     assert record["config"]["method"]["whole_body"]
     # each fixture is reached in order, with its subgoal's signature; a fixture whose signature an arm's motion
-    # took away for 10 iterations is threaded again (on this trial: loop3 at iteration 177, lost at 180, again at 197)
+    # took away for 10 iterations is threaded again (as on this trial with the 0.2 s MPPI steps of the method before)
     subgoal = {"loop1": [[1, 0, 0]], "loop2": [[1, 1, 0]], "loop3": [[1, 1, 1]]}
     fixtures = [m["fixture"] for m in record["milestones"]]
     assert list(dict.fromkeys(fixtures)) == ["loop1", "loop2", "loop3"]
