@@ -221,7 +221,7 @@ def test_a_threading_method_lays_its_speed_settings_over_the_loop():
     assert made.mppi.noise_variance == loop.mppi.noise_variance  # the threading noise stays
     assert made.plan_grasp.weights == loop.plan_grasp.weights
     coarse = dataclasses.replace(
-        THREADING_METHODS["signature"], all_goals=True, rollout_timestep=0.04, rollout_fine_steps=5
+        THREADING_METHODS["signature"], all_goals=True, rollout_timestep=0.04, rollout_fine_steps=5, lazy_planning=False
     ).loop_config(loop)
     assert (coarse.mppi.rollout_timestep, coarse.mppi.rollout_fine_steps) == (0.04, 5)
     assert coarse.plan_grasp.execution.motion.all_goals and not coarse.plan_grasp.lazy
