@@ -121,10 +121,9 @@ class ThreadingMethod:
                 check_fields(self, positive=(name,))
         if self.rollout_fine_steps is not None:
             check_fields(self, non_negative_counts=("rollout_fine_steps",))
-        for name in ("lookahead_noise",):
-            value = getattr(self, name)
-            if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: expected a positive variance or None, got {value!r}")
+        noise = self.lookahead_noise
+        if noise is not None and not (isinstance(noise, (int, float)) and np.isfinite(noise) and noise > 0):
+            raise ValueError(f"lookahead_noise: expected a positive variance or None, got {noise!r}")
         if self.planner not in ("signature", "wang", "tamp"):
             raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
         if (self.planner == "tamp") != (self.tamp_horizon > 0):
