@@ -25,6 +25,28 @@ PARENT_ENV = "ROPEPLAN_PARENT_PID"
 (:func:`die_with_parent`), even when the benchmark is killed outright."""
 
 
+CORES_ENV = "ROPEPLAN_CORES"
+"""Environment variable: how many cores a trial process may use for its candidate workers (a benchmark that runs
+several trials at once gives each its share)."""
+
+
+def available_cores() -> int:
+    """The cores this process may use: :data:`CORES_ENV` when it is set, else its CPU affinity (or the machine's
+    core count where the platform has no affinity)."""
+    if (value := os.environ.get(CORES_ENV)) is not None:
+        try:
+            cores = int(value)
+        except ValueError:
+            cores = 0
+        if cores < 1:
+            raise ValueError(f"{CORES_ENV}: expected a whole number of cores of at least 1, got {value!r}")
+        return cores
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # macOS, Windows
+        return max(1, os.cpu_count() or 1)
+
+
 def die_with_parent(parent: int | None = None) -> bool:
     """Ask the kernel to kill this process (SIGKILL) when its parent dies; returns whether that is in place.
 
@@ -44,4 +66,4 @@ def die_with_parent(parent: int | None = None) -> bool:
     return True
 
 
-__all__ = ["NO_TRIAL_EXIT", "PARENT_ENV", "die_with_parent"]
+__all__ = ["CORES_ENV", "NO_TRIAL_EXIT", "PARENT_ENV", "available_cores", "die_with_parent"]

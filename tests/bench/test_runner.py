@@ -376,3 +376,29 @@ def test_seeds_are_parsed_from_n_or_n_m_and_a_bad_range_is_named():
         with pytest.raises(ValueError, match="--seeds") as exc:
             parse_seeds(text)
         assert message in str(exc.value)
+
+
+def test_a_trial_gets_its_share_of_the_cores_for_its_candidate_workers(tmp_path, monkeypatch):
+    from ropeplan.bench import runner
+    from ropeplan.process import CORES_ENV
+
+    seen: list[str | None] = []
+
+    class Watching(runner.TrialProcesses):
+        def start(self, cmd, env):
+            seen.append(env.get(CORES_ENV))
+            return None  # as if stopped before it started: no record
+
+    spec = TrialSpec("untangle", "signature", 0)
+    assert runner.run_trial(spec, processes=Watching(), cores=3) is None
+    monkeypatch.delenv(CORES_ENV, raising=False)
+    assert runner.run_trial(spec, processes=Watching()) is None
+    assert seen == ["3", None]
+    # concurrent local trials split the machine's cores; one trial alone gets them all (no variable)
+    shares: list[int | None] = []
+    monkeypatch.setattr(runner, "available_cores", lambda: 16)
+    monkeypatch.setattr(runner, "run_trial", lambda spec, **kw: shares.append(kw["cores"]))
+    specs = [TrialSpec("untangle", "signature", s) for s in range(4)]
+    for workers in (1, 4):
+        runner._run_locally(specs[:workers], workers, None, 60.0, lambda s, r: None, runner.TrialProcesses())
+    assert shares == [None, 4, 4, 4, 4]

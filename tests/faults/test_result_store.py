@@ -105,7 +105,7 @@ def test_table_and_report_warn_and_say_how_many_were_left_out(tmp_path, capsys):
 def _fake_trials(monkeypatch, ran):
     """Trials that finish at once with a record (the store's logic is what is tested, not the planner)."""
 
-    def fake(spec, *, iterations=None, timeout=0.0, processes=None):
+    def fake(spec, *, iterations=None, timeout=0.0, processes=None, cores=None):
         ran.append(spec.seed)
         return {**_record(spec.task, spec.method, spec.seed), "config": {"scene_settings": spec.settings}}
 
@@ -217,3 +217,17 @@ def test_a_record_of_another_loop_configuration_is_refused_unless_a_setting_was_
     del missing["plan_grasp"]["execution"]["motion"]["self_collision"]
     why = resume_conflict({**record, "config": {**record["config"], "threading": missing}}, spec, None)
     assert why.endswith("(differing in plan_grasp.execution.motion.self_collision)")
+
+
+def test_a_record_made_with_the_fixed_two_planning_workers_is_the_experiment_of_todays_default():
+    pytest.importorskip("mujoco")
+    spec = TrialSpec("threading", "signature", 0)
+    now = resume_module.loop_config("threading", None)
+    assert now["planning_workers"] is None  # every core for seeded plans, 2 for unseeded: the trials of the fixed 2
+    method = resume_module.method_config("threading", "signature")
+    made = _record(task="threading", **{"config_method": method, "threading": {**now, "planning_workers": 2}})
+    assert resume_conflict(made, spec, None) is None
+    # another fixed count made other trials for a method whose plans are not seeded: another experiment
+    three = {**now, "planning_workers": 3}
+    why = resume_conflict(_record(task="threading", **{"config_method": method, "threading": three}), spec, None)
+    assert why == "another configuration of the threading loop (differing in planning_workers)"

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import os
 from types import SimpleNamespace
 
 import numpy as np
@@ -321,6 +322,28 @@ def test_parallel_candidates_are_reproducible():
     np.testing.assert_array_equal(w.snapshot().state, trial.initial.state)
 
 
+def test_candidates_simulated_here_leave_the_world_exactly_as_it_was():
+    """Without workers the candidates run in the trial's own world. Afterwards it must be in the state the workers
+    leave it in, the derived quantities of its last physics step included (sensors, contacts, accelerations): a
+    restored snapshot recomputes them at the current positions, and a trial then went on differently with
+    ``planning_workers=1`` than with 2 (Threading seed 7 from the iteration after its rejected plan at 54)."""
+    from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
+    from ropeplan.sim import make_trial
+
+    trial = make_trial(UNTANGLE_ANY, 0)
+    w = trial.world
+    w.step(3)  # after a step the derived quantities lag the integrated state by one step, as in a running trial
+    before = {f: getattr(w.data, f).copy() for f in ("qpos", "qvel", "qacc", "qacc_warmstart", "sensordata", "xpos")}
+    contacts = w.data.ncon
+    plan = plan_grasp(
+        w, keypoint_loc=1.0, blocklist=Blocklist(), rng=np.random.default_rng(0), config=PlanGraspConfig(per_strategy=1)
+    )
+    assert any(r.feasible for r in plan.results)  # candidates did run in the world
+    for f, value in before.items():
+        np.testing.assert_array_equal(getattr(w.data, f), value, err_msg=f)
+    assert w.data.ncon == contacts
+
+
 def test_tamp_lookahead_scores_feasible_candidates_by_final_distance():
     from ropeplan.control import MPPIConfig
     from ropeplan.planning.plan_grasp import PlanGraspConfig, plan_grasp
@@ -443,3 +466,21 @@ def test_lookahead_towards_a_fixture_measures_the_distance_to_its_centre():
         with pytest.raises(ValueError, match="unknown obstacle loop 'loop7'"):
             lookahead(w, horizon=1, mppi=mppi, backend=backend, fixture="loop7")
     assert d_goal > d_fixture  # the goal lies beyond all three fixtures
+
+
+def test_the_planning_worker_count_uses_every_core_only_where_the_count_cannot_change_the_trial(monkeypatch):
+    from ropeplan import process
+    from ropeplan.planning import candidate_pool
+
+    monkeypatch.delenv(process.CORES_ENV, raising=False)
+    assert 1 <= process.available_cores() <= (os.cpu_count() or 1)
+    monkeypatch.setenv(process.CORES_ENV, "16")  # a benchmark's share of the cores for this trial
+    assert process.available_cores() == 16
+    assert candidate_pool.planning_worker_count(None, seeded=True) == 16
+    assert candidate_pool.planning_worker_count(None, seeded=False) == 2  # OMPL seeded per worker: a fixed count
+    assert candidate_pool.planning_worker_count(1, seeded=True) == 1
+    assert candidate_pool.planning_worker_count(3, seeded=False) == 3
+    for bad in ("0", "two", ""):
+        monkeypatch.setenv(process.CORES_ENV, bad)
+        with pytest.raises(ValueError, match="ROPEPLAN_CORES: expected a whole number of cores of at least 1"):
+            process.available_cores()

@@ -297,3 +297,26 @@ def test_the_loop_asks_the_policy_at_the_goal_once_the_final_signature_is_live(m
     policy = Asking(THREADING_METHODS["signature"])
     threading(trial.world, method=policy, seed=0, config=ThreadingConfig(max_iterations=4, planning_workers=1))
     assert asked == [1]
+
+
+@pytest.mark.slow
+def test_a_trial_with_seeded_plans_is_the_same_at_any_number_of_planning_workers():
+    """``signature`` plans lazily with seeded plans: a candidate's simulation does not depend on the worker or on how
+    many there are, and with one worker the candidates pass through the trial's own world, which is left exactly as
+    it was. Seed 0's first 30 iterations hold two plans at the first disc that find nothing feasible (iteration 24:
+    the disc's, then the hand-over behind the held loc), after which the trial goes on from the world they left, and
+    an executed hand-over (iteration 28), as in its record."""
+    from ropeplan.sim import make_trial
+
+    timings = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
+    records = []
+    for workers in (1, 2, 3):
+        trial = make_trial("threading", 0)
+        config = ThreadingConfig(max_iterations=30, planning_workers=workers)
+        record = threading(trial.world, method=THREADING_METHODS["signature"], seed=0, config=config).to_dict()
+        records.append({k: v for k, v in record.items() if k not in timings})
+    one, *others = records
+    assert [g["iteration"] for g in one["regrasps"]] == [24, 24, 28]
+    assert one["regrasps"][1]["best_cost"] is None and one["regrasps"][2]["best_cost"] < 1
+    for other in others:
+        assert other == one

@@ -96,9 +96,18 @@ A record that lacks one of these is compared as if it had that value; any other 
 setting makes it another experiment."""
 
 
+CHANGED_DEFAULTS: dict[str, tuple[Any, Any]] = {"planning_workers": (2, None)}
+"""Settings whose default changed to a value that makes the same trials: a record made with the first value counts
+as made with the second (checked by a person). A loop's ``planning_workers`` = None runs 2 candidate workers when
+the trial's plans are not seeded, as every record made with the fixed 2 did, and every core when they are seeded,
+where the count cannot change the trial (``tests/tasks/test_threading.py`` runs one at 1, 2 and 3 workers)
+(2026-12-21)."""
+
+
 def config_differences(made: dict[str, Any], now: dict[str, Any], prefix: str = "") -> list[str]:
     """The (dotted) settings in which a record's configuration ``made`` differs from ``now``'s (see
-    :data:`ADDED_SETTINGS` for settings a record may lack)."""
+    :data:`ADDED_SETTINGS` for settings a record may lack and :data:`CHANGED_DEFAULTS` for defaults that changed
+    without changing the trials)."""
     out = []
     for key in sorted(set(made) | set(now)):
         name = prefix + key
@@ -109,7 +118,7 @@ def config_differences(made: dict[str, Any], now: dict[str, Any], prefix: str = 
             out.append(name)
         elif isinstance(made[key], dict) and isinstance(now[key], dict):
             out += config_differences(made[key], now[key], f"{name}.")
-        elif made[key] != now[key]:
+        elif made[key] != now[key] and CHANGED_DEFAULTS.get(name) != (made[key], now[key]):
             out.append(name)
     return out
 
@@ -182,6 +191,7 @@ def _limit(n: Any) -> str:
 
 __all__ = [
     "ADDED_SETTINGS",
+    "CHANGED_DEFAULTS",
     "COMPARED_SOFTWARE",
     "CONSTRAINTS",
     "config_differences",

@@ -43,7 +43,7 @@ from ropeplan.bench.store import (
     remove_stale,
     write_record,
 )
-from ropeplan.process import NO_TRIAL_EXIT, PARENT_ENV
+from ropeplan.process import CORES_ENV, NO_TRIAL_EXIT, PARENT_ENV, available_cores
 from ropeplan.tasks.record import TrialEnd
 
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
@@ -113,8 +113,11 @@ def run_trial(
     iterations: int | None = None,
     timeout: float = 3600.0,
     processes: TrialProcesses | None = None,
+    cores: int | None = None,
 ) -> dict[str, Any] | None:
     """Run one trial in its own process group and return its record (a failure record if it crashed or timed out).
+    ``cores``: the cores its candidate workers may use where its plans are seeded (None: every core of the
+    machine; :func:`~ropeplan.planning.candidate_pool.planning_worker_count`), passed as ``ROPEPLAN_CORES``.
 
     The trial's temporary files (its record before it is stored, and those of its worker processes, through
     ``TMPDIR``) live in one directory, ``ropeplan-trial-<pid>-*``, removed when the trial ends; when the trial ends,
@@ -127,6 +130,8 @@ def run_trial(
         scratch = Path(tmpdir) / "tmp"
         scratch.mkdir()
         env = {**os.environ, "TMPDIR": str(scratch), PARENT_ENV: str(os.getpid())}
+        if cores is not None:
+            env[CORES_ENV] = str(cores)
         t0 = time.perf_counter()
         proc = processes.start(trial_command(spec, out_file, iterations), env)
         if proc is None:
@@ -273,13 +278,16 @@ def _run_locally(
     done: Callable[[TrialSpec, dict[str, Any] | None], None],
     processes: TrialProcesses,
 ) -> None:
+    cores = max(1, available_cores() // workers) if workers > 1 else None  # concurrent trials share the cores
     with ThreadPoolExecutor(workers) as pool:  # threads that each wait on one trial process
         futures: dict[Future[dict[str, Any] | None], TrialSpec] = {}
         queue = list(todo)
         while queue or futures:
             while queue and len(futures) < workers and not processes.stopped:
                 spec = queue.pop(0)
-                job = pool.submit(run_trial, spec, iterations=iterations, timeout=timeout, processes=processes)
+                job = pool.submit(
+                    run_trial, spec, iterations=iterations, timeout=timeout, processes=processes, cores=cores
+                )
                 futures[job] = spec
             if not futures:
                 return
@@ -289,8 +297,9 @@ def _run_locally(
 
 
 def _trial_on_ray(spec: TrialSpec, iterations: int | None, timeout: float) -> dict[str, Any] | None:
-    """:func:`run_trial` with positional arguments, as a Ray task takes them."""
-    return run_trial(spec, iterations=iterations, timeout=timeout)
+    """:func:`run_trial` with positional arguments, as a Ray task takes them; the trial's candidate workers get two
+    cores, a trial's share on a node started with ``ray start --num-cpus <cores / 2>`` (README, "Speed")."""
+    return run_trial(spec, iterations=iterations, timeout=timeout, cores=2)
 
 
 def _run_on_ray(

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ropeplan.planning.failures import Failure
+from ropeplan.process import available_cores
 from ropeplan.sim.world import KeptState, SimConfig, Snapshot, World
 from ropeplan.timing import CLOCK
 
@@ -122,6 +123,22 @@ def _look_ahead(kept: KeptState, config: Any) -> tuple[float, dict[str, float]]:
         world, horizon=config.tamp_horizon, mppi=config.tamp_mppi, backend=_BACKEND, fixture=config.tamp_fixture
     )
     return value, CLOCK.totals()
+
+
+UNSEEDED_WORKERS = 2
+"""Candidate workers of a trial whose plans are not seeded: OMPL is seeded once per worker and the candidates are
+dealt to the workers round-robin, so the count is part of the trial's random stream; a fixed count gives the same
+trial on any machine."""
+
+
+def planning_worker_count(requested: int | None, *, seeded: bool) -> int:
+    """The candidate workers a trial uses: ``requested`` when given; otherwise every core this process may run on
+    when the trial's plans are seeded (``ExecutionConfig.seeded_plans``: a candidate's simulation does not depend on
+    the worker or on their number, so neither does the trial), and :data:`UNSEEDED_WORKERS` when they are not. One
+    worker simulates the candidates in the trial's own world, which is left exactly as it was."""
+    if requested is not None:
+        return requested
+    return available_cores() if seeded else UNSEEDED_WORKERS
 
 
 class CandidatePool:

@@ -145,6 +145,9 @@ def plan_grasp(
     """
     cfg = config or PlanGraspConfig()
     start = world.snapshot()
+    # simulated here, the candidates pass through the world: it is left as it was, derived quantities included
+    # (restoring ``start`` would recompute them, and the trial would go on differently than with workers)
+    here = world.keep() if pool is None else None
     start_locs = world.grasp_locs()
     start_qpos = world.data.qpos[world.robot_qpos_index].copy()
     start_rope = world.rope_points()
@@ -184,7 +187,8 @@ def plan_grasp(
             ran = True
             done(i, _simulated_here(i))
         if ran:
-            world.restore(start)
+            assert here is not None
+            world.resume(here)
 
     def _simulated_here(i: int) -> Raw:
         r = simulate_candidate(
@@ -256,8 +260,8 @@ def plan_grasp(
                         value = lookahead(world, horizon=cfg.tamp_horizon, mppi=mppi, backend=backend, fixture=fixture)
                         ahead.done(i, value)
         results = ahead.results()
-    if pool is None:
-        world.restore(start)
+    if here is not None:
+        world.resume(here)
     return GraspPlan(best_feasible(results), tuple(results))
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
 from ropeplan.control.step import mpc_step
-from ropeplan.planning.candidate_pool import CandidatePool
+from ropeplan.planning.candidate_pool import CandidatePool, planning_worker_count
 from ropeplan.planning.plan_grasp import PlanGraspConfig
 from ropeplan.sim.world import World
 from ropeplan.tasks.policies import (
@@ -90,12 +90,13 @@ def builtin_policy(method: PointReachingMethod) -> RegraspPolicy:
 class PointReachingConfig:
     """Attributes: max_iterations (None: the scene's limit), improvement (how much closer, in loc, a new grasp must
     get to avoid blocklisting), planning_workers (processes simulating grasp candidates; 1 simulates them in the
-    trial's own world; the count is part of the trial's random stream, since OMPL is seeded per worker, so it is a
-    fixed 2 rather than the core count: the same seed gives the same trial on any machine), mppi, trap,
-    plan_grasp."""
+    trial's own world; None, the default: every core when the trial's plans are seeded, where the count cannot
+    change the trial, and a fixed 2 when they are not, since OMPL is then seeded per worker and the count is part
+    of the trial's random stream: the same seed gives the same trial on any machine either way;
+    :func:`~ropeplan.planning.candidate_pool.planning_worker_count`), mppi, trap, plan_grasp."""
 
     max_iterations: int | None = None
-    planning_workers: int = 2
+    planning_workers: int | None = None
     improvement: float = 0.025
     mppi: MPPIConfig = field(default_factory=MPPIConfig)
     trap: TrapConfig = field(default_factory=TrapConfig)
@@ -104,7 +105,9 @@ class PointReachingConfig:
     def __post_init__(self) -> None:
         if self.max_iterations is not None:
             check_fields(self, counts=("max_iterations",))
-        check_fields(self, non_negative=("improvement",), counts=("planning_workers",))
+        check_fields(self, non_negative=("improvement",))
+        if self.planning_workers is not None:
+            check_fields(self, counts=("planning_workers",))
 
 
 def point_reaching(
@@ -147,9 +150,10 @@ def point_reaching(
     with ExitStack() as resources:
         rollouts = backend or resources.enter_context(closing(MujocoRollout()))
         pool = None
-        if cfg.planning_workers > 1 and planning:
+        workers = planning_worker_count(cfg.planning_workers, seeded=cfg.plan_grasp.execution.seeded_plans)
+        if workers > 1 and planning:
             pool = resources.enter_context(
-                closing(CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed))
+                closing(CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed))
             )
         if recorder is not None:
             recorder.frame(world, caption(0, "start", world))

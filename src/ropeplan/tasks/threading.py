@@ -41,7 +41,7 @@ import numpy as np
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import Cost, disc_penetrated, point_reaching_cost, threading_cost
 from ropeplan.control.step import mpc_step
-from ropeplan.planning.candidate_pool import CandidatePool
+from ropeplan.planning.candidate_pool import CandidatePool, planning_worker_count
 from ropeplan.planning.plan_grasp import (
     Blocklist,
     GraspCostWeights,
@@ -111,7 +111,7 @@ class ThreadingConfig:
     wang_tool_distance: float = 0.08
     disc_cooldown: int = 3
     fallback_patience: int = 10
-    planning_workers: int = 2
+    planning_workers: int | None = None
     mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(noise_variance=THREADING_NOISE))
     trap: TrapConfig = field(default_factory=TrapConfig)
     plan_grasp: PlanGraspConfig = field(
@@ -122,6 +122,8 @@ class ThreadingConfig:
         if self.max_iterations is not None and self.max_iterations < 1:
             raise ValueError(f"max_iterations: expected a positive number or None, got {self.max_iterations}")
         for name in ("candidates", "planning_workers", "fallback_patience"):
+            if name == "planning_workers" and self.planning_workers is None:
+                continue
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: expected at least 1, got {getattr(self, name)}")
         for name in ("loc_std", "scootch", "back_off", "wang_tool_distance", "disc_cooldown"):
@@ -403,9 +405,10 @@ def threading(
     record = TrialRecord.start(world, policy.name, seed)
     with ExitStack() as resources:
         pool = None
-        if cfg.planning_workers > 1:
+        workers = planning_worker_count(cfg.planning_workers, seeded=cfg.plan_grasp.execution.seeded_plans)
+        if workers > 1:
             pool = resources.enter_context(
-                closing(CandidatePool(scene, world.robot_model, world.sim, workers=cfg.planning_workers, seed=seed))
+                closing(CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed))
             )
         state = Episode(world, policy.method, seed, cfg, pool, record)
         state.recorder = recorder
