@@ -3,6 +3,7 @@
 
     git archive ea62854 docs/results | tar -x -C /tmp/before      # the records as a commit had them
     python benchmarks/paired_records.py /tmp/before/docs/results docs/results --task untangle --method signature
+    python benchmarks/paired_records.py BEFORE AFTER --task threading --seeds 0-24 --json pairs.json
 
 Reads ``<dir>/<task>/<method>/seed_<N>.json`` from both directories and, on the seeds both hold, prints per seed
 the success, simulated time, wall time and real-time factor (simulated / wall time, planning included) before and
@@ -20,6 +21,7 @@ import statistics
 import sys
 from pathlib import Path
 
+from ropeplan.bench.spec import parse_seeds
 from ropeplan.bench.stats import mcnemar_exact
 from ropeplan.bench.store import read_record
 
@@ -45,8 +47,13 @@ def main() -> int:
     parser.add_argument("after", type=Path, help="result directory of the records after it")
     parser.add_argument("--task", required=True, choices=["pulling", "untangle", "threading"])
     parser.add_argument("--method", default="signature")
+    parser.add_argument("--seeds", default=None, help="only these seeds, N or N-M (default: every seed both hold)")
     parser.add_argument("--json", type=Path, default=None, help="also write the pairs here")
     args = parser.parse_args()
+    try:
+        wanted = None if args.seeds is None else set(parse_seeds(args.seeds))
+    except ValueError as exc:
+        parser.error(str(exc))
     for name in ("before", "after"):
         where = getattr(args, name) / args.task / args.method
         if not where.is_dir():
@@ -55,9 +62,12 @@ def main() -> int:
         parser.error(f"--json: no directory {args.json.parent}")
     before = records(args.before, args.task, args.method)
     after = records(args.after, args.task, args.method)
-    seeds = sorted(set(before) & set(after))
+    seeds = sorted(set(before) & set(after) & (wanted if wanted is not None else set(before)))
     if not seeds:
-        parser.error(f"no seed of {args.task}/{args.method} is in both directories")
+        parser.error(
+            f"no seed of {args.task}/{args.method} is in both directories"
+            + (f" among --seeds {args.seeds}" if wanted is not None else "")
+        )
     rows = []
     for s in seeds:
         b, a = before[s], after[s]
