@@ -189,11 +189,11 @@ def test_lazy_planning_needs_seeded_plans_and_the_speed_setting_sets_both():
     loop = fast.loop_config(PointReachingConfig())
     assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
     assert loop.mppi.rollout_timestep == loop.plan_grasp.tamp_mppi.rollout_timestep == 0.2 / 7
-    plain = METHODS["signature"].loop_config(PointReachingConfig())
-    assert plain == PointReachingConfig()  # the built-in method keeps the loop's: the records of docs/results
+    plain = METHODS["signature-paper"].loop_config(PointReachingConfig())
+    assert plain == PointReachingConfig()  # the paper's method keeps the loop's: the records of docs/results
     assert not plain.plan_grasp.lazy and plain.mppi.rollout_timestep is None
     # the MPPI speed settings go to the loop's MPPI and the look-ahead's alike
-    mppi = dataclasses.replace(METHODS["signature"], rollout_timestep=0.04, rollout_fine_steps=5, replan_every=2)
+    mppi = dataclasses.replace(METHODS["signature-paper"], rollout_timestep=0.04, rollout_fine_steps=5, replan_every=2)
     loop = mppi.loop_config(PointReachingConfig())
     for config in (loop.mppi, loop.plan_grasp.tamp_mppi):
         assert (config.rollout_timestep, config.rollout_fine_steps, config.replan_every) == (0.04, 5, 2)

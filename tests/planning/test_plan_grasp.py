@@ -151,9 +151,9 @@ def test_relink_cost_reaches_plangrasp_through_the_method():
 
     world = SimpleNamespace(scene=SimpleNamespace(keypoint_loc=1.0))
     context = TrapContext(world, 0, np.random.default_rng(0), PlanGraspConfig(), 0.025, None)
-    method = dataclasses.replace(METHODS["signature"], relink_cost=100.0)
-    assert builtin_policy(method).plan_config(context).weights.relink == 100.0
-    assert builtin_policy(METHODS["signature"]).plan_config(context).weights == GraspCostWeights()
+    assert builtin_policy(METHODS["signature"]).plan_config(context).weights.relink == 100.0  # ropeplan's
+    method = dataclasses.replace(METHODS["signature"], relink_cost=0.0)
+    assert builtin_policy(method).plan_config(context).weights == GraspCostWeights()  # the paper's cost
     with pytest.raises(ValueError, match=r"PointReachingMethod\.relink_cost"):
         dataclasses.replace(METHODS["signature"], relink_cost=-1.0)
 

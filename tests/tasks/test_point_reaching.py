@@ -110,8 +110,9 @@ def test_a_method_lays_its_speed_settings_over_the_loop_and_the_built_in_methods
     from ropeplan.tasks.point_reaching import PointReachingConfig
 
     loop = PointReachingConfig(max_iterations=7)
-    for method in METHODS.values():  # every built-in method runs the loop as configured (K = 32, the full budget)
-        assert builtin_policy(method).loop_config(loop) is loop
+    for name, method in METHODS.items():  # the built-in methods but ropeplan's run the loop as configured
+        if name != "signature":
+            assert builtin_policy(method).loop_config(loop) is loop
     fast = PointReachingMethod("fast", mppi_samples=16, all_goals=True, motion_checks=15_000, simplify_checks=3_750)
     tuned = builtin_policy(fast).loop_config(loop)
     motion = tuned.plan_grasp.execution.motion
@@ -349,26 +350,25 @@ def test_reach_moves_are_the_signature_methods_own():
     assert not any(m.reach_moves for name, m in METHODS.items() if name != "signature")
 
 
-def test_untangle_signature_has_the_relink_term_and_lazy_planning_and_pulling_keeps_its_own():
-    """``signature`` on Untangle is the method of docs/results' Untangle row (25/25): the relink term, lazy
-    planning to all IK solutions at once and MPPI at 0.3 s control steps over 10; Pulling's row was made with the
-    loop's settings and no relink term."""
-    from ropeplan.tasks.point_reaching import UNTANGLE_METHODS, PointReachingConfig, methods_of
+def test_signature_has_the_relink_term_lazy_planning_and_short_steps_on_every_point_reaching_task():
+    """``signature`` is the method of docs/results' Untangle and Pulling rows (25/25 each): the relink term, lazy
+    planning to all IK solutions at once and MPPI at 0.3 s control steps over 10, the same on both tasks and on a
+    scene file's point reaching."""
+    from ropeplan.tasks.point_reaching import PointReachingConfig, methods_of
     from ropeplan.tasks.registry import method_config
 
-    untangle = UNTANGLE_METHODS["signature"]
-    assert (untangle.relink_cost, untangle.lazy_planning, untangle.all_goals) == (100.0, True, True)
-    assert (untangle.control_duration, untangle.mppi_horizon) == (0.3, 10)
-    plain = dict(relink_cost=0.0, lazy_planning=False, all_goals=False, control_duration=None, mppi_horizon=None)
-    assert dataclasses.replace(untangle, **plain) == METHODS["signature"]
-    assert methods_of("untangle") is UNTANGLE_METHODS and methods_of("pulling") is METHODS
-    assert methods_of("point_reaching") is METHODS  # a scene file's task
-    assert {k: v for k, v in UNTANGLE_METHODS.items() if k != "signature"} == {
-        k: v for k, v in METHODS.items() if k != "signature"
-    }
-    assert method_config("untangle", "signature")["relink_cost"] == 100.0
-    assert method_config("pulling", "signature")["relink_cost"] == 0.0
-    loop = untangle.loop_config(PointReachingConfig())
+    signature = METHODS["signature"]
+    assert (signature.relink_cost, signature.lazy_planning, signature.all_goals) == (100.0, True, True)
+    assert (signature.control_duration, signature.mppi_horizon) == (0.3, 10)
+    for task in ("untangle", "pulling", "point_reaching"):
+        assert methods_of(task) is METHODS
+        assert method_config("untangle", "signature") == method_config("pulling", "signature")
+    assert method_config("pulling", "signature")["relink_cost"] == 100.0
+    loop = signature.loop_config(PointReachingConfig())
     assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
     assert loop.plan_grasp.execution.motion.all_goals
     assert loop.mppi == dataclasses.replace(PointReachingConfig().mppi, duration=0.3, horizon=10)
+    # the paper's and the baselines' methods keep the loop's settings
+    for name, method in METHODS.items():
+        if name != "signature":
+            assert (method.lazy_planning, method.control_duration, method.relink_cost) == (False, None, 0.0), name

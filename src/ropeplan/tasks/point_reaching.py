@@ -10,7 +10,6 @@ limit or on instability, with the reason recorded.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
 from contextlib import ExitStack, closing
@@ -40,8 +39,20 @@ from ropeplan.validation import check_fields
 
 PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
+    # the relink term, lazy planning to all IK solutions at once and MPPI at 0.3 s control steps over 10: on
+    # Untangle 25/25 at a median real-time factor of 1.65 (0.2 s over 15: 1.03), on Pulling 25/25 as without them
+    # (README, "Speed"; docs/RESULTS.md)
     "signature": PointReachingMethod(
-        hanging=True, one_grasp_classes=True, unlinked_open=True, reach_moves=True, reach_cost=30.0
+        hanging=True,
+        one_grasp_classes=True,
+        unlinked_open=True,
+        reach_moves=True,
+        reach_cost=30.0,
+        relink_cost=100.0,
+        lazy_planning=True,
+        all_goals=True,
+        control_duration=0.3,
+        mppi_horizon=10,
     ),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     # as the authors: the current signature blocklisted at every trap, whatever grasps it
@@ -50,30 +61,13 @@ METHODS = {
     "tamp5": PointReachingMethod("tamp5", use_signature=False, tamp_horizon=5),
     "tamp50": PointReachingMethod("tamp50", use_signature=False, tamp_horizon=50),
 }
-"""Alg. 1's methods as they run on Pulling (and, but for ``signature``, on Untangle)."""
-
-UNTANGLE_METHODS = {
-    **METHODS,
-    "signature": dataclasses.replace(
-        METHODS["signature"],
-        relink_cost=100.0,
-        lazy_planning=True,
-        all_goals=True,
-        control_duration=0.3,
-        mppi_horizon=10,
-    ),
-}
-"""Alg. 1's methods on Untangle: ``signature`` with the relink term, lazy planning to all IK solutions at once and
-MPPI at 0.3 s control steps over 10 (measured there on seeds 0-24: 25/25 against 24/25 without the first two, and
-25/25 at a median real-time factor of 1.65 against 1.03 with 0.2 s over 15: docs/RESULTS.md, README "Speed");
-Pulling, which has no obstacle loop to relink and whose row was made without the speed settings, keeps
-:data:`METHODS`."""
+"""Alg. 1's methods, on Pulling, Untangle and a scene file's point reaching alike."""
 
 
 def methods_of(task: str) -> dict[str, PointReachingMethod]:
-    """The built-in Alg. 1 methods of ``task``: :data:`UNTANGLE_METHODS` for "untangle", :data:`METHODS` for
-    Pulling and a scene file's point reaching."""
-    return UNTANGLE_METHODS if task == "untangle" else METHODS
+    """The built-in Alg. 1 methods of ``task`` (Pulling, Untangle, a scene file's point reaching): :data:`METHODS`
+    for each (until 2026-12-21 ``signature`` had its speed settings and the relink term on Untangle alone)."""
+    return METHODS
 
 
 def builtin_policy(method: PointReachingMethod) -> RegraspPolicy:
@@ -228,7 +222,6 @@ def _record_blocklist(record: TrialRecord, policy: RegraspPolicy) -> None:
 __all__ = [
     "BLOCKLIST_RULES",
     "METHODS",
-    "UNTANGLE_METHODS",
     "PointReachingConfig",
     "PointReachingMethod",
     "builtin_policy",

@@ -95,8 +95,8 @@ class PointReachingMethod:
             keeps the loop's: K = 32, 60,000 and 15,000 checks, one query per solution, nearest first, as every
             built-in method runs. Measured for ``signature`` on Untangle seeds 0-24 (README, "Whole trials"): K = 16
             with the three planning settings lost seeds 4 and 8 of the first ten to the iteration limit, the
-            planning settings alone seed 21 (23/25 against 24/25), so ``signature`` keeps the loop's (on Untangle
-            it has ``all_goals`` with lazy planning, the relink term and 0.3 s control steps: ``UNTANGLE_METHODS``).
+            planning settings alone seed 21 (23/25 against 24/25), so ``signature`` keeps the loop's K (it has
+            ``all_goals`` with lazy planning, the relink term and 0.3 s control steps: ``METHODS``).
         lazy_planning, rollout_timestep: two more speed settings (:func:`with_speed_settings`): seeded plans and
             PlanGrasp simulating only the candidates that can be chosen (``PlanGraspConfig.lazy``, the choice of
             simulating all), and MPPI predicting at a coarser physics step (``MPPIConfig.rollout_timestep``). Both
