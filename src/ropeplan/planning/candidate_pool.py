@@ -141,6 +141,15 @@ def planning_worker_count(requested: int | None, *, seeded: bool) -> int:
     return available_cores() if seeded else UNSEEDED_WORKERS
 
 
+def trial_pool(world: World, requested: int | None, *, seeded: bool, seed: int) -> CandidatePool | None:
+    """The candidate workers of a trial in ``world`` (:func:`planning_worker_count`; OMPL seeded from ``seed``), or
+    None when that is one: the candidates then run in the trial's own world. The caller closes the pool."""
+    workers = planning_worker_count(requested, seeded=seeded)
+    if workers == 1:
+        return None
+    return CandidatePool(world.scene, world.robot_model, world.sim, workers=workers, seed=seed)
+
+
 class CandidatePool:
     """Worker processes, each with its own world of ``scene``; use as a context manager or call :meth:`close`.
 

@@ -21,7 +21,7 @@ import numpy as np
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import point_reaching_cost
 from ropeplan.control.step import mpc_step
-from ropeplan.planning.candidate_pool import CandidatePool, planning_worker_count
+from ropeplan.planning.candidate_pool import trial_pool
 from ropeplan.planning.plan_grasp import PlanGraspConfig
 from ropeplan.sim.world import World
 from ropeplan.tasks.policies import (
@@ -143,12 +143,13 @@ def point_reaching(
     cost = cost_for(held)
     with ExitStack() as resources:
         rollouts = backend or resources.enter_context(closing(MujocoRollout()))
-        pool = None
-        workers = planning_worker_count(cfg.planning_workers, seeded=cfg.plan_grasp.execution.seeded_plans)
-        if workers > 1 and planning:
-            pool = resources.enter_context(
-                closing(CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed))
-            )
+        pool = (
+            trial_pool(world, cfg.planning_workers, seeded=cfg.plan_grasp.execution.seeded_plans, seed=seed)
+            if planning
+            else None
+        )
+        if pool is not None:
+            resources.enter_context(closing(pool))
         if recorder is not None:
             recorder.frame(world, caption(0, "start", world))
         try:

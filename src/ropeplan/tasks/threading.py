@@ -41,7 +41,7 @@ import numpy as np
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
 from ropeplan.control.costs import Cost, disc_penetrated, point_reaching_cost, threading_cost
 from ropeplan.control.step import mpc_step
-from ropeplan.planning.candidate_pool import CandidatePool, planning_worker_count
+from ropeplan.planning.candidate_pool import CandidatePool, trial_pool
 from ropeplan.planning.plan_grasp import (
     Blocklist,
     GraspCostWeights,
@@ -121,9 +121,8 @@ class ThreadingConfig:
     def __post_init__(self) -> None:
         if self.max_iterations is not None and self.max_iterations < 1:
             raise ValueError(f"max_iterations: expected a positive number or None, got {self.max_iterations}")
-        for name in ("candidates", "planning_workers", "fallback_patience"):
-            if name == "planning_workers" and self.planning_workers is None:
-                continue
+        counted = ("candidates", "fallback_patience") + (() if self.planning_workers is None else ("planning_workers",))
+        for name in counted:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: expected at least 1, got {getattr(self, name)}")
         for name in ("loc_std", "scootch", "back_off", "wang_tool_distance", "disc_cooldown"):
@@ -404,12 +403,9 @@ def threading(
         cfg = own.loop_config(cfg)  # the method's speed settings, if it has any
     record = TrialRecord.start(world, policy.name, seed)
     with ExitStack() as resources:
-        pool = None
-        workers = planning_worker_count(cfg.planning_workers, seeded=cfg.plan_grasp.execution.seeded_plans)
-        if workers > 1:
-            pool = resources.enter_context(
-                closing(CandidatePool(scene, world.robot_model, world.sim, workers=workers, seed=seed))
-            )
+        pool = trial_pool(world, cfg.planning_workers, seeded=cfg.plan_grasp.execution.seeded_plans, seed=seed)
+        if pool is not None:
+            resources.enter_context(closing(pool))
         state = Episode(world, policy.method, seed, cfg, pool, record)
         state.recorder = recorder
         mppi = MPPI.for_world(world, replace(cfg.mppi, seed=seed))
