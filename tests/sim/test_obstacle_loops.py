@@ -225,6 +225,9 @@ def test_computed_and_hand_made_skeletons_split_trial_states_into_the_same_class
         }
         hand.append(grasp_loop_signature(skeletons=trial.world.skeleton, **state))
         comp.append(grasp_loop_signature(skeletons=computed, **state))
-    assert np.array_equal(stored["rope"][0], trial.world.rope_points())  # the stored start is this trial's
+    # The stored start is this trial's: equal to rounding, since the trial is built by MuJoCo's floating point on
+    # this CPU and the states were stored on another (they differ by ~1e-15 m across CPU types; a different draw
+    # would differ by centimetres). The check below is about classes, which such differences cannot change.
+    np.testing.assert_allclose(stored["rope"][0], trial.world.rope_points(), rtol=0, atol=1e-9)
     assert len(set(hand)) >= 2  # the states are not all in one class, so the check can fail
     assert class_disagreement(hand, comp) is None
