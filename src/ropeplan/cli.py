@@ -173,6 +173,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_option(bench)
     bench.add_argument("--workers", type=int, default=1, help="trials at once on this machine (default 1)")
     bench.add_argument(
+        "--order",
+        choices=("seed", "method"),
+        default="seed",
+        help="run the trials seed by seed, every method in turn (default: load falls on all methods alike), or "
+        "method by method",
+    )
+    bench.add_argument(
         "--ray",
         metavar="ADDRESS",
         default=None,

@@ -34,6 +34,82 @@ def records_software(out: str | Path) -> str:
     return software_summary(r for recs in load_records(out).values() for r in recs)
 
 
+def _made_by(record: dict[str, Any]) -> dict[str, Any]:
+    """What a table's rows must share, of one record: its protocol, its code revision and its MuJoCo."""
+    config = record.get("config") or {}
+    revision = (config.get("provenance") or {}).get("revision") or {}
+    return {
+        "protocol": config.get("protocol"),
+        "revision": revision.get("commit"),
+        "mujoco": (config.get("software") or {}).get("mujoco"),
+    }
+
+
+_NOT_RUN = ("crashed", "timed out", "no valid trial")
+
+
+def table_conflict(records: dict[tuple[str, str], list[dict[str, Any]]]) -> str | None:
+    """Why the records of one task cannot stand in one table (None: they can): two of its records were made
+    under different protocols (naming the first setting that differs), at different code revisions or with
+    different MuJoCo versions. Failure records of trials that never ran a method (a crash, a timeout, a seed without
+    a trial: no protocol in their configuration) are left out."""
+    from ropeplan.tasks.protocol import protocol_difference
+
+    first: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {}
+    for (task, method), recs in sorted(records.items()):
+        for r in recs:
+            if "protocol" not in (r.get("config") or {}) and r.get("end") in _NOT_RUN:
+                continue
+            made = _made_by(r)
+            where = f"{method} seed {r.get('seed')}"
+            if task not in first:
+                first[task] = (where, made, r)
+                continue
+            then_where, then, _ = first[task]
+            field = protocol_difference(then["protocol"], made["protocol"])
+            if field is not None:
+                return f"{task}: {then_where} and {where} ran under different protocols (differing in {field})"
+            for key in ("revision", "mujoco"):
+                if then[key] != made[key]:
+                    return f"{task}: {then_where} ({key} {then[key]}) and {where} ({key} {made[key]}) differ in {key}"
+    return None
+
+
+def protocol_summary(records: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
+    """The protocol of each task's records, once, in words (a Markdown list): budget, controller, substrate, revision,
+    machines."""
+    lines = []
+    seen: set[str] = set()
+    for (task, _), recs in sorted(records.items()):
+        if task in seen:
+            continue
+        made = next((r for r in recs if (r.get("config") or {}).get("protocol")), None)
+        if made is None:
+            continue
+        seen.add(task)
+        p = made["config"]["protocol"]
+        loop = p["loop"]
+        mppi = loop["mppi"]
+        revision = ((made["config"].get("provenance") or {}).get("revision")) or {}
+        machines = sorted(
+            {
+                f"{m.get('cpu')} ({m.get('isa')}, {m.get('cores')} cores)"
+                for r in (x for rs in (v for (t, _), v in records.items() if t == task) for x in rs)
+                if (m := ((r.get("config") or {}).get("provenance") or {}).get("machine"))
+            }
+        )
+        budget = loop.get("budget_s")
+        lines.append(
+            f"- {task}: protocol version {p['version']}, trials `{p['trials']}`, budget "
+            f"{'none' if budget is None else f'{budget:g} s'} of controller time, MPPI K = {mppi['samples']} at "
+            f"{mppi['duration']:g} s over {mppi['horizon']} steps, lazy candidate evaluation "
+            f"{'on' if loop['plan_grasp']['lazy'] else 'off'}; revision {revision.get('commit') or 'not recorded'}"
+            f"{'' if revision.get('clean', True) else ' (with uncommitted changes)'}; machines: "
+            f"{', '.join(machines) or 'not recorded'}"
+        )
+    return "\n".join(lines)
+
+
 def invalid_seeds(out: str | Path) -> dict[str, list[int]]:
     """Per task, the seeds whose records say they gave no valid trial (:func:`no_trial_record`), for any method."""
     seeds: dict[str, set[int]] = {}
@@ -91,6 +167,7 @@ def _summary(recs: list[dict[str, Any]]) -> dict[str, Any]:
     row["wall_mean"], row["wall_std"] = _mean_std(wall)
     row["wall_median"] = statistics.median(wall)
     row["sim_mean"], row["sim_std"] = _mean_std([r["sim_time_s"] / 60 for r in recs])
+    row["cpu_mean"], row["cpu_std"] = _mean_std([r["cpu_time_s"] / 60 for r in recs if r.get("cpu_time_s")])
     row["grasps_mean"], row["grasps_std"] = _mean_std([max(len(r["grasps"]) - 1, 0) for r in recs])
     return row
 
@@ -360,6 +437,9 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     rows = summarize(out, skipped=not_records)
     if not rows:
         raise ValueError(f"{out}: no records (<task>/<method>/seed_<S>.json) to report")
+    everything = load_records(out)
+    if (conflict := table_conflict(everything)) is not None:
+        raise ValueError(f"{out}: rows of one table must share one protocol, revision and MuJoCo: {conflict}")
     dest = Path(dest or out)
     dest.mkdir(parents=True, exist_ok=True)
     md = dest / "report.md"
@@ -375,6 +455,8 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
         listed = "; ".join(f"{e.path} ({e.reason})" for e in not_records)
         text += f"\n{len(not_records)} file(s) in the directory are not valid records and are left out: {listed}.\n"
     text += f"\nSoftware of the records: {records_software(out)}.\n"
+    if protocols := protocol_summary(everything):
+        text += f"\nProtocol (every method of a task shares it):\n\n{protocols}\n"
     phase_rows = phases(out)
     if phase_rows:
         text += (
@@ -413,6 +495,7 @@ __all__ = [
     "phase_table",
     "phases",
     "plots",
+    "protocol_summary",
     "records_software",
     "report",
     "software_summary",
@@ -420,5 +503,6 @@ __all__ = [
     "stages",
     "summarize",
     "table",
+    "table_conflict",
     "update_table",
 ]

@@ -44,7 +44,7 @@ from ropeplan.bench.store import (
     write_record,
 )
 from ropeplan.process import CORES_ENV, NO_TRIAL_EXIT, PARENT_ENV, available_cores
-from ropeplan.tasks.record import TrialEnd
+from ropeplan.tasks.record import SCHEMA_VERSION, TrialEnd
 
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
@@ -348,6 +348,7 @@ def failed_record(spec: TrialSpec, end: TrialEnd, detail: str = "", wall_time: f
         "wall_time_s": wall_time,
         "grasps": [],
         "config": {"scene_settings": spec.settings, **({} if spec.robot == "val" else {"robot": spec.robot})},
+        "schema_version": SCHEMA_VERSION,
     }
 
 

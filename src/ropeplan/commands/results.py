@@ -45,7 +45,10 @@ def bench(args: argparse.Namespace) -> int:
             robot_model(args.robot)  # its model package is there, before any trial runs
         except ValueError as exc:
             raise CommandError(2, str(exc)) from None
-    specs = [TrialSpec.with_settings(args.task, m, s, settings, args.robot) for m in methods for s in seeds]
+    # seed by seed, every method in turn: load on the machine (other jobs, its clock) falls on all methods alike
+    by_seed = args.order == "seed"
+    order = [(m, s) for s in seeds for m in methods] if by_seed else [(m, s) for m in methods for s in seeds]
+    specs = [TrialSpec.with_settings(args.task, m, s, settings, args.robot) for m, s in order]
     progress = Progress(len(specs))
 
     def on_result(spec: Any, record: dict[str, Any], reused: bool) -> None:

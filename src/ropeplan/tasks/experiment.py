@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ropeplan.provenance import SOFTWARE, software_versions
+from ropeplan.provenance import SOFTWARE, cpu_seconds, machine, revision, software_versions
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import FILE_TASKS, ROBOTS, TASKS, check_method, robot_model, run_task
 from ropeplan.timing import CLOCK, phase
@@ -103,14 +103,17 @@ def run_experiment(
     recorder: Any = None,
 ) -> TrialRecord:
     """Run ``spec`` (on ``trial``, from :func:`timed_prepare`, or on a trial prepared here) and return its record
-    with the provenance in ``config``: ``version``, ``software``, ``scene`` (the randomised scene as run),
-    ``scene_settings`` and, for a robot other than Val, ``robot``, before the method's and the loop's
-    configuration; and the seconds per phase since the trial's generation began (:mod:`ropeplan.timing`) in
-    ``phase_times_s``. ``recorder``: see :func:`~ropeplan.tasks.registry.run_task`."""
+    with the provenance in ``config``: ``version``, ``software``, ``provenance`` (the code's revision and the
+    machine: :mod:`ropeplan.provenance`), ``scene`` (the randomised scene as run),
+    ``scene_settings`` and, for a robot other than Val, ``robot``, before the protocol's and the method's
+    configuration; the seconds per phase since the trial's generation began (:mod:`ropeplan.timing`) in
+    ``phase_times_s``, and the CPU seconds of this process and its candidate workers while the trial ran in
+    ``cpu_time_s``. ``recorder``: see :func:`~ropeplan.tasks.registry.run_task`."""
     from ropeplan import __version__
 
     if trial is None:
         trial = timed_prepare(spec)
+    cpu_start = cpu_seconds()  # the trial's own cost: its generation (shared by every method, cached) is not in it
     record = run_task(
         trial.world,
         spec.task,
@@ -121,9 +124,11 @@ def run_experiment(
         recorder=recorder,
     )
     record.phase_times_s = CLOCK.totals()
+    record.cpu_time_s = cpu_seconds() - cpu_start
     record.config = {
         "version": __version__,
         "software": software_versions(),
+        "provenance": {"revision": revision(), "machine": machine()},
         "scene": dataclasses.asdict(trial.scene),
         "scene_settings": dict(spec.scene_settings),
         **({} if spec.scene_file is None else {"scene_file": spec.scene_file}),

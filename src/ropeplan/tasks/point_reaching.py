@@ -33,15 +33,12 @@ from ropeplan.tasks.policies import (
     TampPolicy,
     TrapContext,
 )
-from ropeplan.tasks.record import TrialEnd, TrialRecord, elements_of, regrasp_summary
+from ropeplan.tasks.record import TrialEnd, TrialRecord, budget_spent, elements_of, iteration_limit, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.validation import check_fields
 
 PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
-    # the relink term, lazy planning to all IK solutions at once and MPPI at 0.3 s control steps over 10: on
-    # Untangle 25/25 at a median real-time factor of 1.65 (0.2 s over 15: 1.03), on Pulling 25/25 as without them
-    # (README, "Speed"; docs/RESULTS.md)
     "signature": PointReachingMethod(
         hanging=True,
         one_grasp_classes=True,
@@ -49,10 +46,6 @@ METHODS = {
         reach_moves=True,
         reach_cost=30.0,
         relink_cost=100.0,
-        lazy_planning=True,
-        all_goals=True,
-        control_duration=0.3,
-        mppi_horizon=10,
     ),
     "signature-paper": PointReachingMethod("signature-paper", **PAPER),
     # as the authors: the current signature blocklisted at every trap, whatever grasps it
@@ -66,7 +59,7 @@ METHODS = {
 
 def methods_of(task: str) -> dict[str, PointReachingMethod]:
     """The built-in Alg. 1 methods of ``task`` (Pulling, Untangle, a scene file's point reaching): :data:`METHODS`
-    for each (until 2026-12-21 ``signature`` had its speed settings and the relink term on Untangle alone)."""
+    for each."""
     return METHODS
 
 
@@ -87,7 +80,9 @@ class PointReachingConfig:
     trial's own world; None, the default: every core when the trial's plans are seeded, where the count cannot
     change the trial, and a fixed 2 when they are not, since OMPL is then seeded per worker and the count is part
     of the trial's random stream: the same seed gives the same trial on any machine either way;
-    :func:`~ropeplan.planning.candidate_pool.planning_worker_count`), mppi, trap, plan_grasp."""
+    :func:`~ropeplan.planning.candidate_pool.planning_worker_count`), mppi, trap, plan_grasp; budget_s (simulated
+    seconds of the controller: MPPI's control steps and the motions a method executes with its grasps kept; None:
+    the iteration limit alone; :mod:`ropeplan.tasks.protocol`)."""
 
     max_iterations: int | None = None
     planning_workers: int | None = None
@@ -95,8 +90,11 @@ class PointReachingConfig:
     mppi: MPPIConfig = field(default_factory=MPPIConfig)
     trap: TrapConfig = field(default_factory=TrapConfig)
     plan_grasp: PlanGraspConfig = field(default_factory=PlanGraspConfig)
+    budget_s: float | None = None
 
     def __post_init__(self) -> None:
+        if self.budget_s is not None:
+            check_fields(self, positive=("budget_s",))
         if self.max_iterations is not None:
             check_fields(self, counts=("max_iterations",))
         check_fields(self, non_negative=("improvement",))
@@ -122,7 +120,6 @@ def point_reaching(
     ``config.plan_grasp`` its ``motion_frames``: :func:`ropeplan.tasks.recording.recording`)."""
     cfg = config or PointReachingConfig()
     policy = builtin_policy(method) if isinstance(method, PointReachingMethod) else method
-    cfg = policy.loop_config(cfg)
     scene = world.scene
     goal = np.asarray(scene.goal_point, dtype=float)
     rng = np.random.default_rng(seed)
@@ -131,7 +128,8 @@ def point_reaching(
     trap = TrapDetector(cfg.trap)
     policy.start(world)
     held = GraspGoal(dict(world.grasp_locs()))
-    limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
+    limit = iteration_limit(scene.max_iterations, cfg.max_iterations, cfg.budget_s)
+    spent = 0.0  # the controller's simulated seconds, against cfg.budget_s
     t_start, sim_start = time.perf_counter(), world.data.time
     trapped = False
 
@@ -160,6 +158,9 @@ def point_reaching(
                 if distance < scene.goal_radius:
                     record.finish(TrialEnd.REACHED)
                     break
+                if budget_spent(spent, cfg.budget_s):
+                    record.finish(TrialEnd.BUDGET_SPENT)
+                    break
                 if planning and (trapped or all(loc is None for loc in world.grasp_locs().values())):
                     t0 = time.perf_counter()
                     context = TrapContext(world, itr, rng, cfg.plan_grasp, cfg.improvement, pool)
@@ -171,7 +172,11 @@ def point_reaching(
                     if best is not None and best.end is not None:
                         regrasp = bool(best.candidate.moving or best.candidate.releasing)
                         show_grasp_change(recorder, world, best, itr, "grasp change" if regrasp else best.reason)
+                        before = world.data.time
                         world.restore(best.end)
+                        if not regrasp:  # a motion with the grasps kept: the budget counts it as control
+                            spent += world.data.time - before
+                            record.controller_time_s = spent
                         held = GraspGoal(dict(world.grasp_locs()))
                         cost = cost_for(held)
                         if regrasp:
@@ -189,7 +194,10 @@ def point_reaching(
                     # with no feasible change, as in the authors' code, MPPI goes on and the detector may fire again
                     trap.reset()
                     trapped = False
+                before = world.data.time
                 step = mpc_step(world, mppi, cost, rollouts)
+                spent += world.data.time - before
+                record.controller_time_s = spent
                 record.mpc_times_s.append(step.mpc_time)
                 if not step.stepped:
                     record.finish(TrialEnd.UNSTABLE, f": {world.instability}")

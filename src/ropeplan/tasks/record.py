@@ -26,12 +26,14 @@ class TrialEnd(StrEnum):
     """How a trial ended: a record's ``end`` (its ``reason`` says the same in words, with the details: the
     instability, the fixtures threaded, the crash's last line).
 
-    A trial's own loop ends it with ``REACHED`` (the only success), ``ITERATION_LIMIT`` or ``UNSTABLE``; the
+    A trial's own loop ends it with ``REACHED`` (the only success), ``BUDGET_SPENT`` (the protocol's simulated
+    seconds, :mod:`ropeplan.tasks.protocol`), ``ITERATION_LIMIT`` or ``UNSTABLE``; the
     benchmark's runner records ``NO_TRIAL`` (the seed gives no valid trial, for any method), ``TIMED_OUT`` and
     ``CRASHED`` for a trial that produced no record of its own.
     """
 
     REACHED = "reached"
+    BUDGET_SPENT = "budget spent"
     ITERATION_LIMIT = "iteration limit"
     UNSTABLE = "unstable"
     NO_TRIAL = "no valid trial"
@@ -50,6 +52,28 @@ class TrialEnd(StrEnum):
         return next((e for e in cls if reason.startswith(e.value)), None)
 
 
+SCHEMA_VERSION = 2
+"""The version of :class:`TrialRecord`'s layout: 2 keeps ``config["protocol"]`` apart from ``config["method"]``,
+the provenance (``config["provenance"]``: revision, machine, software) and the CPU and controller seconds; a record
+without ``schema_version`` is of version 1 (the loop's settings in ``config["point_reaching"]`` or
+``config["threading"]``, no protocol)."""
+
+
+def iteration_limit(scene_limit: int, max_iterations: int | None, budget_s: float | None) -> int:
+    """The iterations a loop may run: ``max_iterations`` when given; else the scene's limit when there is no budget
+    in simulated seconds, and no limit of its own when there is one (the budget ends the trial: every control
+    step takes simulated time)."""
+    if max_iterations is not None:
+        return max_iterations
+    return scene_limit if budget_s is None else 10**9
+
+
+def budget_spent(spent_s: float, budget_s: float | None) -> bool:
+    """Whether ``spent_s`` simulated seconds of the controller use up ``budget_s`` (None: no budget); to a
+    microsecond, so that a budget of whole control steps is not missed by floating-point sums."""
+    return budget_s is not None and spent_s >= budget_s - 1e-6
+
+
 @dataclass
 class TrialRecord:
     """What happened in a trial (JSON-ready with :meth:`to_dict`).
@@ -61,8 +85,10 @@ class TrialRecord:
     call; ``milestones`` the threading subgoals reached (iteration, fixture, how); ``events`` what else changed the
     course of a trial (a signature change without a grasp change, a subgoal lost); ``phase_times_s`` the seconds
     of work per phase (:mod:`ropeplan.timing`; filled by :func:`ropeplan.tasks.experiment.run_experiment`, the
-    candidate workers' seconds included); ``end`` how it ended (a :class:`TrialEnd` value, set with
-    :meth:`finish`) and ``reason`` the same in words.
+    candidate workers' seconds included); ``controller_time_s`` the simulated seconds the protocol's budget counts
+    (:mod:`ropeplan.tasks.protocol`); ``cpu_time_s`` the CPU seconds of the trial's process and all its workers
+    (filled by :func:`~ropeplan.tasks.experiment.run_experiment`); ``end`` how it ended (a :class:`TrialEnd` value,
+    set with :meth:`finish`) and ``reason`` the same in words.
     """
 
     task: str
@@ -73,7 +99,9 @@ class TrialRecord:
     end: str = ""
     iterations: int = 0
     sim_time_s: float = 0.0
+    controller_time_s: float = 0.0
     wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0
     planning_times_s: list[float] = field(default_factory=list)
     mpc_times_s: list[float] = field(default_factory=list)
     grasps: list[dict[str, float | None]] = field(default_factory=list)
@@ -86,6 +114,7 @@ class TrialRecord:
     events: list[dict[str, Any]] = field(default_factory=list)
     phase_times_s: dict[str, float] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
+    schema_version: int = SCHEMA_VERSION
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -116,6 +145,8 @@ class TrialRecord:
         if "end" not in data:
             end = TrialEnd.of(data)
             data = {**data, "end": "" if end is None else end.value}
+        if "schema_version" not in data:
+            data = {**data, "schema_version": 1}
         return cls(**data)
 
 
@@ -160,4 +191,14 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
     }
 
 
-__all__ = ["RecordNotWritten", "TrialEnd", "TrialRecord", "elements_of", "regrasp_summary", "save_record"]
+__all__ = [
+    "SCHEMA_VERSION",
+    "RecordNotWritten",
+    "TrialEnd",
+    "TrialRecord",
+    "budget_spent",
+    "elements_of",
+    "iteration_limit",
+    "regrasp_summary",
+    "save_record",
+]

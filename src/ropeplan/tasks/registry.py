@@ -9,10 +9,11 @@ from typing import Any
 from ropeplan.sim.scene_file import FILE_TASKS
 from ropeplan.sim.world import World
 from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS, method_names
-from ropeplan.tasks.point_reaching import PointReachingConfig, PointReachingMethod, methods_of, point_reaching
+from ropeplan.tasks.point_reaching import PointReachingMethod, methods_of, point_reaching
 from ropeplan.tasks.policies.base import RegraspPolicy
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
 from ropeplan.tasks.policies.threading_base import ThreadingPolicy
+from ropeplan.tasks.protocol import TaskProtocol, protocol_for
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.recording import Recorder, recording
 from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, threading
@@ -99,32 +100,28 @@ def run_task(
     max_iterations: int | None = None,
     on_iteration: Callable[[TrialRecord], None] | None = None,
     recorder: Recorder | None = None,
+    protocol: TaskProtocol | None = None,
 ) -> TrialRecord:
-    """Run ``method`` on ``world`` (a trial of ``task``); the record's ``config`` holds the method and settings.
-    With a ``recorder`` (:mod:`ropeplan.tasks.recording`), PlanGrasp also records the states of each candidate's
-    motion (its ``motion_frames`` in the record), so that the executed grasp changes are shown."""
+    """Run ``method`` on ``world`` (a trial of ``task``) under ``protocol`` (None: the task's,
+    :func:`~ropeplan.tasks.protocol.protocol_for`), at most ``max_iterations`` iterations when given; the record's
+    ``config`` holds the protocol and the method apart. With a ``recorder`` (:mod:`ropeplan.tasks.recording`),
+    PlanGrasp also records the states of each candidate's motion (its ``motion_frames`` in the record), so that the
+    executed grasp changes are shown."""
     check_method(task, method)
-    if task == "threading":
-        tcfg = ThreadingConfig(max_iterations=max_iterations)
-        tcfg = dataclasses.replace(tcfg, plan_grasp=recording(tcfg.plan_grasp, recorder))
-        m: ThreadingMethod | ThreadingPolicy | RegraspPolicy = (
-            make_policy(method) if is_plugin_spec(method) else THREADING_METHODS[method]
-        )
-        assert not isinstance(m, RegraspPolicy)  # check_method refused an Alg. 1 policy here
-        record = threading(world, method=m, seed=seed, config=tcfg, on_iteration=on_iteration, recorder=recorder)
-        settings = {"threading": dataclasses.asdict(tcfg)}
+    protocol = (protocol or protocol_for(task)).with_limits(max_iterations=max_iterations)
+    if protocol.task != task:
+        raise ValueError(f"protocol: the {protocol.task} protocol cannot run a {task} trial")
+    loop = dataclasses.replace(protocol.loop, plan_grasp=recording(protocol.loop.plan_grasp, recorder))
+    chosen = make_policy(method) if is_plugin_spec(method) else methods_for(task)[method]
+    if isinstance(loop, ThreadingConfig):
+        assert not isinstance(chosen, (RegraspPolicy, PointReachingMethod))  # check_method refused Alg. 1's here
+        record = threading(world, method=chosen, seed=seed, config=loop, on_iteration=on_iteration, recorder=recorder)
     else:
-        pcfg = PointReachingConfig(max_iterations=max_iterations)
-        pcfg = dataclasses.replace(pcfg, plan_grasp=recording(pcfg.plan_grasp, recorder))
-        policy: PointReachingMethod | RegraspPolicy | ThreadingPolicy = (
-            make_policy(method) if is_plugin_spec(method) else methods_of(task)[method]
-        )
-        assert not isinstance(policy, ThreadingPolicy)  # check_method refused a Threading policy here
+        assert not isinstance(chosen, (ThreadingPolicy, ThreadingMethod))  # check_method refused Alg. 2's here
         record = point_reaching(
-            world, method=policy, seed=seed, config=pcfg, on_iteration=on_iteration, recorder=recorder
+            world, method=chosen, seed=seed, config=loop, on_iteration=on_iteration, recorder=recorder
         )
-        settings = {"point_reaching": dataclasses.asdict(pcfg)}
-    record.config = {"method": method_config(task, method), **settings}
+    record.config = {"protocol": protocol.to_dict(), "method": method_config(task, method)}
     return record
 
 

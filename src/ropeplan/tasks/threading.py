@@ -56,24 +56,15 @@ from ropeplan.tasks.policies import ThreadingMethod, ThreadingPolicy
 from ropeplan.tasks.policies.signature import SignatureThreading
 from ropeplan.tasks.policies.tamp import TampThreading
 from ropeplan.tasks.policies.wang import WangThreading
-from ropeplan.tasks.record import TrialEnd, TrialRecord, elements_of, regrasp_summary
+from ropeplan.tasks.record import TrialEnd, TrialRecord, budget_spent, elements_of, iteration_limit, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.topology import GLSignature
+from ropeplan.validation import check_fields
 
 THREADING_NOISE = float(np.deg2rad(1.0))
 """The paper's MPPI noise for threading (facts 8.6), also the TAMP look-ahead's there (as in the authors' code)."""
 THREADING_METHODS = {
-    # lazy planning, MPPI at 0.3 s control steps over 10 and the goal look-ahead: 48/50 on seeds 0-49 as before
-    # (25/25 on 0-24 against 23/25), README "Speed"
-    "signature": ThreadingMethod(
-        pass_through=0.06,
-        pass_through_free=0.03,
-        pass_through_on_rejection=True,
-        lazy_planning=True,
-        control_duration=0.3,
-        mppi_horizon=10,
-        goal_lookahead=6,
-    ),
+    "signature": ThreadingMethod(goal_lookahead=6),
     "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
     "wang": ThreadingMethod("wang", "wang"),
     "tamp5": ThreadingMethod("tamp5", "tamp", 5, lookahead_noise=THREADING_NOISE),
@@ -101,7 +92,16 @@ class ThreadingConfig:
     sit at an earlier subgoal's before the planner goes back to that subgoal), planning_workers (see
     :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`), mppi (the paper's threading noise, deg2rad(1)),
     trap, plan_grasp (the goal-signature penalty counted twice, as in the authors' threading planner: 200 per
-    unit)."""
+    unit); budget_s (simulated seconds of the controller, MPPI's control steps; None: the iteration limit alone;
+    :mod:`ropeplan.tasks.protocol`).
+
+    The disc trigger's pass-through: ``pass_through`` (m) puts MPPI's threading goal that far past the fixture's
+    centre along the disc's normal (0: the centre, as the paper), while the held grasp leaves at least
+    ``pass_through_free`` (loc) of the cable free beyond it; aimed at the centre, the tip stops in the fixture's
+    plane, where no hand-over can thread it, and a gripper that holds the tip itself would be driven into the
+    fixture. With ``pass_through_on_rejection`` it applies at a fixture only after a plan at its disc was rejected
+    because its best hand-over did not reach the subgoal's signature, until the fixture is threaded or lost.
+    """
 
     max_iterations: int | None = None
     candidates: int = 10
@@ -117,8 +117,18 @@ class ThreadingConfig:
     plan_grasp: PlanGraspConfig = field(
         default_factory=lambda: PlanGraspConfig(weights=GraspCostWeights(goal_signature=200.0))
     )
+    budget_s: float | None = None
+    pass_through: float = 0.0
+    pass_through_free: float = 0.0
+    pass_through_on_rejection: bool = False
 
     def __post_init__(self) -> None:
+        if self.budget_s is not None:
+            check_fields(self, positive=("budget_s",))
+        if not 0.0 <= self.pass_through <= 0.5:
+            raise ValueError(f"pass_through: expected a distance in [0, 0.5] m, got {self.pass_through}")
+        if not 0.0 <= self.pass_through_free < 1.0:
+            raise ValueError(f"pass_through_free: expected a loc offset in [0, 1), got {self.pass_through_free}")
         if self.max_iterations is not None and self.max_iterations < 1:
             raise ValueError(f"max_iterations: expected a positive number or None, got {self.max_iterations}")
         counted = ("candidates", "fallback_patience") + (() if self.planning_workers is None else ("planning_workers",))
@@ -190,16 +200,15 @@ class Episode:
         )
 
     def pass_through(self) -> float:
-        """How far past the fixture's centre MPPI aims (:attr:`ThreadingMethod.pass_through`): only while the held
-        grasp leaves at least ``pass_through_free`` of the cable free (by default half the tip slack); a gripper
+        """How far past the fixture's centre MPPI aims (:attr:`ThreadingConfig.pass_through`): only while the held
+        grasp leaves at least ``pass_through_free`` of the cable free; a gripper
         that holds the tip would itself be driven into the fixture, where no other gripper can take the cable past
         it (seed 0: 200 iterations of rejected hand-overs at fixture 3). With ``pass_through_on_rejection``, only
         after a disc plan at this fixture was rejected (:meth:`disc_plan_rejected`)."""
-        m = self.method
-        if m.pass_through_on_rejection and not self.rejected_here:
+        c = self.cfg
+        if c.pass_through_on_rejection and not self.rejected_here:
             return 0.0
-        free = 0.5 * m.tip_slack if m.pass_through_free is None else m.pass_through_free
-        return m.pass_through if self.held_loc() <= 1.0 - free else 0.0
+        return c.pass_through if self.held_loc() <= 1.0 - c.pass_through_free else 0.0
 
     # -- planning ----------------------------------------------------------------------------------------------------
     def held_loc(self) -> float:
@@ -208,7 +217,7 @@ class Episode:
 
     def disc_plan_rejected(self) -> None:
         """A plan at the current fixture's disc was rejected: its best hand-over did not reach the subgoal's
-        signature (:attr:`ThreadingMethod.pass_through_on_rejection` then aims MPPI past the fixture)."""
+        signature (:attr:`ThreadingConfig.pass_through_on_rejection` then aims MPPI past the fixture)."""
         self.rejected_here = True
 
     def do_scootch(self) -> None:
@@ -399,8 +408,6 @@ def threading(
             f"world: the threading task needs a threading scene (obstacle loops to thread in order), got {scene.name!r}"
         )
     policy = threading_policy(method) if isinstance(method, ThreadingMethod) else method
-    if isinstance(own := getattr(policy, "method", None), ThreadingMethod):
-        cfg = own.loop_config(cfg)  # the method's speed settings, if it has any
     record = TrialRecord.start(world, policy.name, seed)
     with ExitStack() as resources:
         pool = trial_pool(world, cfg.planning_workers, seeded=cfg.plan_grasp.execution.seeded_plans, seed=seed)
@@ -411,11 +418,15 @@ def threading(
         mppi = MPPI.for_world(world, replace(cfg.mppi, seed=seed))
         trap = TrapDetector(cfg.trap)
         rollouts = backend or resources.enter_context(closing(MujocoRollout()))
-        limit = scene.max_iterations if cfg.max_iterations is None else cfg.max_iterations
+        limit = iteration_limit(scene.max_iterations, cfg.max_iterations, cfg.budget_s)
+        spent = 0.0  # the controller's simulated seconds, against cfg.budget_s
         final = state.subgoals[-1]
         at_goal_asked = False  # whether the policy was asked at the goal stage since it began
         t_start, sim_start = time.perf_counter(), world.data.time
         trapped = False
+        # the signature methods count a fixture when the signature says so; the baselines (as in the paper) when
+        # the tip passes the fixture's disc, which the signature may contradict (a loop threaded backwards)
+        counted = "fixtures threaded" if policy.tracks_signature else "fixture discs passed"
         if recorder is not None:
             recorder.frame(world, caption(0, "start", world))
         try:
@@ -425,11 +436,16 @@ def threading(
                 live = state.observe()
                 changed = policy.tracks_signature and state.sync(live)
                 record.distances.append(float(np.linalg.norm(tip - state.target())))
-                if not state.threading:
+                if not state.threading and record.distances[-1] < scene.goal_radius and live == final:
                     # at the goal with another signature (an arm reaching through a fixture), the trial goes on
-                    if record.distances[-1] < scene.goal_radius and live == final:
-                        record.finish(TrialEnd.REACHED)
-                        break
+                    record.finish(TrialEnd.REACHED)
+                    break
+                if budget_spent(spent, cfg.budget_s):
+                    record.finish(
+                        TrialEnd.BUDGET_SPENT, f" ({state.stage} of {len(state.subgoals)} {counted}, signature {live})"
+                    )
+                    break
+                if not state.threading:
                     if not at_goal_asked and not changed and live == final:
                         at_goal_asked = True
                         changed = policy.at_goal(state)
@@ -454,7 +470,10 @@ def threading(
                     trapped = False
                 # no grasp dynamics in the threading loop (as in the authors' code): grasps change only by
                 # hand-overs, so a finger that MPPI's noise drifts open never drops the cable
+                before = world.data.time
                 step = mpc_step(world, mppi, state.cost(), rollouts, grasp_dynamics=False)
+                spent += world.data.time - before
+                record.controller_time_s = spent
                 record.mpc_times_s.append(step.mpc_time)
                 if not step.stepped:
                     record.finish(TrialEnd.UNSTABLE, f": {world.instability}")
@@ -466,10 +485,6 @@ def threading(
                     on_iteration(record)
             else:
                 record.iterations = limit
-                # the signature methods count a fixture when the signature says so; the baselines (as in the paper)
-                # when the tip passes the fixture's disc, which the signature may contradict (a loop threaded
-                # backwards)
-                counted = "fixtures threaded" if policy.tracks_signature else "fixture discs passed"
                 where = f"{state.stage} of {len(state.subgoals)} {counted}, signature {state.observe()}"
                 record.finish(TrialEnd.ITERATION_LIMIT, f" ({where})")
         finally:

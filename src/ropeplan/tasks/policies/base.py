@@ -88,32 +88,9 @@ class PointReachingMethod:
             change that tangles the cable somewhere new. 0: the paper's cost, which prices only the classes that
             failed (the blocklist), so a change from the untangled class, or from a blocklisted one, into a class
             tangled elsewhere costs no more than one that stays untangled (docs/tasks.md).
-        mppi_samples, all_goals, motion_checks, simplify_checks: the method's own speed settings, laid over the
-            loop's configuration (:meth:`loop_config`): MPPI's sample count K, one motion query to all of a grasp's
-            IK solutions (:class:`~ropeplan.planning.motion.MotionConfig`'s ``all_goals``), and the validity checks
-            of a motion query and of its simplification (its ``max_checks`` and ``simplify_checks``). None (False)
-            keeps the loop's: K = 32, 60,000 and 15,000 checks, one query per solution, nearest first, as every
-            built-in method runs. Measured for ``signature`` on Untangle seeds 0-24 (README, "Whole trials"): K = 16
-            with the three planning settings lost seeds 4 and 8 of the first ten to the iteration limit, the
-            planning settings alone seed 21 (23/25 against 24/25), so ``signature`` keeps the loop's K (it has
-            ``all_goals`` with lazy planning, the relink term and 0.3 s control steps: ``METHODS``).
-        lazy_planning, rollout_timestep: two more speed settings (:func:`with_speed_settings`): seeded plans and
-            PlanGrasp simulating only the candidates that can be chosen (``PlanGraspConfig.lazy``, the choice of
-            simulating all), and MPPI predicting at a coarser physics step (``MPPIConfig.rollout_timestep``). Both
-            change the trials (the plans' random numbers, the controller's predictions); measured for ``signature``
-            with 0.2 / 7 s (README, "Speed"): Untangle 23/25 against 24/25 at a median real-time factor of 2.55
-            against 0.82, Threading 13/16 of the first 16 seeds (3 lost), so no built-in method predicts coarsely;
-            lazy planning with ``all_goals`` and the relink term kept every Untangle success (25/25), and is
-            ``signature``'s on Untangle.
-        rollout_fine_steps: with a ``rollout_timestep``, the control steps each sample first simulates at the
-            world's own step (``MPPIConfig.rollout_fine_steps``; None keeps the loop's: 0). Measured with lazy
-            planning, ``all_goals`` and 0.04 s after 5 fine steps (README, "Speed"): Untangle 9/11 (4 and 8 lost),
-            23/25 with the relink term.
-        replan_every: MPPI updates its plan before every n-th control step only (``MPPIConfig.replan_every``;
-            None keeps the loop's: an update before every step).
-        control_duration, mppi_horizon: MPPI's control step (``MPPIConfig.duration``, s) and its horizon in those
-            steps (``MPPIConfig.horizon``); None keeps the loop's: 0.2 s and 15 steps. 0.3 s with 10 steps looks as
-            far ahead (3 s) for the same physics per update, and one update serves 1.5 times the simulated time.
+
+    The controller, the budget and the planning substrate are the task's protocol (:mod:`ropeplan.tasks.protocol`),
+    the same for every method.
     """
 
     name: str = "signature"
@@ -131,16 +108,6 @@ class PointReachingMethod:
     reach_attempts: int = 3
     reach_cost: float = 0.0
     relink_cost: float = 0.0
-    mppi_samples: int | None = None
-    all_goals: bool = False
-    motion_checks: int | None = None
-    simplify_checks: int | None = None
-    lazy_planning: bool = False
-    rollout_timestep: float | None = None
-    rollout_fine_steps: int | None = None
-    replan_every: int | None = None
-    control_duration: float | None = None
-    mppi_horizon: int | None = None
 
     def __post_init__(self) -> None:
         if self.blocklist_rule not in BLOCKLIST_RULES:
@@ -148,102 +115,10 @@ class PointReachingMethod:
         check_fields(
             self, non_negative=("near_goal", "reach_gain", "reach_cost", "relink_cost"), counts=("reach_attempts",)
         )
-        given = tuple(
-            n
-            for n in ("mppi_samples", "motion_checks", "simplify_checks", "replan_every", "mppi_horizon")
-            if getattr(self, n) is not None
-        )
-        check_fields(self, counts=given)
-        if self.control_duration is not None:
-            check_fields(self, positive=("control_duration",))
-        if self.rollout_fine_steps is not None:
-            check_fields(self, non_negative_counts=("rollout_fine_steps",))
-        for flag in ("all_goals", "lazy_planning"):
-            if not isinstance(getattr(self, flag), bool):
-                raise ValueError(f"PointReachingMethod.{flag}: expected True or False, got {getattr(self, flag)!r}")
-
-    def loop_config(self, config: Any) -> Any:
-        """``config`` (a :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`) with this method's speed
-        settings laid over it (:func:`with_speed_settings`)."""
-        return with_speed_settings(
-            config,
-            mppi_samples=self.mppi_samples,
-            all_goals=self.all_goals,
-            motion_checks=self.motion_checks,
-            simplify_checks=self.simplify_checks,
-            lazy_planning=self.lazy_planning,
-            rollout_timestep=self.rollout_timestep,
-            rollout_fine_steps=self.rollout_fine_steps,
-            replan_every=self.replan_every,
-            control_duration=self.control_duration,
-            mppi_horizon=self.mppi_horizon,
-        )
 
     def blocklist(self) -> Blocklist:
         """An empty blocklist with this method's rule."""
         return Blocklist(per_grasp=self.blocklist_rule != "paper")
-
-
-def with_speed_settings(
-    config: Any,
-    *,
-    mppi_samples: int | None = None,
-    all_goals: bool = False,
-    motion_checks: int | None = None,
-    simplify_checks: int | None = None,
-    lazy_planning: bool = False,
-    rollout_timestep: float | None = None,
-    rollout_fine_steps: int | None = None,
-    replan_every: int | None = None,
-    control_duration: float | None = None,
-    mppi_horizon: int | None = None,
-) -> Any:
-    """A loop's configuration (any with ``mppi`` and ``plan_grasp``: Alg. 1's or Alg. 2's) with MPPI's sample count,
-    one motion query to all IK solutions, the motion checks, seeded plans with lazy PlanGrasp (``lazy_planning``),
-    MPPI's prediction step (``rollout_timestep``, after ``rollout_fine_steps`` control steps at the world's) and how
-    many control steps an update of its plan serves (``replan_every``), its control step (``control_duration``, s)
-    and horizon (``mppi_horizon``, control steps) set as given (None, False: as ``config`` has them); ``config``
-    itself when nothing is set. The look-ahead MPPI of the TAMP baseline predicts at the same step, updates as
-    often and has the same control step and horizon."""
-    if mppi_samples is not None:
-        config = replace(config, mppi=replace(config.mppi, samples=mppi_samples))
-    if rollout_timestep is not None:
-        pg = config.plan_grasp
-        config = replace(
-            config,
-            mppi=replace(config.mppi, rollout_timestep=rollout_timestep),
-            plan_grasp=replace(pg, tamp_mppi=replace(pg.tamp_mppi, rollout_timestep=rollout_timestep)),
-        )
-    mppi_changes = {
-        name: value
-        for name, value in (
-            ("rollout_fine_steps", rollout_fine_steps),
-            ("replan_every", replan_every),
-            ("duration", control_duration),
-            ("horizon", mppi_horizon),
-        )
-        if value is not None
-    }
-    if mppi_changes:
-        pg = config.plan_grasp
-        config = replace(
-            config,
-            mppi=replace(config.mppi, **mppi_changes),
-            plan_grasp=replace(pg, tamp_mppi=replace(pg.tamp_mppi, **mppi_changes)),
-        )
-    if lazy_planning:
-        pg = config.plan_grasp
-        config = replace(config, plan_grasp=replace(pg, lazy=True, execution=replace(pg.execution, seeded_plans=True)))
-    changes: dict[str, Any] = {"all_goals": True} if all_goals else {}
-    if motion_checks is not None:
-        changes["max_checks"] = motion_checks
-    if simplify_checks is not None:
-        changes["simplify_checks"] = simplify_checks
-    if not changes:
-        return config
-    pg = config.plan_grasp
-    execution = replace(pg.execution, motion=replace(pg.execution.motion, **changes))
-    return replace(config, plan_grasp=replace(pg, execution=execution))
 
 
 @dataclass(frozen=True)
@@ -313,12 +188,6 @@ class RegraspPolicy(ABC):
         """The blocklist to report in the trial's record (None: the policy keeps none)."""
         return None
 
-    def loop_config(self, config: Any) -> Any:
-        """The loop's configuration (a :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`) this policy
-        runs with: ``config`` as given, unless the policy has settings of its own to lay over it (a built-in
-        method's speed settings). The record keeps ``config`` as given and the policy's :meth:`config`."""
-        return config
-
     def config(self) -> dict[str, Any]:
         """The policy's settings as the record keeps them (``config["method"]``): its name, and a dataclass
         policy's fields."""
@@ -347,9 +216,6 @@ class BuiltinPolicy(RegraspPolicy):
     def config(self) -> dict[str, Any]:
         return dataclasses.asdict(self.method)
 
-    def loop_config(self, config: Any) -> Any:
-        return self.method.loop_config(config)
-
     def plan_config(self, context: TrapContext, *, tamp_horizon: int = 0) -> PlanGraspConfig:
         """PlanGrasp's settings for this method: its arm planner (whole body, or one arm as the paper's) and, for
         TAMP, the look-ahead."""
@@ -372,5 +238,4 @@ __all__ = [
     "PointReachingMethod",
     "RegraspPolicy",
     "TrapContext",
-    "with_speed_settings",
 ]

@@ -30,7 +30,6 @@ import numpy as np
 
 from ropeplan.planning.plan_grasp import GraspPlan
 from ropeplan.sim.world import Snapshot, World
-from ropeplan.tasks.policies.base import with_speed_settings
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
 
@@ -46,17 +45,6 @@ class ThreadingMethod:
         tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
         whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
             tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
-        pass_through: MPPI's threading goal lies this far (m) past the fixture's centre along the disc's normal
-            (0: the centre, as the paper), while the held grasp leaves at least ``pass_through_free`` of the
-            cable free. Aimed at the centre, the tip stops in the fixture's plane, where no hand-over can thread
-            it: every rope point a free gripper could take is still in front of the fixture.
-        pass_through_free: the cable (in loc) the held grasp must leave free beyond it, between grasp and tip, for
-            ``pass_through`` to apply (None: ``tip_slack / 2``); a gripper that holds the tip itself would be
-            driven into the fixture, where no other gripper can take the cable past it.
-        pass_through_on_rejection: ``pass_through`` applies at a fixture only after a plan at its disc was
-            rejected because its best hand-over did not reach the subgoal's signature (the tip stood in the
-            fixture's plane), until the fixture is threaded or lost; a fixture whose first disc plan threads it is
-            approached as the paper does, aimed at its centre.
         tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
             geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
             cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
@@ -79,48 +67,22 @@ class ThreadingMethod:
             MPPI steps.
         lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: PlanGrasp's ``tamp_mppi``, 2 degrees);
             the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
-        mppi_samples, all_goals, lazy_planning, rollout_timestep, rollout_fine_steps, replan_every,
-        control_duration, mppi_horizon: speed settings
-            laid over the loop's configuration (:meth:`loop_config`,
-            :func:`~ropeplan.tasks.policies.base.with_speed_settings`), as a Point-reaching method's: MPPI's sample
-            count K, one motion query to all of a grasp's IK solutions, seeded plans with PlanGrasp simulating only
-            the candidates that can be chosen, MPPI's prediction step (after ``rollout_fine_steps`` control steps at
-            the world's), MPPI updating its plan before every n-th control step only, and MPPI's control step (s)
-            and horizon (control steps) (None, False: the loop's, as every method ran before they existed).
+
+    The controller, the disc trigger with its pass-through and the planning substrate are the task's protocol
+    (:class:`~ropeplan.tasks.threading.ThreadingConfig`, :mod:`ropeplan.tasks.protocol`), the same for every method.
     """
 
     name: str = "signature"
     planner: str = "signature"
     tamp_horizon: int = 0
     whole_body: bool = True
-    pass_through: float = 0.0
-    pass_through_free: float | None = None
-    pass_through_on_rejection: bool = False
     tip_slack: float = 0.0
     final_handover: bool = False
     goal_lookahead: int = 0
     lookahead_noise: float | None = None
-    mppi_samples: int | None = None
-    all_goals: bool = False
-    lazy_planning: bool = False
-    rollout_timestep: float | None = None
-    rollout_fine_steps: int | None = None
-    replan_every: int | None = None
-    control_duration: float | None = None
-    mppi_horizon: int | None = None
 
     def __post_init__(self) -> None:
-        for flag in ("all_goals", "lazy_planning"):
-            if not isinstance(getattr(self, flag), bool):
-                raise ValueError(f"ThreadingMethod.{flag}: expected True or False, got {getattr(self, flag)!r}")
-        counted = ("mppi_samples", "replan_every", "mppi_horizon")
-        check_fields(self, counts=tuple(n for n in counted if getattr(self, n) is not None))
         check_fields(self, non_negative_counts=("goal_lookahead",))
-        for name in ("rollout_timestep", "control_duration"):
-            if getattr(self, name) is not None:
-                check_fields(self, positive=(name,))
-        if self.rollout_fine_steps is not None:
-            check_fields(self, non_negative_counts=("rollout_fine_steps",))
         noise = self.lookahead_noise
         if noise is not None and not (isinstance(noise, (int, float)) and np.isfinite(noise) and noise > 0):
             raise ValueError(f"lookahead_noise: expected a positive variance or None, got {noise!r}")
@@ -128,29 +90,8 @@ class ThreadingMethod:
             raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
         if (self.planner == "tamp") != (self.tamp_horizon > 0):
             raise ValueError(f"tamp_horizon: {self.tamp_horizon} does not fit planner {self.planner!r}")
-        if not 0.0 <= self.pass_through <= 0.5:
-            raise ValueError(f"pass_through: expected a distance in [0, 0.5] m, got {self.pass_through}")
-        if self.pass_through_free is not None and not 0.0 <= self.pass_through_free < 1.0:
-            raise ValueError(
-                f"pass_through_free: expected a loc offset in [0, 1) or None, got {self.pass_through_free}"
-            )
         if not 0.0 <= self.tip_slack < 1.0:
             raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
-
-    def loop_config(self, config: Any) -> Any:
-        """``config`` (a :class:`~ropeplan.tasks.threading.ThreadingConfig`) with this method's speed settings laid
-        over it; ``config`` itself when it has none."""
-        return with_speed_settings(
-            config,
-            mppi_samples=self.mppi_samples,
-            all_goals=self.all_goals,
-            lazy_planning=self.lazy_planning,
-            rollout_timestep=self.rollout_timestep,
-            rollout_fine_steps=self.rollout_fine_steps,
-            replan_every=self.replan_every,
-            control_duration=self.control_duration,
-            mppi_horizon=self.mppi_horizon,
-        )
 
 
 class ThreadingEpisode(Protocol):

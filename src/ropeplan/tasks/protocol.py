@@ -1,0 +1,179 @@
+"""A task's protocol: everything that every method of one table shares.
+
+A trial is a protocol, a method and a seed. The protocol holds what is not a grasp decision: MPPI (samples,
+horizon, control step, noise), the budget in simulated seconds, trap detection, Threading's disc trigger and
+pass-through, the planning substrate (IK, motion planning, lazy or eager candidate evaluation, hand-over sampling)
+and the rule that accepts a seed's trial. A method (:mod:`ropeplan.tasks.policies`) decides only how candidates are
+scored and chosen, its blocklist rule, its look-ahead and which skills it tries; whatever a skill executes in the
+world counts against the same budget.
+
+The budget counts the controller's simulated time: every executed MPPI control step, and every motion a method
+executes with the grasps kept (a reach move). Grasp changes and hand-overs are planned and executed inside an
+iteration, as in the paper, where "regrasp planning happens inside an iteration and does not consume extra
+iterations". The built-in budgets are the paper's iteration limits at its mean control step of 0.2 s: 300
+iterations (60 s) on Pulling and Untangle, 325 (65 s) on Threading.
+
+A record keeps :meth:`TaskProtocol.to_dict` in ``config["protocol"]`` apart from the method's settings in
+``config["method"]``; ``ropeplan report`` puts rows side by side only when their protocols are equal
+(:func:`protocol_difference`).
+
+Example:
+    >>> from ropeplan.tasks.protocol import protocol_for
+    >>> p = protocol_for("untangle")
+    >>> p.budget_s, p.loop.mppi.duration, p.loop.mppi.horizon
+    (60.0, 0.3, 10)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, replace
+from typing import Any, TypeVar
+
+from ropeplan.tasks.acceptance import RULE_VERSION
+from ropeplan.tasks.names import TASKS
+from ropeplan.tasks.point_reaching import PointReachingConfig
+from ropeplan.tasks.threading import ThreadingConfig
+
+PROTOCOL_VERSION = 1
+"""The version of the built-in protocols; a change to any of their settings makes a new version."""
+
+TRIAL_RULE = f"trap-test-{RULE_VERSION}"
+"""The rule that accepts a seed's trial (:mod:`ropeplan.tasks.acceptance`: Untangle's trials are those MPPI alone
+cannot solve; Pulling's and Threading's are the randomised scene as drawn)."""
+
+PAPER_STEP_S = 0.2
+"""The paper's mean MPPI control step (s), which turns its iteration limits into simulated seconds."""
+
+CONTROL_STEP_S = 0.3
+"""The built-in protocols' MPPI control step (s), over a horizon of :data:`HORIZON` steps: the same 3 s look-ahead
+as the paper's 15 steps of 0.2 s, for the same physics per update, with 1.5x fewer updates per simulated second."""
+
+HORIZON = 10
+
+
+@dataclass(frozen=True)
+class TaskProtocol:
+    """What every method of ``task``'s table shares (see the module's text).
+
+    Attributes:
+        task: the task (:data:`~ropeplan.tasks.names.TASKS`, or a scene file's ``point_reaching``).
+        loop: the loop's configuration (:class:`~ropeplan.tasks.point_reaching.PointReachingConfig` for Alg. 1,
+            :class:`~ropeplan.tasks.threading.ThreadingConfig` for Alg. 2), its ``budget_s`` the budget in simulated
+            seconds.
+        trials: the rule that accepts a seed's trial (:data:`TRIAL_RULE`).
+        version: :data:`PROTOCOL_VERSION` for the built-in protocols.
+    """
+
+    task: str
+    loop: PointReachingConfig | ThreadingConfig
+    trials: str = TRIAL_RULE
+    version: int = PROTOCOL_VERSION
+
+    def __post_init__(self) -> None:
+        expected = ThreadingConfig if self.task == "threading" else PointReachingConfig
+        if not isinstance(self.loop, expected):
+            raise ValueError(
+                f"loop: the {self.task} protocol needs a {expected.__name__}, got {type(self.loop).__name__}"
+            )
+
+    @property
+    def budget_s(self) -> float | None:
+        """The budget in simulated seconds of the controller (None: the scene's iteration limit alone)."""
+        return self.loop.budget_s
+
+    def with_limits(self, *, max_iterations: int | None = None, planning_workers: int | None = None) -> TaskProtocol:
+        """This protocol with an iteration cap (a shorter run than the protocol's; its records say so) and the
+        number of candidate workers (which changes no trial whose plans are seeded)."""
+        loop = self.loop
+        if max_iterations is not None:
+            loop = replace(loop, max_iterations=max_iterations)
+        if planning_workers is not None:
+            loop = replace(loop, planning_workers=planning_workers)
+        return replace(self, loop=loop)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The protocol as a record keeps it (JSON values)."""
+        data = {
+            "task": self.task,
+            "version": self.version,
+            "trials": self.trials,
+            "loop": dataclasses.asdict(self.loop),
+        }
+        return json.loads(json.dumps(data, default=str))
+
+
+LoopConfig = TypeVar("LoopConfig", PointReachingConfig, ThreadingConfig)
+
+
+def shared_substrate(loop: LoopConfig, *, all_goals: bool) -> LoopConfig:
+    """``loop`` with the built-in protocols' controller and planning substrate: MPPI (and the TAMP look-ahead's MPPI)
+    at :data:`CONTROL_STEP_S` over :data:`HORIZON` steps; seeded plans with PlanGrasp simulating only the candidates
+    that can be chosen (lazy evaluation; a look-ahead evaluates all); with ``all_goals``, one motion query to all of a
+    grasp's IK solutions."""
+    pg = loop.plan_grasp
+    motion = replace(pg.execution.motion, all_goals=all_goals)
+    execution = replace(pg.execution, motion=motion, seeded_plans=True)
+    look_ahead = replace(pg.tamp_mppi, duration=CONTROL_STEP_S, horizon=HORIZON)
+    plan_grasp = replace(pg, lazy=True, execution=execution, tamp_mppi=look_ahead)
+    return replace(loop, mppi=replace(loop.mppi, duration=CONTROL_STEP_S, horizon=HORIZON), plan_grasp=plan_grasp)
+
+
+def protocol_for(task: str) -> TaskProtocol:
+    """The built-in protocol of ``task`` (Pulling, Untangle and a scene file's ``point_reaching`` share Alg. 1's
+    settings; Threading has its own).
+
+    Raises:
+        ValueError: for an unknown task.
+    """
+    if task == "threading":
+        threading = ThreadingConfig(
+            budget_s=325 * PAPER_STEP_S, pass_through=0.06, pass_through_free=0.03, pass_through_on_rejection=True
+        )
+        return TaskProtocol(task, shared_substrate(threading, all_goals=False))
+    if task in (*TASKS, "point_reaching"):
+        return TaskProtocol(task, shared_substrate(PointReachingConfig(budget_s=300 * PAPER_STEP_S), all_goals=True))
+    raise ValueError(f"task: unknown task {task!r}; known tasks are {[*TASKS, 'point_reaching']}")
+
+
+IGNORED = ("loop.planning_workers",)
+"""Protocol settings that do not make another experiment: the candidate workers' count changes no trial whose plans
+are seeded (every built-in protocol's)."""
+
+
+def protocol_difference(a: dict[str, Any] | None, b: dict[str, Any] | None) -> str | None:
+    """The first (dotted) setting in which two records' protocols (``config["protocol"]``) differ, or None when
+    they are the same protocol (:data:`IGNORED` aside). A record without a protocol differs in ``protocol``."""
+    if a is None or b is None:
+        return None if a is b else "protocol"
+    return _first_difference(a, b, "")
+
+
+def _first_difference(a: Any, b: Any, prefix: str) -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            name = f"{prefix}{key}"
+            if name in IGNORED:
+                continue
+            if key not in a or key not in b:
+                return name
+            found = _first_difference(a[key], b[key], f"{name}.")
+            if found is not None:
+                return found
+        return None
+    return None if a == b else prefix.rstrip(".")
+
+
+__all__ = [
+    "CONTROL_STEP_S",
+    "HORIZON",
+    "IGNORED",
+    "PAPER_STEP_S",
+    "PROTOCOL_VERSION",
+    "TRIAL_RULE",
+    "TaskProtocol",
+    "protocol_difference",
+    "protocol_for",
+    "shared_substrate",
+]
