@@ -34,6 +34,7 @@ def _record(task="untangle", method="signature", seed=0, *, success=True, **conf
         "wall_time_s": 30.0,
         "grasps": [{"left": None, "right": 1.0}],
         "config": {"scene_settings": {}, **config},
+        "schema_version": 2,
     }
 
 
@@ -129,17 +130,21 @@ def test_a_resume_moves_a_corrupt_record_aside_and_runs_its_trial_again(tmp_path
     assert any(f"moved {bad} to {aside}" == w for w in warnings)
 
 
+def _protocol(task, iterations):
+    return {"protocol": resume_module.protocol_config(task, iterations)}
+
+
 @pytest.mark.parametrize(
     ("made", "iterations", "message"),
     [
-        ({"point_reaching": {"max_iterations": 5}}, None, "--iterations 5, not the paper's iteration limit"),
-        ({"point_reaching": {"max_iterations": None}}, 5, "the paper's iteration limit, not --iterations 5"),
-        ({"threading": {"max_iterations": 40}}, 50, "--iterations 40, not --iterations 50"),
-        ({"software": {"mujoco": "2.3.7", "ompl": "1.6.0", "mink": "0.0.5"}}, None, "mujoco 2.3.7, ompl 1.6.0"),
+        (lambda: _protocol("untangle", 5), None, "--iterations 5, not the protocol's budget"),
+        (lambda: _protocol("untangle", None), 5, "the protocol's budget, not --iterations 5"),
+        (lambda: _protocol("untangle", 40), 50, "--iterations 40, not --iterations 50"),
+        (lambda: {"software": {"mujoco": "2.3.7", "ompl": "1.6.0", "mink": "0.0.5"}}, None, "mujoco 2.3.7, ompl 1.6.0"),
     ],
 )
 def test_a_resume_refuses_records_made_with_other_settings(tmp_path, monkeypatch, made, iterations, message):
-    _store(tmp_path, _record(seed=0, **made))
+    _store(tmp_path, _record(seed=0, **made()))
     bad = tmp_path / "untangle" / "signature" / "seed_1.json"
     _write_bad(bad, "truncated")
     ran: list[int] = []
@@ -195,39 +200,32 @@ def test_what_killed_runs_left_behind_is_removed(tmp_path):
         os.rmdir(mine)
 
 
-def test_a_record_of_another_loop_configuration_is_refused_unless_a_setting_was_only_added_since():
+def test_a_record_of_another_protocol_or_layout_is_refused_naming_what_differs():
     pytest.importorskip("mujoco")
     spec = TrialSpec("threading", "signature", 0)
-    now = resume_module.loop_config("threading", None)
+    now = resume_module.protocol_config("threading", None)
     method = resume_module.method_config("threading", "signature")
-    record = _record(task="threading", **{"config_method": method, "threading": now})
+    record = _record(task="threading", **{"config_method": method, "protocol": now})
     assert resume_conflict(record, spec, None) is None
-    # a record made before whole_body_closer_to existed: the setting's listed value (None) is today's, so it is
-    # the same experiment
-    older = json.loads(json.dumps(now))
-    del older["plan_grasp"]["execution"]["whole_body_closer_to"]
-    assert resume_conflict({**record, "config": {**record["config"], "threading": older}}, spec, None) is None
-    # a record made with another motion clearance is another experiment, and says where it differs
+
+    def made_with(protocol):
+        return {**record, "config": {**record["config"], "protocol": protocol}}
+
+    # another motion clearance is another experiment, and the refusal says where it differs
     other = json.loads(json.dumps(now))
-    other["plan_grasp"]["execution"]["motion"]["clearance"] = 0.005
-    why = resume_conflict({**record, "config": {**record["config"], "threading": other}}, spec, None)
-    assert why == "another configuration of the threading loop (differing in plan_grasp.execution.motion.clearance)"
-    # a setting that is missing and not listed as a faithful addition is a difference too
+    other["loop"]["plan_grasp"]["execution"]["motion"]["clearance"] = 0.005
+    why = resume_conflict(made_with(other), spec, None)
+    assert why == "another threading protocol (differing in loop.plan_grasp.execution.motion.clearance)"
+    # a setting that is missing is a difference too
     missing = json.loads(json.dumps(now))
-    del missing["plan_grasp"]["execution"]["motion"]["self_collision"]
-    why = resume_conflict({**record, "config": {**record["config"], "threading": missing}}, spec, None)
-    assert why.endswith("(differing in plan_grasp.execution.motion.self_collision)")
-
-
-def test_a_record_made_with_the_fixed_two_planning_workers_is_the_experiment_of_todays_default():
-    pytest.importorskip("mujoco")
-    spec = TrialSpec("threading", "signature", 0)
-    now = resume_module.loop_config("threading", None)
-    assert now["planning_workers"] is None  # every core for seeded plans, 2 for unseeded: the trials of the fixed 2
-    method = resume_module.method_config("threading", "signature")
-    made = _record(task="threading", **{"config_method": method, "threading": {**now, "planning_workers": 2}})
-    assert resume_conflict(made, spec, None) is None
-    # another fixed count made other trials for a method whose plans are not seeded: another experiment
-    three = {**now, "planning_workers": 3}
-    why = resume_conflict(_record(task="threading", **{"config_method": method, "threading": three}), spec, None)
-    assert why == "another configuration of the threading loop (differing in planning_workers)"
+    del missing["loop"]["plan_grasp"]["execution"]["motion"]["self_collision"]
+    assert resume_conflict(made_with(missing), spec, None).endswith(
+        "(differing in loop.plan_grasp.execution.motion.self_collision)"
+    )
+    # the candidate workers' count changes no trial of a protocol with seeded plans: the same experiment
+    workers = json.loads(json.dumps(now))
+    workers["loop"]["planning_workers"] = 3
+    assert resume_conflict(made_with(workers), spec, None) is None
+    # a record of the layout before protocols (its loop's settings under "threading") is another experiment
+    old = {k: v for k, v in record.items() if k != "schema_version"}
+    assert resume_conflict(old, spec, None).startswith("an earlier record layout (schema 1")

@@ -173,7 +173,7 @@ def test_search_checks_its_bounds():
 def test_lazy_planning_needs_seeded_plans_and_the_speed_setting_sets_both():
     from ropeplan.planning.execution import ExecutionConfig
     from ropeplan.planning.plan_grasp import PlanGraspConfig
-    from ropeplan.tasks.point_reaching import METHODS, PointReachingConfig
+    from ropeplan.tasks.point_reaching import PointReachingConfig
 
     with pytest.raises(ValueError, match=r"PlanGraspConfig.lazy: needs execution=ExecutionConfig\(seeded_plans=True\)"):
         PlanGraspConfig(lazy=True)
@@ -181,69 +181,12 @@ def test_lazy_planning_needs_seeded_plans_and_the_speed_setting_sets_both():
         PlanGraspConfig(lazy=1, execution=ExecutionConfig(seeded_plans=True))
     with pytest.raises(ValueError, match=r"ExecutionConfig.seeded_plans: expected True or False"):
         ExecutionConfig(seeded_plans="yes")
-    import dataclasses
+    from ropeplan.tasks.protocol import protocol_for
 
-    with pytest.raises(ValueError, match=r"PointReachingMethod.lazy_planning: expected True or False"):
-        dataclasses.replace(METHODS["signature"], lazy_planning="yes")
-    fast = dataclasses.replace(METHODS["signature"], lazy_planning=True, rollout_timestep=0.2 / 7)
-    loop = fast.loop_config(PointReachingConfig())
-    assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
-    assert loop.mppi.rollout_timestep == loop.plan_grasp.tamp_mppi.rollout_timestep == 0.2 / 7
-    plain = METHODS["signature-paper"].loop_config(PointReachingConfig())
-    assert plain == PointReachingConfig()  # the paper's method keeps the loop's: the records of docs/results
-    assert not plain.plan_grasp.lazy and plain.mppi.rollout_timestep is None
-    # the MPPI speed settings go to the loop's MPPI and the look-ahead's alike
-    mppi = dataclasses.replace(METHODS["signature-paper"], rollout_timestep=0.04, rollout_fine_steps=5, replan_every=2)
-    loop = mppi.loop_config(PointReachingConfig())
-    for config in (loop.mppi, loop.plan_grasp.tamp_mppi):
-        assert (config.rollout_timestep, config.rollout_fine_steps, config.replan_every) == (0.04, 5, 2)
-    assert not loop.plan_grasp.lazy
-    with pytest.raises(ValueError, match=r"PointReachingMethod.rollout_fine_steps: expected"):
-        dataclasses.replace(METHODS["signature"], rollout_fine_steps=-1)
-    with pytest.raises(ValueError, match=r"PointReachingMethod.replan_every: expected"):
-        dataclasses.replace(METHODS["signature"], replan_every=0)
-
-
-def test_a_threading_method_lays_its_speed_settings_over_the_loop():
-    import dataclasses
-
-    from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig
-
-    loop = ThreadingConfig(max_iterations=7)
-    for name, method in THREADING_METHODS.items():  # the baselines keep the loop's: the records of docs/results
-        assert (method.loop_config(loop) is loop) == (name != "signature")
-    ours = THREADING_METHODS["signature"].loop_config(loop)  # lazy planning, 0.3 s over 10 (README, "Speed")
-    assert ours.plan_grasp.lazy and (ours.mppi.duration, ours.mppi.horizon, ours.mppi.samples) == (0.3, 10, 32)
-    fast = dataclasses.replace(THREADING_METHODS["signature"], mppi_samples=24, lazy_planning=True, replan_every=2)
-    made = fast.loop_config(loop)
-    assert made.plan_grasp.lazy and made.plan_grasp.execution.seeded_plans
-    assert (made.mppi.samples, made.mppi.replan_every, made.plan_grasp.tamp_mppi.replan_every) == (24, 2, 2)
-    assert made.mppi.noise_variance == loop.mppi.noise_variance  # the threading noise stays
-    assert made.plan_grasp.weights == loop.plan_grasp.weights
-    coarse = dataclasses.replace(
-        THREADING_METHODS["signature"], all_goals=True, rollout_timestep=0.04, rollout_fine_steps=5, lazy_planning=False
-    ).loop_config(loop)
-    assert (coarse.mppi.rollout_timestep, coarse.mppi.rollout_fine_steps) == (0.04, 5)
-    assert coarse.plan_grasp.execution.motion.all_goals and not coarse.plan_grasp.lazy
-    # a longer control step with a shorter horizon: the controller and the look-ahead alike, the rest kept
-    longer = dataclasses.replace(THREADING_METHODS["signature"], control_duration=0.3, mppi_horizon=10)
-    made = longer.loop_config(loop)
-    assert (made.mppi.duration, made.mppi.horizon) == (0.3, 10)
-    assert (made.plan_grasp.tamp_mppi.duration, made.plan_grasp.tamp_mppi.horizon) == (0.3, 10)
-    assert made.mppi.samples == loop.mppi.samples and made.mppi.noise_variance == loop.mppi.noise_variance
-    assert (loop.mppi.duration, loop.mppi.horizon) == (0.2, 15)
-    for bad, why in (
-        ({"control_duration": 0.0}, "ThreadingMethod.control_duration: expected a positive number"),
-        ({"mppi_horizon": 0}, "ThreadingMethod.mppi_horizon: expected"),
-        ({"mppi_samples": 0}, "ThreadingMethod.mppi_samples: expected"),
-        ({"replan_every": 0}, "ThreadingMethod.replan_every: expected"),
-        ({"lazy_planning": "yes"}, "ThreadingMethod.lazy_planning: expected True or False"),
-        ({"all_goals": 1}, "ThreadingMethod.all_goals: expected True or False"),
-        ({"rollout_timestep": 0.0}, "ThreadingMethod.rollout_timestep: expected a positive number"),
-        ({"rollout_fine_steps": -1}, "ThreadingMethod.rollout_fine_steps: expected"),
-    ):
-        with pytest.raises(ValueError, match=why):
-            dataclasses.replace(THREADING_METHODS["signature"], **bad)
+    for task in ("untangle", "threading"):  # every built-in protocol evaluates lazily, so its plans are seeded
+        loop = protocol_for(task).loop
+        assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
+    assert not PointReachingConfig().plan_grasp.lazy  # the loop's own default evaluates every candidate
 
 
 def _plan(world, *, lazy: bool, pool=None, per_strategy: int = 3):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ropeplan import __version__
-from ropeplan.provenance import software_versions
+from ropeplan.provenance import machine, revision, software_versions
 from ropeplan.tasks.experiment import ExperimentSpec, run_experiment
 from tests.scenes import ANY
 
@@ -32,10 +32,18 @@ def test_a_library_caller_gets_the_record_with_its_provenance():
     record = run_experiment(spec)
     assert (record.task, record.method, record.seed, record.iterations) == ("untangle", "signature", 0, 2)
     config = record.config
-    assert list(config)[:4] == ["version", "software", "scene", "scene_settings"]
+    assert list(config) == ["version", "software", "provenance", "scene", "scene_settings", "protocol", "method"]
     assert config["version"] == __version__ and config["software"] == software_versions()
     assert config["scene_settings"] == {"goal_radius": 0.05, **ANY} and config["scene"]["goal_radius"] == 0.05
-    assert config["point_reaching"]["max_iterations"] == 2 and config["method"]["name"] == "signature"
+    assert config["protocol"]["loop"]["max_iterations"] == 2 and config["method"]["name"] == "signature"
+    assert config["protocol"]["loop"]["budget_s"] == 60.0  # the protocol's budget, capped here at 2 iterations
+    # where it ran: this machine, and the revision of this checkout (a clean tree or not)
+    assert config["provenance"]["machine"] == machine()
+    assert config["provenance"]["revision"] == revision()
+    assert record.schema_version == 2
+    # its cost: CPU seconds of at least the MPPI updates (each a CPU-bound computation in this process)
+    assert record.cpu_time_s >= 0.5 * sum(record.mpc_times_s) > 0
+    assert record.controller_time_s == pytest.approx(2 * 0.3)  # two control steps of the protocol's 0.3 s
 
 
 def test_the_phase_clock_counts_each_second_once_under_the_innermost_phase(monkeypatch):

@@ -12,7 +12,7 @@ import pytest
 from ropeplan.planning import seed_ompl
 from ropeplan.planning.plan_grasp import PlanGraspConfig
 from ropeplan.sim import make_trial
-from ropeplan.tasks.point_reaching import METHODS, PointReachingMethod, builtin_policy
+from ropeplan.tasks.point_reaching import METHODS, builtin_policy
 from ropeplan.tasks.policies import NoSignaturePolicy, SignaturePolicy, TampPolicy, TrapContext
 from tests.scenes import UNTANGLE_ANY
 
@@ -90,71 +90,10 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "reach_attempts": 3,
         "reach_cost": 0.0,
         "relink_cost": 0.0,
-        "mppi_samples": None,
-        "all_goals": False,
-        "motion_checks": None,
-        "simplify_checks": None,
-        "lazy_planning": False,
-        "rollout_timestep": None,
-        "rollout_fine_steps": None,
-        "replan_every": None,
-        "control_duration": None,
-        "mppi_horizon": None,
     }
     signature = METHODS["signature"]  # ropeplan's reach rule
     assert signature.hanging and signature.one_grasp_classes and signature.unlinked_open
     assert signature.reach_moves and signature.reach_cost == 30.0
-
-
-def test_a_method_lays_its_speed_settings_over_the_loop_and_the_built_in_methods_keep_the_loops():
-    from ropeplan.tasks.point_reaching import PointReachingConfig
-
-    loop = PointReachingConfig(max_iterations=7)
-    for name, method in METHODS.items():  # the built-in methods but ropeplan's run the loop as configured
-        if name != "signature":
-            assert builtin_policy(method).loop_config(loop) is loop
-    fast = PointReachingMethod("fast", mppi_samples=16, all_goals=True, motion_checks=15_000, simplify_checks=3_750)
-    tuned = builtin_policy(fast).loop_config(loop)
-    motion = tuned.plan_grasp.execution.motion
-    settings = (tuned.mppi.samples, motion.all_goals, motion.max_checks, motion.simplify_checks)
-    assert settings == (16, True, 15_000, 3_750)
-    # nothing else changes: the loop's other settings, and the given configuration itself
-    assert tuned.max_iterations == 7 and tuned.mppi.horizon == loop.mppi.horizon
-    assert motion.clearance == loop.plan_grasp.execution.motion.clearance
-    assert loop.mppi.samples == 32 and loop.plan_grasp.execution.motion.max_checks == 60_000
-    # a method that sets one thing keeps the loop's others
-    mine = PointReachingMethod("mine", motion_checks=5_000).loop_config(loop)
-    assert mine.mppi.samples == 32 and mine.plan_grasp.execution.motion.max_checks == 5_000
-    assert mine.plan_grasp.execution.motion.simplify_checks == 15_000 and not mine.plan_grasp.execution.motion.all_goals
-    # MPPI's control step and horizon, for the controller and the TAMP look-ahead alike
-    longer = PointReachingMethod("longer", control_duration=0.3, mppi_horizon=10).loop_config(loop)
-    assert (longer.mppi.duration, longer.mppi.horizon, longer.mppi.samples) == (0.3, 10, 32)
-    assert (longer.plan_grasp.tamp_mppi.duration, longer.plan_grasp.tamp_mppi.horizon) == (0.3, 10)
-    assert (loop.mppi.duration, loop.mppi.horizon) == (0.2, 15)
-    with pytest.raises(ValueError, match=r"duration: 0.5 must lie in duration_range"):
-        PointReachingMethod("too long", control_duration=0.5).loop_config(loop)
-
-
-@pytest.mark.parametrize(
-    ("field", "value", "expected"),
-    [
-        ("mppi_samples", 0, "PointReachingMethod.mppi_samples: expected an integer of at least 1, got 0"),
-        ("motion_checks", 2.5, "PointReachingMethod.motion_checks: expected an integer of at least 1, got 2.5"),
-        ("simplify_checks", -1, "PointReachingMethod.simplify_checks: expected an integer of at least 1, got -1"),
-        ("all_goals", "yes", "PointReachingMethod.all_goals: expected True or False, got 'yes'"),
-        ("mppi_horizon", 0, "PointReachingMethod.mppi_horizon: expected an integer of at least 1, got 0"),
-        ("control_duration", -0.2, "PointReachingMethod.control_duration: expected a positive number, got -0.2"),
-    ],
-)
-def test_a_methods_speed_settings_are_checked(field, value, expected):
-    with pytest.raises(ValueError) as e:
-        PointReachingMethod("mine", **{field: value})
-    assert str(e.value) == expected
-    # a trial starts with an empty blocklist, whatever the policy's last trial left in it
-    policy = builtin_policy(METHODS["signature"])
-    policy.blocklist.add(make_trial(UNTANGLE_ANY, 0).signature, {"left": None, "right": 1.0})
-    policy.start(make_trial(UNTANGLE_ANY, 0).world)
-    assert len(policy.blocklist) == 0
 
 
 # Untangle trap trial 0 (the default trials' seed 0) at iteration 147 of `ropeplan run untangle --seed 0` before the
@@ -350,25 +289,16 @@ def test_reach_moves_are_the_signature_methods_own():
     assert not any(m.reach_moves for name, m in METHODS.items() if name != "signature")
 
 
-def test_signature_has_the_relink_term_lazy_planning_and_short_steps_on_every_point_reaching_task():
-    """``signature`` is the method of docs/results' Untangle and Pulling rows (25/25 each): the relink term, lazy
-    planning to all IK solutions at once and MPPI at 0.3 s control steps over 10, the same on both tasks and on a
-    scene file's point reaching."""
-    from ropeplan.tasks.point_reaching import PointReachingConfig, methods_of
+def test_signature_is_the_same_method_on_every_point_reaching_task():
+    """``signature`` decides the same on Untangle, Pulling and a scene file's point reaching (its reach rule, reach
+    moves, the reach and relink terms); the controller and the planning substrate are the task's protocol."""
+    from ropeplan.tasks.point_reaching import methods_of
     from ropeplan.tasks.registry import method_config
 
-    signature = METHODS["signature"]
-    assert (signature.relink_cost, signature.lazy_planning, signature.all_goals) == (100.0, True, True)
-    assert (signature.control_duration, signature.mppi_horizon) == (0.3, 10)
     for task in ("untangle", "pulling", "point_reaching"):
         assert methods_of(task) is METHODS
         assert method_config("untangle", "signature") == method_config("pulling", "signature")
     assert method_config("pulling", "signature")["relink_cost"] == 100.0
-    loop = signature.loop_config(PointReachingConfig())
-    assert loop.plan_grasp.lazy and loop.plan_grasp.execution.seeded_plans
-    assert loop.plan_grasp.execution.motion.all_goals
-    assert loop.mppi == dataclasses.replace(PointReachingConfig().mppi, duration=0.3, horizon=10)
-    # the paper's and the baselines' methods keep the loop's settings
-    for name, method in METHODS.items():
+    for name, method in METHODS.items():  # the paper's and the baselines' costs have no relink term
         if name != "signature":
-            assert (method.lazy_planning, method.control_duration, method.relink_cost) == (False, None, 0.0), name
+            assert method.relink_cost == 0.0, name

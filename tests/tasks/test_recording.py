@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
-
 from ropeplan.sim import make_trial
 from ropeplan.tasks.registry import run_task
 
@@ -33,9 +31,8 @@ def test_the_video_shows_the_grasp_change_and_the_trial_is_the_same(monkeypatch)
     shown = run_task(make_trial("pulling", 0).world, "pulling", spec, seed=0, max_iterations=3, recorder=frames)
     recorded = shown.to_dict()
     assert len(recorded["grasps"]) == 2, "the grasp change was executed"
-    loop = recorded["config"]["point_reaching"]
-    assert loop["plan_grasp"]["motion_frames"] == pytest.approx(0.2)
-    loop["plan_grasp"]["motion_frames"] = 0.0
+    # recording is not part of the protocol: both records name the same one, and the trial is the same
+    assert recorded["config"]["protocol"] == plain["config"]["protocol"]
     assert {k: v for k, v in recorded.items() if k not in TIMINGS} == {
         k: v for k, v in plain.items() if k not in TIMINGS
     }

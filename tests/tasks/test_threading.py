@@ -152,15 +152,26 @@ def test_pass_through_moves_the_threading_goal_past_the_fixture_along_the_disc_n
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [
-        ("pass_through", -0.01, "pass_through: expected a distance"),
         ("tip_slack", 1.0, "tip_slack: expected a loc"),
-        ("pass_through_free", -0.1, "pass_through_free: expected a loc offset"),
         ("lookahead_noise", -1.0, "lookahead_noise: expected a positive variance or None"),
     ],
 )
 def test_threading_method_checks_its_threading_settings(field, value, match):
     with pytest.raises(ValueError, match=match):
         ThreadingMethod(**{field: value})
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("pass_through", -0.01, "pass_through: expected a distance"),
+        ("pass_through_free", -0.1, "pass_through_free: expected a loc offset"),
+        ("budget_s", 0.0, "ThreadingConfig.budget_s: expected a positive number"),
+    ],
+)
+def test_the_threading_loop_checks_its_trigger_and_budget(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        ThreadingConfig(**{field: value})
 
 
 def test_threading_needs_a_threading_scene():
@@ -185,11 +196,14 @@ class _StubWorld:
 
 
 def test_the_pass_through_comes_after_a_rejected_disc_plan_and_ends_with_the_fixture():
+    from ropeplan.tasks.protocol import protocol_for
+
     world = _StubWorld()  # the right gripper holds loc 0.95: 0.05 of cable free beyond it
     record = TrialRecord(task="threading", method="signature", seed=0)
-    method = THREADING_METHODS["signature"]
-    assert method.pass_through_on_rejection and method.pass_through == 0.06 and method.pass_through_free == 0.03
-    state = Episode(world, method, 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    loop = protocol_for("threading").loop  # the protocol's trigger, the same for every method
+    assert isinstance(loop, ThreadingConfig)
+    assert loop.pass_through_on_rejection and loop.pass_through == 0.06 and loop.pass_through_free == 0.03
+    state = Episode(world, THREADING_METHODS["signature"], 0, loop, None, record)  # type: ignore[arg-type]
     assert state.pass_through() == 0.0  # aimed at the centre until a disc plan is rejected
     state.disc_plan_rejected()
     assert state.pass_through() == 0.06
@@ -198,9 +212,12 @@ def test_the_pass_through_comes_after_a_rejected_disc_plan_and_ends_with_the_fix
     world.grasp_locs = lambda: {"left": None, "right": 0.95}
     state.advance("signature reached")
     assert state.stage == 1 and state.pass_through() == 0.0  # the next fixture starts at its centre again
-    paper = Episode(world, THREADING_METHODS["signature-paper"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    paper = Episode(world, THREADING_METHODS["signature-paper"], 0, loop, None, record)  # type: ignore[arg-type]
     paper.disc_plan_rejected()
-    assert paper.pass_through() == 0.0  # the paper's rule: always the centre
+    assert paper.pass_through() == 0.06  # every method of the table has the same trigger
+    bare = Episode(world, THREADING_METHODS["signature"], 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
+    bare.disc_plan_rejected()
+    assert bare.pass_through() == 0.0  # the loop's default, the paper's rule: always the centre
 
 
 def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the_planner_back():
@@ -250,21 +267,12 @@ def test_tip_slack_centres_the_hand_overs_behind_the_tip_except_at_the_last_fixt
     assert asked == [pytest.approx(0.95), 1.0]
 
 
-@pytest.mark.parametrize(("held", "expected"), [(0.95, 0.06), (0.975, 0.06), (0.98, 0.0), (1.0, 0.0)])
+@pytest.mark.parametrize(("held", "expected"), [(0.95, 0.06), (0.97, 0.06), (0.975, 0.0), (1.0, 0.0)])
 def test_the_goal_lies_past_the_fixture_only_while_the_held_grasp_leaves_cable_free(held, expected):
     world = _StubWorld()
     world.grasp_locs = lambda: {"left": None, "right": held}  # type: ignore[method-assign]
-    method = ThreadingMethod("slack", pass_through=0.06, tip_slack=0.05)
-    state = Episode(world, method, 0, ThreadingConfig(), None, TrialRecord("threading", "slack", 0))  # type: ignore[arg-type]
-    assert state.pass_through() == expected  # free cable >= tip_slack / 2 = 0.025 of the rope
-
-
-@pytest.mark.parametrize(("held", "expected"), [(0.95, 0.06), (0.97, 0.06), (0.975, 0.0), (1.0, 0.0)])
-def test_the_free_cable_the_pass_through_needs_can_be_set_apart_from_the_tip_slack(held, expected):
-    world = _StubWorld()
-    world.grasp_locs = lambda: {"left": None, "right": held}  # type: ignore[method-assign]
-    method = ThreadingMethod("free", pass_through=0.06, pass_through_free=0.03)  # no tip slack: hand-overs at the tip
-    state = Episode(world, method, 0, ThreadingConfig(), None, TrialRecord("threading", "free", 0))  # type: ignore[arg-type]
+    loop = ThreadingConfig(pass_through=0.06, pass_through_free=0.03)
+    state = Episode(world, ThreadingMethod("free"), 0, loop, None, TrialRecord("threading", "free", 0))  # type: ignore[arg-type]
     assert state.pass_through() == expected  # free cable >= 0.03 of the rope (6 cm of Threading's 2 m cable)
 
 
@@ -301,22 +309,22 @@ def test_the_loop_asks_the_policy_at_the_goal_once_the_final_signature_is_live(m
 
 @pytest.mark.slow
 def test_a_trial_with_seeded_plans_is_the_same_at_any_number_of_planning_workers():
-    """``signature`` plans lazily with seeded plans: a candidate's simulation does not depend on the worker or on how
-    many there are, and with one worker the candidates pass through the trial's own world, which is left exactly as
-    it was. Seed 0's first 30 iterations hold two plans at the first disc that find nothing feasible (iteration 24:
-    the disc's, then the hand-over behind the held loc), after which the trial goes on from the world they left, and
-    an executed hand-over (iteration 28), as in its record."""
+    """The Threading protocol plans lazily with seeded plans: a candidate's simulation does not depend on the
+    worker or on how many there are, and with one worker the candidates pass through the trial's own world, which
+    is left exactly as it was. Seed 0 plans at the first disc within its first 30 iterations (at which iterations
+    depends on the CPU's floating point: 24, 24 and 28 on one machine type, 20 on another), and every record of the
+    three worker counts is the same."""
     from ropeplan.sim import make_trial
+    from ropeplan.tasks.protocol import protocol_for
 
     timings = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
     records = []
     for workers in (1, 2, 3):
         trial = make_trial("threading", 0)
-        config = ThreadingConfig(max_iterations=30, planning_workers=workers)
+        config = protocol_for("threading").with_limits(max_iterations=30, planning_workers=workers).loop
         record = threading(trial.world, method=THREADING_METHODS["signature"], seed=0, config=config).to_dict()
         records.append({k: v for k, v in record.items() if k not in timings})
     one, *others = records
-    assert [g["iteration"] for g in one["regrasps"]] == [24, 24, 28]
-    assert one["regrasps"][1]["best_cost"] is None and one["regrasps"][2]["best_cost"] < 1
+    assert one["regrasps"] and all(g["candidates"] > 0 for g in one["regrasps"])  # planned: the workers had work
     for other in others:
         assert other == one
