@@ -42,7 +42,7 @@ def test_whole_body_speed_intercepts_the_calls_the_tasks_make() -> None:
 def test_paired_records_pairs_two_directories_seed_by_seed_and_fails_on_a_lost_success(tmp_path: Path) -> None:
     import json
 
-    results = BENCHMARKS.parent / "docs" / "results-earlier" / "threading" / "signature"
+    results = BENCHMARKS.parent / "docs" / "results-per-method" / "threading" / "signature"
     for side in ("before", "after"):
         (tmp_path / side / "threading" / "signature").mkdir(parents=True)
     for seed in (0, 1, 2):  # three committed records, all successes; "after" loses seed 1 and lacks seed 2

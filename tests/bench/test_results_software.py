@@ -16,7 +16,7 @@ from ropeplan.provenance import SOFTWARE
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 RESULTS = DOCS / "results"
 """The records made under one protocol, at one revision."""
-EARLIER = DOCS / "results-earlier"
+EARLIER = DOCS / "results-per-method"
 """The earlier grid, each method on its own settings (MuJoCo 4.1.0)."""
 
 

@@ -36,7 +36,7 @@ def test_a_library_caller_gets_the_record_with_its_provenance():
     assert config["version"] == __version__ and config["software"] == software_versions()
     assert config["scene_settings"] == {"goal_radius": 0.05, **ANY} and config["scene"]["goal_radius"] == 0.05
     assert config["protocol"]["loop"]["max_iterations"] == 2 and config["method"]["name"] == "signature"
-    assert config["protocol"]["loop"]["budget_s"] == 60.0  # the protocol's budget, capped here at 2 iterations
+    assert config["protocol"]["loop"]["budget_s"] == 90.0  # the protocol's budget, capped here at 2 iterations
     # where it ran: this machine, and the revision of this checkout (a clean tree or not)
     assert config["provenance"]["machine"] == machine()
     assert config["provenance"]["revision"] == revision()

@@ -228,6 +228,14 @@ class UntangleScene(Scene):
             before the rule: every state that passes the checks of :func:`~ropeplan.sim.trial.make_trial`; about
             half of its upper-level routes are solved by MPPI alone, with no grasp change).
         trap_budget: the MPPI-alone iterations of the ``"trap"`` test (default: the trial's own limit, 300).
+        start_loc: where the right gripper holds the cable at the start (1: the tip; below 1 the rest of the cable
+            hangs beyond the gripper).
+        start_locs: the (low, high) range the randomisation draws ``start_loc`` from, uniformly (empty: no draw,
+            ``start_loc`` as set).
+        route_choice: ``"drawn"`` (the randomisation draws the level from ``route_levels``) or ``"by-seed"`` (seed
+            s takes ``route_levels[s % len(route_levels)]`` and the trap test draws until a trap at that level, so
+            both levels are trials; a trap test of drawn levels keeps nearly only lower-level routes, since MPPI
+            alone solves about half the upper-level ones).
     """
 
     name: str = "untangle"
@@ -242,9 +250,18 @@ class UntangleScene(Scene):
     route_levels: tuple[int, ...] = (1, 2)
     acceptance: str = "trap"
     trap_budget: int = 300
+    start_loc: float = 1.0
+    start_locs: tuple[float, ...] = ()
+    route_choice: str = "drawn"
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        _number(self.start_loc, "start_loc", 0.5, 1.0)
+        locs = list(self.start_locs)
+        if locs and (len(locs) != 2 or not 0.5 <= locs[0] < locs[1] <= 1.0):
+            raise ValueError(f"start_locs: expected [] or [low, high] with 0.5 <= low < high <= 1, got {locs}")
+        if self.route_choice not in ("drawn", "by-seed"):
+            raise ValueError(f"route_choice: expected 'drawn' or 'by-seed', got {self.route_choice!r}")
         # the computer (0.2 m wide) stands on the rack's top, so the rack is wider than it
         _number(self.half_width, "half_width", 0.1, FLOOR_HALF_SIZE, open_low=True, unit="m")
         _number(self.computer_x, "computer_x", -self.half_width + 0.1, self.half_width - 0.1, unit="m")
@@ -291,6 +308,8 @@ class UntangleScene(Scene):
         cx = float(rng.uniform(-h + 0.1, h - 0.1))
         level = int(self.route_levels[int(rng.integers(0, len(self.route_levels)))])
         root = (-h - 0.265 + dx, self.rope_root[1], self.rope_root[2] + dz)
+        locs = self.start_locs
+        loc = float(rng.uniform(locs[0], locs[1])) if locs else self.start_loc
         return replace(
             self,
             half_width=h,
@@ -298,6 +317,7 @@ class UntangleScene(Scene):
             rope_root=root,
             goal_point=(cx - 0.04, self.goal_point[1], self.goal_point[2]),
             route_level=level,
+            start_loc=loc,
         )
 
 

@@ -254,7 +254,8 @@ def _fit_length(make_route: Callable[[float], NDArray[np.float64]], length: floa
 
 def _setup_untangle(world: World, rng: np.random.Generator) -> GLSignature:
     """The cable runs from the wall into one rack level through its left face and out through its front face to
-    the right gripper, which holds the tip: the expected signature links exactly those two faces."""
+    the right gripper, which holds it at the scene's ``start_loc`` (the tip, or further back with the rest hanging
+    beyond the gripper): the expected signature links exactly those two faces."""
     scene: UntangleScene = world.scene  # type: ignore[assignment]
     h = scene.half_width
     level = scene.route_level
@@ -289,11 +290,14 @@ def _setup_untangle(world: World, rng: np.random.Generator) -> GLSignature:
             ]
         )
 
-    path = _fit_length(route, scene.rope.length)
+    held = scene.start_loc * scene.rope.length
+    path = _fit_length(route, held)
     if path is None:
-        raise _Rejected("no route of the rope's length through the rack to the gripper")
+        raise _Rejected(f"no route of {held:.2f} m (the cable up to loc {scene.start_loc:.2f}) through the rack")
+    if scene.start_loc < 1.0:  # the rest of the cable hangs from the gripper
+        path = np.vstack([path, tool + np.array([0.0, 0.0, -1.0])])
     lay_rope(world, path)
-    world.grasp("right", 1.0)
+    world.grasp("right", scene.start_loc)
     world.settle(max_time=3.0)
     names = list(world.skeleton)
     linked = {f"rack{level}_left", f"rack{level}_front"} if level else set()

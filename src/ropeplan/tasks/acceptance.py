@@ -154,8 +154,12 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
 
 def make_task_trial(scene: Any, seed: int, *, robot: Any = None) -> Trial:
     """:func:`~ropeplan.sim.make_trial`, with the scene's acceptance test when it asks for one (``acceptance``
-    other than ``"any"``)."""
+    other than ``"any"``); an Untangle scene with ``route_choice="by-seed"`` routes seed s through
+    ``route_levels[s % len(route_levels)]``."""
     accept = None
+    if getattr(scene, "route_choice", "drawn") == "by-seed":
+        levels = scene.route_levels
+        scene = dataclasses.replace(scene, route_levels=(levels[seed % len(levels)],))
     if getattr(scene, "acceptance", "any") == "trap":
         accept = trap_test(scene, seed, robot=robot)
     return make_trial(scene, seed, robot=robot, accept=accept, max_attempts=TRAP_ATTEMPTS if accept else 8)

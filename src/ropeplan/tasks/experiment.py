@@ -59,14 +59,19 @@ class ExperimentSpec:
             raise ValueError(f"scene_settings: expected a mapping name -> value, got {self.scene_settings!r}")
 
     def scene(self) -> Any:
-        """The task's scene with the settings applied (raises ValueError for a bad setting)."""
+        """The task's scene with the protocol's trial settings and then this spec's applied (raises ValueError for a
+        bad setting)."""
         from ropeplan.sim import configure_scene, scene_by_name
 
         if self.scene_file is not None:
             from ropeplan.sim.scene_file import load_scene_file
 
             return configure_scene(load_scene_file(self.scene_file), dict(self.scene_settings))
-        return configure_scene(scene_by_name(self.task), dict(self.scene_settings))
+        from ropeplan.tasks.protocol import protocol_for
+
+        # the protocol's trial distribution, beneath the settings this spec gives
+        settings = {**protocol_for(self.task).scene_settings, **self.scene_settings}
+        return configure_scene(scene_by_name(self.task), settings)
 
 
 def prepare(spec: ExperimentSpec) -> Any:

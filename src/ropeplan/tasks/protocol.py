@@ -10,8 +10,11 @@ world counts against the same budget.
 The budget counts the controller's simulated time: every executed MPPI control step, and every motion a method
 executes with the grasps kept (a reach move). Grasp changes and hand-overs are planned and executed inside an
 iteration, as in the paper, where "regrasp planning happens inside an iteration and does not consume extra
-iterations". The built-in budgets are the paper's iteration limits at its mean control step of 0.2 s: 300
-iterations (60 s) on Pulling and Untangle, 325 (65 s) on Threading.
+iterations". The built-in budgets are the paper's iteration limits, counted as the paper counts them, in MPPI
+commands: 300 on Pulling and Untangle, 325 on Threading, each command one control step of the protocol's
+:data:`CONTROL_STEP_S`, so 90 s and 97.5 s of simulated control. (The paper's MPPI samples each command's duration
+around a mean that it adapts within [0.1, 0.3] s, starting at 0.2 s; at a fixed 0.2 s its limits would be 60 s and
+65 s.)
 
 A record keeps :meth:`TaskProtocol.to_dict` in ``config["protocol"]`` apart from the method's settings in
 ``config["method"]``; ``ropeplan report`` puts rows side by side only when their protocols are equal
@@ -21,14 +24,14 @@ Example:
     >>> from ropeplan.tasks.protocol import protocol_for
     >>> p = protocol_for("untangle")
     >>> p.budget_s, p.loop.mppi.duration, p.loop.mppi.horizon
-    (60.0, 0.3, 10)
+    (90.0, 0.3, 10)
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 from ropeplan.tasks.acceptance import RULE_VERSION
@@ -43,14 +46,21 @@ TRIAL_RULE = f"trap-test-{RULE_VERSION}"
 """The rule that accepts a seed's trial (:mod:`ropeplan.tasks.acceptance`: Untangle's trials are those MPPI alone
 cannot solve; Pulling's and Threading's are the randomised scene as drawn)."""
 
-PAPER_STEP_S = 0.2
-"""The paper's mean MPPI control step (s), which turns its iteration limits into simulated seconds."""
-
 CONTROL_STEP_S = 0.3
 """The built-in protocols' MPPI control step (s), over a horizon of :data:`HORIZON` steps: the same 3 s look-ahead
 as the paper's 15 steps of 0.2 s, for the same physics per update, with 1.5x fewer updates per simulated second."""
 
 HORIZON = 10
+
+UNTANGLE_TRIALS: dict[str, Any] = {"start_locs": [0.9, 1.0]}
+"""Untangle's trial distribution beyond the scene's own randomisation (the rack's size, the goal's place on it, the
+cable's root and its route through either level): the paper's trials "vary in the initial configuration of the robot,
+grasp location, DOO configuration, in the size of the computer rack, and in the location of the goal". The right
+gripper starts anywhere in the last 10 cm of the 1 m cable (further back, the cable up to the grasp is too short
+for a route through the rack). The trap rule keeps the route level its draws give, and routes through the upper
+level are almost never traps (seed 1 drawn at the upper level only: MPPI alone reached the goal in all 32 tested
+draws, in 28-100 iterations), so nearly every trial routes through the lower level; the scene's
+``route_choice="by-seed"`` alternates the levels, for a distribution without the trap rule."""
 
 
 @dataclass(frozen=True)
@@ -63,12 +73,15 @@ class TaskProtocol:
             :class:`~ropeplan.tasks.threading.ThreadingConfig` for Alg. 2), its ``budget_s`` the budget in simulated
             seconds.
         trials: the rule that accepts a seed's trial (:data:`TRIAL_RULE`).
+        scene_settings: the trial distribution's settings of the task's scene (:func:`ropeplan.sim.configure_scene`),
+            beneath the ones a run gives: Untangle's start grasp anywhere in U(0.9, 1.0) (:data:`UNTANGLE_TRIALS`).
         version: :data:`PROTOCOL_VERSION` for the built-in protocols.
     """
 
     task: str
     loop: PointReachingConfig | ThreadingConfig
     trials: str = TRIAL_RULE
+    scene_settings: dict[str, Any] = field(default_factory=dict)
     version: int = PROTOCOL_VERSION
 
     def __post_init__(self) -> None:
@@ -129,11 +142,12 @@ def protocol_for(task: str) -> TaskProtocol:
     """
     if task == "threading":
         threading = ThreadingConfig(
-            budget_s=325 * PAPER_STEP_S, pass_through=0.06, pass_through_free=0.03, pass_through_on_rejection=True
+            budget_s=325 * CONTROL_STEP_S, pass_through=0.06, pass_through_free=0.03, pass_through_on_rejection=True
         )
         return TaskProtocol(task, shared_substrate(threading, all_goals=False))
     if task in (*TASKS, "point_reaching"):
-        return TaskProtocol(task, shared_substrate(PointReachingConfig(budget_s=300 * PAPER_STEP_S), all_goals=True))
+        loop = shared_substrate(PointReachingConfig(budget_s=300 * CONTROL_STEP_S), all_goals=True)
+        return TaskProtocol(task, loop, scene_settings=dict(UNTANGLE_TRIALS) if task == "untangle" else {})
     raise ValueError(f"task: unknown task {task!r}; known tasks are {[*TASKS, 'point_reaching']}")
 
 
@@ -169,9 +183,9 @@ __all__ = [
     "CONTROL_STEP_S",
     "HORIZON",
     "IGNORED",
-    "PAPER_STEP_S",
     "PROTOCOL_VERSION",
     "TRIAL_RULE",
+    "UNTANGLE_TRIALS",
     "TaskProtocol",
     "protocol_difference",
     "protocol_for",
