@@ -71,3 +71,26 @@ def test_the_paired_block_of_a_document_is_filled():
     doc += "<!-- ropeplan paired -->\nold\n<!-- /ropeplan paired -->\n"
     text = filled_document(doc, [], pair_rows=rows)
     assert "| t | signature | wang | 1 | 1 | 0 | 0 | 1 | 0 | - |" in text and "\nold\n" not in text
+
+
+def test_fisher_exact_is_the_two_sided_hypergeometric_test():
+    from ropeplan.bench.stats import fisher_exact
+
+    # 14/25 against 22/25: P(table) summed over tables no more likely than the observed, by hand from the
+    # hypergeometric (36 successes of 50, 25 in each row): 0.02548 (SciPy's fisher_exact gives the same)
+    assert fisher_exact(14, 25, 22, 25) == pytest.approx(0.025476633217307, rel=1e-12)
+    assert fisher_exact(22, 25, 22, 25) == pytest.approx(1.0)  # the same count: nothing to tell them apart
+    assert fisher_exact(0, 5, 5, 5) == pytest.approx(2 / 252)  # the two extreme tables of C(10, 5) = 252
+    assert fisher_exact(3, 10, 7, 10) == fisher_exact(7, 10, 3, 10)  # two-sided: symmetric
+    with pytest.raises(ValueError, match="counts of a: 6 successes of 5 trials"):
+        fisher_exact(6, 5, 1, 5)
+
+
+def test_against_paper_compares_the_papers_methods_with_their_published_counts():
+    from ropeplan.bench.stats import against_paper, paper_table
+
+    records = [{"seed": s, "success": s < 14} for s in range(25)]
+    rows = against_paper({("untangle", "signature-paper"): records, ("untangle", "signature"): records})
+    assert [(r["method"], r["success"], r["paper"]) for r in rows] == [("signature-paper", 14, (22, 25))]
+    assert rows[0]["p_value"] == pytest.approx(0.025476633217307, rel=1e-12)
+    assert "| untangle | signature-paper | 14/25 | 22/25 | 0.025 | different (p < 0.05) |" in paper_table(rows)

@@ -11,7 +11,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ropeplan.bench.stats import paired_rows, paired_table, wilson_interval
+from ropeplan.bench.stats import against_paper, paired_rows, paired_table, paper_table, wilson_interval
 from ropeplan.bench.store import (
     RecordError,
     load_records,
@@ -407,9 +407,12 @@ def filled_document(
     block: str | None = None,
     name: str = "document",
     pair_rows: Sequence[dict[str, Any]] = (),
+    paper_rows: Sequence[dict[str, Any]] = (),
+    protocols: str = "",
 ) -> str:
-    """The Markdown ``text`` with its report (and stages, paired) blocks filled, as :func:`update_table` writes
-    it."""
+    """The Markdown ``text`` with its report (and stages, paired, paper, protocol) blocks filled, as
+    :func:`update_table` writes it: ``paper_rows`` from :func:`~ropeplan.bench.stats.against_paper`, ``protocols``
+    from :func:`protocol_summary`."""
     if block is not None and (not block or not all(c.isalnum() or c in "-_" for c in block)):
         raise ValueError(f"block: expected a name of letters, digits, '-' or '_', got {block!r}")
     tag = "" if block is None else f" {block}"
@@ -426,6 +429,11 @@ def filled_document(
     start, end = text.find(paired_start), text.find(paired_end)
     if 0 <= start < end:
         text = text[: start + len(paired_start)] + "\n" + paired_table(pair_rows) + "\n" + text[end:]
+    for kind, body in (("paper", paper_table(paper_rows)), ("protocol", protocols)):
+        begin, finish = f"<!-- ropeplan {kind}{tag} -->", f"<!-- /ropeplan {kind}{tag} -->"
+        start, end = text.find(begin), text.find(finish)
+        if 0 <= start < end:
+            text = text[: start + len(begin)] + "\n" + body + "\n" + text[end:]
     return text
 
 
@@ -471,6 +479,15 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
             "each baseline is compared with `signature` seed by seed on the seeds both ran: wins (signature solved "
             "it, the baseline did not), losses, ties, and the exact two-sided McNemar p-value (a sign test on the "
             "wins and losses; docs of ropeplan.bench.stats).\n\n" + paired_table(pair_rows) + "\n"
+        )
+    paper_rows = against_paper(everything)
+    if paper_rows:
+        text += (
+            "\n## Against the paper's counts\n\nThe paper's trials are another sample, so each row of ours that is "
+            "one of the paper's methods is compared with its published count by a two-sided Fisher exact test "
+            "(docs of ropeplan.bench.stats); the paper's own method is our `signature-paper`.\n\n"
+            + paper_table(paper_rows)
+            + "\n"
         )
     stage_rows = stages(out)
     if stage_rows:

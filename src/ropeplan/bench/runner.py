@@ -298,7 +298,7 @@ def _run_locally(
 
 def _trial_on_ray(spec: TrialSpec, iterations: int | None, timeout: float) -> dict[str, Any] | None:
     """:func:`run_trial` with positional arguments, as a Ray task takes them; the trial's candidate workers get two
-    cores, a trial's share on a node started with ``ray start --num-cpus <cores / 2>`` (README, "Speed")."""
+    cores, a trial's share on a node started with ``ray start --num-cpus <cores / 2>`` (docs/performance.md)."""
     return run_trial(spec, iterations=iterations, timeout=timeout, cores=2)
 
 

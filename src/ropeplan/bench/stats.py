@@ -8,6 +8,10 @@ hypothesis that the two are equally good each discordant seed is a win or a loss
 number of wins among the ``n = wins + losses`` discordant seeds is Binomial(n, 1/2). The exact two-sided p-value
 (McNemar's exact test, the sign test on the discordant pairs) is the probability of a split at least as uneven:
 ``p = min(1, 2 * P[X <= min(wins, losses)])``, and 1 when no seed is discordant.
+
+Against the paper's published counts there are no shared seeds: the paper's trials are another sample of 25 or 50,
+so "reproduces the paper" means that the two success counts are not significantly different by a two-sample exact
+test (:func:`fisher_exact`), not that the paper's rate lies in our interval (which would treat its count as exact).
 """
 
 from __future__ import annotations
@@ -44,6 +48,73 @@ def mcnemar_exact(wins: int, losses: int) -> float:
         return 1.0
     tail = sum(math.comb(n, k) for k in range(min(wins, losses) + 1))
     return min(1.0, 2.0 * tail / 2**n)
+
+
+def fisher_exact(successes_a: int, trials_a: int, successes_b: int, trials_b: int) -> float:
+    """The two-sided p-value of Fisher's exact test that two success rates are equal: the probability, with the
+    margins fixed, of every 2x2 table no more likely than the observed one (hypergeometric).
+
+    Raises:
+        ValueError: for a count that is not a non-negative integer, or successes above trials.
+    """
+    for name, k, n in (("a", successes_a, trials_a), ("b", successes_b, trials_b)):
+        for value in (k, n):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"counts of {name}: expected non-negative integers, got {k}/{n}")
+        if k > n:
+            raise ValueError(f"counts of {name}: {k} successes of {n} trials")
+    total_success = successes_a + successes_b
+    total = trials_a + trials_b
+
+    def probability(k: int) -> float:
+        return math.comb(trials_a, k) * math.comb(trials_b, total_success - k) / math.comb(total, total_success)
+
+    low, high = max(0, total_success - trials_b), min(trials_a, total_success)
+    observed = probability(successes_a)
+    return min(1.0, sum(p for k in range(low, high + 1) if (p := probability(k)) <= observed * (1 + 1e-9)))
+
+
+PAPER_COUNTS: dict[tuple[str, str], tuple[int, int]] = {
+    ("untangle", "signature-paper"): (22, 25),
+    ("untangle", "always-blocklist"): (22, 25),
+    ("untangle", "no-signature"): (10, 25),
+    ("untangle", "tamp50"): (15, 25),
+    ("untangle", "tamp5"): (9, 25),
+    ("threading", "signature-paper"): (42, 50),
+    ("threading", "tamp5"): (21, 50),
+    ("threading", "wang"): (12, 50),
+    ("pulling", "signature-paper"): (25, 25),
+}
+"""The paper's published successes and trials (Tables I and II and the Pulling text) for the methods of ours that
+are the paper's: its own method is our ``signature-paper``."""
+
+
+def against_paper(groups: Mapping[tuple[str, str], Sequence[Mapping[str, Any]]]) -> list[dict[str, Any]]:
+    """Per (task, method) with a published count (:data:`PAPER_COUNTS`): our count, the paper's and the two-sided
+    Fisher exact p-value of their difference."""
+    rows = []
+    for key, records in sorted(groups.items()):
+        if key not in PAPER_COUNTS:
+            continue
+        ours = sum(bool(r["success"]) for r in records)
+        k, n = PAPER_COUNTS[key]
+        p = fisher_exact(ours, len(records), k, n)
+        rows.append(
+            {"task": key[0], "method": key[1], "success": ours, "trials": len(records), "paper": (k, n), "p_value": p}
+        )
+    return rows
+
+
+def paper_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A Markdown table of :func:`against_paper` rows."""
+    lines = ["| task | method | ours | the paper | Fisher exact p | |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        k, n = r["paper"]
+        verdict = "different (p < 0.05)" if r["p_value"] < 0.05 else "not significantly different"
+        lines.append(
+            f"| {r['task']} | {r['method']} | {r['success']}/{r['trials']} | {k}/{n} | {_p(r['p_value'])} | {verdict} |"
+        )
+    return "\n".join(lines)
 
 
 def paired(reference: Mapping[int, bool], other: Mapping[int, bool]) -> dict[str, Any]:
@@ -109,4 +180,14 @@ def _p(p: float) -> str:
     return f"{p:.2g}"
 
 
-__all__ = ["mcnemar_exact", "paired", "paired_rows", "paired_table", "wilson_interval"]
+__all__ = [
+    "PAPER_COUNTS",
+    "against_paper",
+    "fisher_exact",
+    "mcnemar_exact",
+    "paired",
+    "paired_rows",
+    "paired_table",
+    "paper_table",
+    "wilson_interval",
+]

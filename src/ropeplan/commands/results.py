@@ -101,8 +101,8 @@ def table(args: argparse.Namespace) -> int:
 
 
 def report(args: argparse.Namespace) -> int:
-    from ropeplan.bench.report import filled_document, report, stages, summarize, table
-    from ropeplan.bench.stats import paired_rows
+    from ropeplan.bench.report import filled_document, protocol_summary, report, stages, summarize, table
+    from ropeplan.bench.stats import against_paper, paired_rows
     from ropeplan.bench.store import RecordError, load_records
 
     if args.out:
@@ -113,11 +113,20 @@ def report(args: argparse.Namespace) -> int:
     try:
         rows = summarize(args.results, skipped=skipped)
         stage_rows = stages(args.results)
-        pair_rows = paired_rows(load_records(args.results))
+        records = load_records(args.results)
+        pair_rows = paired_rows(records)
+        paper_rows, protocols = against_paper(records), protocol_summary(records)
         # every document is checked (markers, block name) before anything is written
         docs = {
             Path(d): filled_document(
-                Path(d).read_text(), rows, stage_rows, block=args.block, name=d, pair_rows=pair_rows
+                Path(d).read_text(),
+                rows,
+                stage_rows,
+                block=args.block,
+                name=d,
+                pair_rows=pair_rows,
+                paper_rows=paper_rows,
+                protocols=protocols,
             )
             for d in args.into
         }

@@ -51,9 +51,9 @@ class MPPIConfig:
         duration_range: (min, max) duration, s.
         seed: seeds the controller's generator.
         rollout_timestep: the physics step of the samples' rollouts, s (None, the default: the world's). The world
-            steps at its own (0.02 s); 0.2 / 7 s (seven steps a control step) predicts at 70 % of the cost (README,
-            "Speed": what whole trials keep). A control step is simulated as round(duration / rollout_timestep)
-            steps.
+            steps at its own (0.02 s); 0.2 / 7 s (seven steps a control step) predicts at 70 % of the cost
+            (docs/performance.md: what whole trials keep). A control step is simulated as
+            round(duration / rollout_timestep) steps.
         rollout_fine_steps: with a ``rollout_timestep``, the first this many control steps of every sample are
             simulated at the world's own step and only the rest at ``rollout_timestep`` (0, the default: all of
             them coarse). The command executed next is then predicted as the world will execute it, and the far

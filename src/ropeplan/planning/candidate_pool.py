@@ -128,7 +128,7 @@ def _look_ahead(kept: KeptState, config: Any) -> tuple[float, dict[str, float]]:
 UNSEEDED_WORKERS = 2
 """Candidate workers of a trial whose plans are not seeded: OMPL is seeded once per worker and the candidates are
 dealt to the workers round-robin, so the count is part of the trial's random stream; a fixed count gives the same
-trial on any machine."""
+trial whatever the machine's core count."""
 
 
 def planning_worker_count(requested: int | None, *, seeded: bool) -> int:

@@ -8,8 +8,8 @@ explicit: a state is a trial when **the goal is within the cable's reach** (:fun
 alone, holding the start grasp, does not bring the tip to the goal within ``trap_budget`` iterations** (the
 point-reaching loop of :func:`~ropeplan.tasks.point_reaching.point_reaching` with no PlanGrasp call, seeded with the
 trial's seed). A rejected state counts as a failed attempt: the trial generator
-draws the next one from the same seeded generator, so a seed still gives one trial, the same on every machine with
-the same software. The test starts from the restored snapshot of the state, which is the state the trial starts
+draws the next one from the same seeded generator, so a seed still gives one trial, the same on every machine of one type with
+the same software (another CPU's floating point can change a verdict). The test starts from the restored snapshot of the state, which is the state the trial starts
 from.
 
 Measured on seeds 0-24 with an earlier form of the rule (budget 150 iterations, and the test run on the state before

@@ -79,7 +79,7 @@ class PointReachingConfig:
     get to avoid blocklisting), planning_workers (processes simulating grasp candidates; 1 simulates them in the
     trial's own world; None, the default: every core when the trial's plans are seeded, where the count cannot
     change the trial, and a fixed 2 when they are not, since OMPL is then seeded per worker and the count is part
-    of the trial's random stream: the same seed gives the same trial on any machine either way;
+    of the trial's random stream: the same seed gives the same trial at any core count either way;
     :func:`~ropeplan.planning.candidate_pool.planning_worker_count`), mppi, trap, plan_grasp; budget_s (simulated
     seconds of the controller: MPPI's control steps and the motions a method executes with its grasps kept; None:
     the iteration limit alone; :mod:`ropeplan.tasks.protocol`)."""

@@ -130,7 +130,8 @@ class TrapContext:
             :meth:`plan` does).
         iteration: the loop's iteration.
         rng: the trial's planning generator (seeded from the trial's seed; every random choice of a policy should
-            come from it, so that a seed gives the same trial on any machine).
+            come from it, so that a seed gives the same trial wherever it runs on the same machine type
+            and software).
         plan_grasp: PlanGrasp's settings for this trial.
         improvement: how much closer (in loc) a new grasp must get, for Alg. 1's blocklist rule.
         pool: the worker processes that simulate candidates (None: they are simulated in ``world``).
