@@ -225,6 +225,32 @@ def build_parser() -> argparse.ArgumentParser:
         "(one document, several result directories)",
     )
     rep.set_defaults(command_impl=("results", "report"))
+
+    trials = sub.add_parser(
+        "trials",
+        help="the trial bank: each seed's accepted draw, so that a trial starts in seconds",
+        description="A task's trials are drawn and accepted by a rule (Untangle's: MPPI alone cannot solve them, "
+        "which takes minutes to test). The bank keeps each seed's accepted draw (ropeplan.tasks.bank); run, show, "
+        "bench and the Gymnasium environments make a banked seed's trial from it at once.",
+    )
+    trial_sub = trials.add_subparsers(dest="trials_command", required=True)
+    for verb, help_text in (
+        ("build", "find the accepted draw of each seed (running the acceptance test) and add it to the bank"),
+        ("verify", "make each banked seed's trial here, run the acceptance test again and report agreement"),
+    ):
+        cmd = trial_sub.add_parser(verb, help=help_text)
+        cmd.add_argument("task", choices=TASKS)
+        cmd.add_argument("--seeds", default="0-24", help="N or N-M (default 0-24)")
+        cmd.add_argument(
+            "--bank",
+            metavar="DIR",
+            default=None,
+            help="the bank's directory (default: the one inside the package, which run and bench read)",
+        )
+        if verb == "verify":
+            cmd.add_argument("--no-retest", action="store_true", help="compare start states only")
+        _add_scene_option(cmd)
+        cmd.set_defaults(command_impl=("bank", verb))
     return parser
 
 

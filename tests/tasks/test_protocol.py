@@ -36,7 +36,7 @@ def test_the_built_in_protocols_share_the_controller_and_substrate_and_count_the
         0.03,
         True,
     )
-    assert protocol_for("untangle").scene_settings == {"start_locs": [0.9, 1.0]}
+    assert protocol_for("untangle").scene_settings == {}  # the scene's own randomisation, the tip grasped
     # the loops' own defaults are the paper's controller, and the trap test's: the protocols do not move them
     assert (PointReachingConfig().mppi.duration, PointReachingConfig().mppi.horizon) == (0.2, 15)
     with pytest.raises(ValueError, match="task: unknown task 'knots'"):
@@ -88,9 +88,9 @@ def test_a_trial_ends_when_its_budget_of_simulated_control_is_spent():
     assert record.sim_time_s >= record.controller_time_s  # the world's clock also counts any grasp change
 
 
-def test_the_untangle_protocol_draws_the_start_grasp_and_a_scene_can_alternate_the_route_level():
+def test_an_untangle_scene_can_draw_the_start_grasp_and_alternate_the_route_level():
     scene = configure_scene(scene_by_name("untangle"), ANY)
-    drawn = configure_scene(scene, protocol_for("untangle").scene_settings)
+    drawn = configure_scene(scene, {"start_locs": [0.9, 1.0]})
     locs = []
     for seed in range(3):
         trial = make_trial(drawn, seed)

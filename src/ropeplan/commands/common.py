@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ropeplan.process import NO_TRIAL_EXIT
+from ropeplan.tasks.names import TASKS
 from ropeplan.validation import writable_dir, writable_file
 
 
@@ -43,6 +44,10 @@ def scene_or_exit(name: str | None, settings: Sequence[tuple[str, Any]] = (), sc
     else:
         base = None
     try:
+        if base is None and name in TASKS:
+            from ropeplan.tasks.protocol import task_scene
+
+            return task_scene(name, given)  # the task's trials, as ropeplan run makes them
         return configure_scene(base if base is not None else scene_by_name(name or ""), given)
     except ValueError as exc:
         raise CommandError(2, f"--scene: {exc}" if settings else str(exc)) from None

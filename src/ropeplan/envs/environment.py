@@ -59,12 +59,11 @@ from ropeplan.sim import (
     Trial,
     TrialGenerationError,
     World,
-    configure_scene,
     make_world,
-    scene_by_name,
 )
 from ropeplan.sim.render import WorldRenderer
 from ropeplan.tasks.acceptance import make_task_trial
+from ropeplan.tasks.protocol import task_scene
 from ropeplan.tasks.record import elements_of
 from ropeplan.tasks.registry import ROBOTS, TASKS, robot_model
 from ropeplan.tasks.threading import ThreadingConfig
@@ -135,7 +134,7 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
             raise ValueError(f"scene_settings: expected a mapping name -> value, got {scene_settings!r}")
         self.task = task
         self.robot = robot
-        self.scene = configure_scene(scene_by_name(task), dict(scene_settings or {}))
+        self.scene = task_scene(task, scene_settings)  # the protocol's trials, as ropeplan run makes them
         self.max_iterations = self.scene.max_iterations if max_iterations is None else max_iterations
         self.grasp_dynamics = bool(grasp_dynamics)
         self.render_mode = render_mode

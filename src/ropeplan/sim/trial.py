@@ -10,8 +10,10 @@ same trial, bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import json
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -61,6 +63,9 @@ class Trial:
         initial: a snapshot of the initial state (restore it to rerun the trial).
         signature: the initial G_L-signature (checked against the scene's expectation).
         attempts: how many attempts it took.
+        rejected: why each attempt before it was rejected.
+        draw: the accepted attempt's number and the state of the seed's generator before it (JSON-ready:
+            ``make_trial(..., draw=trial.draw)`` makes the same trial from that attempt alone, with no test).
     """
 
     scene: Scene
@@ -70,6 +75,7 @@ class Trial:
     signature: GLSignature
     attempts: int
     rejected: list[str] = field(default_factory=list)
+    draw: dict[str, Any] = field(default_factory=dict)
 
 
 def make_world(scene: Scene | str, *, robot: RobotModel | None = None, sim: SimConfig | None = None) -> World:
@@ -85,6 +91,7 @@ def make_trial(
     sim: SimConfig | None = None,
     max_attempts: int = 8,
     accept: Acceptance | None = None,
+    draw: Mapping[str, Any] | None = None,
 ) -> Trial:
     """Randomise, set up, settle and check an initial state of ``scene`` from ``seed``.
 
@@ -92,6 +99,10 @@ def make_trial(
     ``acceptance="trap"``: :func:`ropeplan.tasks.acceptance.make_task_trial`): called with the world and the
     attempt's number, it returns None to accept or the reason to reject, and may move the world (the state is
     restored after it). A rejected attempt counts like one that failed a check.
+
+    With ``draw`` (a :attr:`Trial.draw` of this scene and seed, as a trial bank keeps it:
+    :mod:`ropeplan.tasks.bank`), only that attempt is made, from the generator's state it names, and ``accept`` is
+    not asked: the trial is the one the draw was accepted as, in the time of one attempt.
 
     Raises:
         ValueError: for an unknown scene name or a seed outside ``[0, MAX_SEED]`` (:func:`ropeplan.validation.as_seed`),
@@ -104,6 +115,8 @@ def make_trial(
     if setup is None:
         raise ValueError(f"scene: no trial set-up for {type(base).__name__}")
     acceptance = getattr(base, "acceptance", "any")
+    if draw is not None:
+        return _redraw(base, int(seed), draw, setup, robot=robot, sim=sim)
     if acceptance != "any" and accept is None:
         raise ValueError(
             f"scene: {base.name} with acceptance={acceptance!r} needs the acceptance test "
@@ -112,6 +125,7 @@ def make_trial(
     rng = np.random.default_rng(int(seed))
     rejected: list[str] = []
     for attempt in range(1, max_attempts + 1):
+        before = rng.bit_generator.state
         randomized = base.randomized(rng)
         world = World(randomized, robot=robot, sim=sim)
         try:
@@ -136,9 +150,52 @@ def make_trial(
                 signature=world.signature(),
                 attempts=attempt,
                 rejected=rejected,
+                draw={"attempt": attempt, "generator": _json_ready(before)},
             )
         rejected.append(f"attempt {attempt}: " + "; ".join(problems))
     raise TrialGenerationError(f"no valid {base.name} trial for seed {seed}: " + " | ".join(rejected))
+
+
+def _json_ready(state: Mapping[str, Any]) -> dict[str, Any]:
+    """A NumPy bit generator's state with its integers as JSON can hold them (PCG64's are 128-bit)."""
+    return json.loads(json.dumps(dict(state), default=int))
+
+
+def _redraw(
+    base: Scene,
+    seed: int,
+    draw: Mapping[str, Any],
+    setup: Callable[[World, np.random.Generator], GLSignature],
+    *,
+    robot: RobotModel | None,
+    sim: SimConfig | None,
+) -> Trial:
+    """The attempt ``draw`` names, made from its generator state (see :func:`make_trial`)."""
+    try:
+        attempt = int(draw["attempt"])
+        rng = np.random.default_rng(seed)
+        rng.bit_generator.state = dict(draw["generator"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"draw: expected an accepted attempt and its generator state, got {dict(draw)!r}") from exc
+    randomized = base.randomized(rng)
+    world = World(randomized, robot=robot, sim=sim)
+    try:
+        problems = check_state(world, setup(world, rng))
+    except _Rejected as exc:
+        problems = [str(exc)]
+    if problems:
+        raise TrialGenerationError(
+            f"the drawn {base.name} trial of seed {seed} (attempt {attempt}): " + "; ".join(problems)
+        )
+    return Trial(
+        scene=randomized,
+        seed=seed,
+        world=world,
+        initial=world.snapshot(),
+        signature=world.signature(),
+        attempts=attempt,
+        draw={"attempt": attempt, "generator": _json_ready(draw["generator"])},
+    )
 
 
 def check_state(world: World, expected: GLSignature) -> list[str]:

@@ -7,10 +7,10 @@ by every method, and the methods barely separate (docs/RESULTS.md). The scene's 
 explicit: a state is a trial when **the goal is within the cable's reach** (:func:`out_of_reach`) **and MPPI
 alone, holding the start grasp, does not bring the tip to the goal within ``trap_budget`` iterations** (the
 point-reaching loop of :func:`~ropeplan.tasks.point_reaching.point_reaching` with no PlanGrasp call, seeded with the
-trial's seed). A rejected state counts as a failed attempt: the trial generator
-draws the next one from the same seeded generator, so a seed still gives one trial, the same on every machine of one type with
-the same software (another CPU's floating point can change a verdict). The test starts from the restored snapshot of the state, which is the state the trial starts
-from.
+trial's seed). A rejected state counts as a failed attempt: the trial generator draws the next one from the same
+seeded generator, so a seed still gives one trial, the same on every machine of one type with the same software
+(another CPU's floating point can change a verdict). The test starts from the restored snapshot of the state, which
+is the state the trial starts from.
 
 Measured on seeds 0-24 with an earlier form of the rule (budget 150 iterations, and the test run on the state before
 its snapshot was restored; ``benchmarks/results/untangle_acceptance*.json``): MPPI alone solved 66 draws, in 27-132
@@ -36,6 +36,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -152,15 +153,29 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
     return accept
 
 
-def make_task_trial(scene: Any, seed: int, *, robot: Any = None) -> Trial:
+def make_task_trial(scene: Any, seed: int, *, robot: Any = None, bank: bool = True) -> Trial:
     """:func:`~ropeplan.sim.make_trial`, with the scene's acceptance test when it asks for one (``acceptance``
     other than ``"any"``); an Untangle scene with ``route_choice="by-seed"`` routes seed s through
-    ``route_levels[s % len(route_levels)]``."""
+    ``route_levels[s % len(route_levels)]``. With ``bank`` (the default) a seed the trial bank holds for this
+    scene is made from its banked draw, without the test (:mod:`ropeplan.tasks.bank`); another seed runs the test,
+    saying so on a terminal."""
     accept = None
     if getattr(scene, "route_choice", "drawn") == "by-seed":
         levels = scene.route_levels
         scene = dataclasses.replace(scene, route_levels=(levels[seed % len(levels)],))
     if getattr(scene, "acceptance", "any") == "trap":
+        if bank:
+            from ropeplan.tasks.bank import banked_trial
+
+            if (banked := banked_trial(scene, seed, robot)) is not None:
+                return banked
+            if sys.stderr.isatty():
+                print(
+                    f"{scene.name} seed {seed}: not in the trial bank; testing its draws (MPPI alone, up to "
+                    f"{scene.trap_budget} iterations each; verdicts are cached in {cache_dir()})",
+                    file=sys.stderr,
+                    flush=True,
+                )
         accept = trap_test(scene, seed, robot=robot)
     return make_trial(scene, seed, robot=robot, accept=accept, max_attempts=TRAP_ATTEMPTS if accept else 8)
 

@@ -61,17 +61,15 @@ class ExperimentSpec:
     def scene(self) -> Any:
         """The task's scene with the protocol's trial settings and then this spec's applied (raises ValueError for a
         bad setting)."""
-        from ropeplan.sim import configure_scene, scene_by_name
+        from ropeplan.sim import configure_scene
 
         if self.scene_file is not None:
             from ropeplan.sim.scene_file import load_scene_file
 
             return configure_scene(load_scene_file(self.scene_file), dict(self.scene_settings))
-        from ropeplan.tasks.protocol import protocol_for
+        from ropeplan.tasks.protocol import task_scene
 
-        # the protocol's trial distribution, beneath the settings this spec gives
-        settings = {**protocol_for(self.task).scene_settings, **self.scene_settings}
-        return configure_scene(scene_by_name(self.task), settings)
+        return task_scene(self.task, self.scene_settings)  # the protocol's trial settings beneath this spec's
 
 
 def prepare(spec: ExperimentSpec) -> Any:

@@ -31,9 +31,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
+from ropeplan.sim.scenes import Scene, configure_scene, scene_by_name
 from ropeplan.tasks.acceptance import RULE_VERSION
 from ropeplan.tasks.names import TASKS
 from ropeplan.tasks.point_reaching import PointReachingConfig
@@ -52,15 +54,17 @@ as the paper's 15 steps of 0.2 s, for the same physics per update, with 1.5x few
 
 HORIZON = 10
 
-UNTANGLE_TRIALS: dict[str, Any] = {"start_locs": [0.9, 1.0]}
-"""Untangle's trial distribution beyond the scene's own randomisation (the rack's size, the goal's place on it, the
-cable's root and its route through either level): the paper's trials "vary in the initial configuration of the robot,
-grasp location, DOO configuration, in the size of the computer rack, and in the location of the goal". The right
-gripper starts anywhere in the last 10 cm of the 1 m cable (further back, the cable up to the grasp is too short
-for a route through the rack). The trap rule keeps the route level its draws give, and routes through the upper
-level are almost never traps (seed 1 drawn at the upper level only: MPPI alone reached the goal in all 32 tested
-draws, in 28-100 iterations), so nearly every trial routes through the lower level; the scene's
-``route_choice="by-seed"`` alternates the levels, for a distribution without the trap rule."""
+UNTANGLE_TRIALS: dict[str, Any] = {}
+"""Untangle's trial settings beyond the scene's own randomisation, which varies the rack's size, the goal's place on
+it, the cable's root and its route through either level (the paper's trials "vary in the initial configuration of
+the robot, grasp location, DOO configuration, in the size of the computer rack, and in the location of the goal").
+None: the right gripper starts at the tip. Both variations the scene offers beyond that were measured against the
+trap rule (trials that MPPI alone cannot solve) and left out. A start grasp drawn in the last 10 cm of the cable
+(``start_locs = [0.9, 1.0]``; further back the cable up to the grasp is too short for a route through the rack):
+seed 0 found no trial in 40 draws, MPPI alone solving all 22 that passed the checks (in 31-171 iterations), where
+with the tip grasped every seed of 0-24 found one within 20. Routes through the upper level taken in turn with
+the seed (``route_choice = "by-seed"``): seed 1 found no trial in 40 upper-level draws, MPPI alone solving all 32
+tested (in 28-100 iterations). So the trap rule keeps nearly only lower-level routes with the tip grasped."""
 
 
 @dataclass(frozen=True)
@@ -74,7 +78,7 @@ class TaskProtocol:
             seconds.
         trials: the rule that accepts a seed's trial (:data:`TRIAL_RULE`).
         scene_settings: the trial distribution's settings of the task's scene (:func:`ropeplan.sim.configure_scene`),
-            beneath the ones a run gives: Untangle's start grasp anywhere in U(0.9, 1.0) (:data:`UNTANGLE_TRIALS`).
+            beneath the ones a run gives (:data:`UNTANGLE_TRIALS`: none).
         version: :data:`PROTOCOL_VERSION` for the built-in protocols.
     """
 
@@ -151,6 +155,17 @@ def protocol_for(task: str) -> TaskProtocol:
     raise ValueError(f"task: unknown task {task!r}; known tasks are {[*TASKS, 'point_reaching']}")
 
 
+def task_scene(task: str, settings: Mapping[str, Any] | None = None) -> Scene:
+    """The scene of ``task``'s trials: its built-in scene with the protocol's trial settings and then ``settings``
+    applied (:func:`ropeplan.sim.configure_scene`), as ``ropeplan run``, ``show``, ``bench`` and the Gymnasium
+    environments make it.
+
+    Raises:
+        ValueError: for an unknown task or a bad setting.
+    """
+    return configure_scene(scene_by_name(task), {**protocol_for(task).scene_settings, **dict(settings or {})})
+
+
 IGNORED = ("loop.planning_workers",)
 """Protocol settings that do not make another experiment: the candidate workers' count changes no trial whose plans
 are seeded (every built-in protocol's)."""
@@ -190,4 +205,5 @@ __all__ = [
     "protocol_difference",
     "protocol_for",
     "shared_substrate",
+    "task_scene",
 ]

@@ -1,0 +1,79 @@
+"""``ropeplan trials build`` and ``ropeplan trials verify`` (the trial bank: :mod:`ropeplan.tasks.bank`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ropeplan.commands.common import CommandError, scene_or_exit
+
+
+def _seeds(text: str) -> range:
+    from ropeplan.bench.spec import parse_seeds
+
+    try:
+        return parse_seeds(text)
+    except ValueError as exc:
+        raise CommandError(2, str(exc)) from None
+
+
+def _directory(given: str | None) -> Path | None:
+    if given is None:
+        return None
+    from ropeplan.validation import writable_dir
+
+    try:
+        return writable_dir(given, "--bank")
+    except ValueError as exc:
+        raise CommandError(2, str(exc)) from None
+
+
+def build(args: argparse.Namespace) -> int:
+    seeds = _seeds(args.seeds)
+    directory = _directory(args.bank)
+    scene = scene_or_exit(args.task, args.scene_setting)
+    from ropeplan.tasks.acceptance import make_task_trial
+    from ropeplan.tasks.bank import build as build_bank
+
+    def make(s: Any, seed: int) -> Any:
+        return make_task_trial(s, seed, bank=False)
+
+    missing: list[int] = []
+
+    def on_seed(seed: int, trial: Any, how: str) -> None:
+        if trial is None:
+            missing.append(seed)
+            print(f"seed {seed}: no trial ({how})", file=sys.stderr)
+        else:
+            print(f"seed {seed}: {how}, start loc {getattr(trial.scene, 'start_loc', 1.0):.3f}", flush=True)
+
+    path = build_bank(scene, seeds, make, directory=directory, on_seed=on_seed)
+    print(f"wrote {path} ({len(seeds) - len(missing)} of {len(seeds)} seeds)")
+    return 0 if not missing else 1
+
+
+def verify(args: argparse.Namespace) -> int:
+    seeds = _seeds(args.seeds)
+    directory = _directory(args.bank)
+    scene = scene_or_exit(args.task, args.scene_setting)
+    from ropeplan.tasks.bank import verify as verify_bank
+
+    rows = verify_bank(scene, seeds, directory=directory, retest=not args.no_retest)
+    disagree = 0
+    for r in rows:
+        if not r["in_bank"]:
+            print(f"seed {r['seed']}: not in the bank")
+            disagree += 1
+            continue
+        verdict = r.get("accepted", "not retested")
+        agrees = verdict is True or verdict == "not retested"
+        disagree += not agrees
+        shown = "accepted again" if verdict is True else verdict
+        print(f"seed {r['seed']}: attempt {r['attempt']}, start state within {r['deviation_m']:.1e} m; {shown}")
+    print(f"{len(rows) - disagree} of {len(rows)} seeds agree with the bank")
+    return 0 if disagree == 0 else 1
+
+
+__all__ = ["build", "verify"]

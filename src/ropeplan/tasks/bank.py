@@ -1,0 +1,177 @@
+"""The trial bank: the accepted draw of each seed, kept so that a trial starts in seconds.
+
+Untangle's trials are the states that MPPI alone cannot solve (:mod:`ropeplan.tasks.acceptance`), so finding a
+seed's trial runs MPPI for up to 300 iterations on each of its draws: minutes. The bank keeps, for each seed, which
+attempt was accepted and the state of the seed's generator before it; :func:`~ropeplan.sim.make_trial` then makes
+that attempt alone (``draw=``), with no test: the same trial in the time of one set-up. A bank file belongs to one
+scene (the task's scene with its settings: :func:`bank_key`) and one version of the acceptance rule; a scene or rule
+it does not match runs the test as before.
+
+Each entry also keeps the start state's rope points, so that :func:`verify` can say how far this machine's start
+state is from the bank's (about 1e-15 m on another CPU, 0 on the same machine type and software), and whether the
+trap test, run again here, still accepts the draw.
+
+The bank ships with the package (``ropeplan/tasks/trial_bank/<task>.json``); ``ropeplan trials build`` adds seeds to
+it and ``ropeplan trials verify`` checks them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ropeplan.provenance import machine, software_versions
+from ropeplan.sim import Trial, make_trial
+from ropeplan.sim.scenes import Scene
+from ropeplan.tasks.acceptance import RULE_VERSION, mppi_alone
+
+BANK_DIR = Path(__file__).resolve().parent / "trial_bank"
+"""Where the package keeps its trial banks, one file per task."""
+
+
+def bank_key(scene: Scene, robot: Any = None) -> str:
+    """Which bank a scene's trials belong to: a digest of the scene as configured (before randomisation), the
+    robot and the acceptance rule's version."""
+    data = {
+        "rule": RULE_VERSION,
+        "scene": json.loads(json.dumps(dataclasses.asdict(scene), default=str)),
+        "robot": "val" if robot is None else type(robot).__name__,
+    }
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def bank_path(scene: Scene, directory: Path | None = None) -> Path:
+    """The bank file of ``scene``'s task."""
+    return (directory or BANK_DIR) / f"{scene.name}.json"
+
+
+def read_bank(path: Path) -> dict[str, Any]:
+    """A bank file's contents (``{}`` when there is none or it cannot be read: the test then runs as before)."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def lookup(scene: Scene, seed: int, robot: Any = None, *, directory: Path | None = None) -> dict[str, Any] | None:
+    """The banked draw of ``seed`` for ``scene`` (None: not in the bank)."""
+    data = read_bank(bank_path(scene, directory))
+    if data.get("key") != bank_key(scene, robot):
+        return None
+    entry = (data.get("seeds") or {}).get(str(int(seed)))
+    return entry if isinstance(entry, dict) else None
+
+
+def banked_trial(scene: Scene, seed: int, robot: Any = None, *, directory: Path | None = None) -> Trial | None:
+    """The trial of ``seed`` made from the bank (None: not in the bank)."""
+    entry = lookup(scene, seed, robot, directory=directory)
+    if entry is None:
+        return None
+    return make_trial(scene, seed, robot=robot, draw=entry)
+
+
+def _rope(trial: Trial) -> list[list[float]]:
+    return [[float(x) for x in p] for p in trial.world.rope_points()]
+
+
+def build(
+    scene: Scene,
+    seeds: Iterable[int],
+    make: Callable[[Scene, int], Trial],
+    *,
+    robot: Any = None,
+    directory: Path | None = None,
+    on_seed: Callable[[int, Trial | None, str], None] | None = None,
+) -> Path:
+    """Add the accepted draws of ``seeds`` to ``scene``'s bank (``make`` generates a trial with the acceptance test:
+    :func:`~ropeplan.tasks.acceptance.make_task_trial`), writing the file after each seed so that an interrupted
+    build keeps what it found. A bank of another scene or rule is replaced. A seed with no trial is left out (and
+    reported to ``on_seed`` with the reason). Returns the file."""
+    path = bank_path(scene, directory)
+    data = read_bank(path)
+    key = bank_key(scene, robot)
+    if data.get("key") != key:
+        data = {
+            "task": scene.name,
+            "key": key,
+            "rule": RULE_VERSION,
+            "scene": json.loads(json.dumps(dataclasses.asdict(scene), default=str)),
+            "seeds": {},
+        }
+    data["software"] = software_versions()
+    data["machine"] = machine()
+    for seed in seeds:
+        from ropeplan.sim import TrialGenerationError
+
+        try:
+            trial = make(scene, seed)
+        except TrialGenerationError as exc:
+            if on_seed is not None:
+                on_seed(seed, None, str(exc))
+            continue
+        data["seeds"][str(seed)] = {**trial.draw, "rope": _rope(trial)}
+        _write(path, data)
+        if on_seed is not None:
+            on_seed(seed, trial, f"attempt {trial.attempts}")
+    return path
+
+
+def verify(
+    scene: Scene,
+    seeds: Iterable[int],
+    *,
+    robot: Any = None,
+    directory: Path | None = None,
+    retest: bool = True,
+) -> list[dict[str, Any]]:
+    """For each banked seed of ``seeds``: how far the start state made here is from the bank's (``deviation_m``,
+    the largest distance of a rope point) and, with ``retest``, whether the acceptance test run here again accepts
+    the draw (``accepted``: True, or the reason it would be rejected now). Seeds not in the bank are reported as
+    such (``in_bank`` False)."""
+    out = []
+    for seed in seeds:
+        entry = lookup(scene, seed, robot, directory=directory)
+        if entry is None:
+            out.append({"seed": seed, "in_bank": False})
+            continue
+        trial = make_trial(scene, seed, robot=robot, draw=entry)
+        deviation = float(np.max(np.linalg.norm(trial.world.rope_points() - np.asarray(entry["rope"]), axis=1)))
+        row: dict[str, Any] = {"seed": seed, "in_bank": True, "attempt": entry["attempt"], "deviation_m": deviation}
+        if retest and getattr(scene, "acceptance", "any") == "trap":
+            world = trial.world
+            world.restore(trial.initial)
+            reason = _retest(scene, seed, world, int(entry["attempt"]), robot)
+            row["accepted"] = True if reason is None else reason
+        out.append(row)
+    return out
+
+
+def _retest(scene: Any, seed: int, world: Any, attempt: int, robot: Any) -> str | None:
+    """The trap test of a draw, run afresh (no cached verdict)."""
+    from ropeplan.tasks.acceptance import out_of_reach
+
+    if (beyond := out_of_reach(world)) is not None:
+        return beyond
+    record = mppi_alone(world, seed=int(seed), iterations=int(scene.trap_budget))
+    return f"not a trap: MPPI alone reached the goal at iteration {record.iterations}" if record.success else None
+
+
+def _write(path: Path, data: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=1, sort_keys=True)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+__all__ = ["BANK_DIR", "bank_key", "bank_path", "banked_trial", "build", "lookup", "read_bank", "verify"]
