@@ -130,8 +130,9 @@ def summarize(
     out: str | Path, by: str | None = None, *, skipped: list[RecordError] | None = None
 ) -> list[dict[str, Any]]:
     """One row per (task, method) over the records under ``out``, as in the paper's tables: successes out of
-    trials with the 95 % Wilson interval of the rate, and mean and std of wall time and simulated time (minutes)
-    and of grasp changes; also the median wall time.
+    trials with the 95 % Wilson interval of the rate, and mean and std of wall time, CPU time (the trial's process
+    and its workers; over the records that keep it) and simulated time (minutes) and of grasp changes; also the
+    median wall time.
 
     With ``by`` (a scene setting of the records, e.g. ``"route_level"``), one row per (task, method, value), the
     value in ``row["group"]`` and the setting's name in ``row["by"]``; a record without it (a trial that crashed
@@ -266,15 +267,16 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
     by = next((r["by"] for r in rows if "by" in r), None)
     lines = [
         f"| task | method |{f' {by} |' if by else ''} success | 95 % interval | wall time (min) | median wall (min) "
-        "| sim time (min) | grasp changes |",
-        "|---|---|---|---|---|---|---|---|" + ("---|" if by else ""),
+        "| CPU time (min) | sim time (min) | grasp changes |",
+        "|---|---|---|---|---|---|---|---|---|" + ("---|" if by else ""),
     ]
     for r in rows:
         group = f" {json.dumps(r.get('group'))} |" if by else ""
+        cpu = "-" if math.isnan(r["cpu_mean"]) else f"{r['cpu_mean']:.1f} ({r['cpu_std']:.1f})"
         lines.append(
             f"| {r['task']} | {r['method']} |{group} {r['success']}/{r['trials']} | "
             f"{100 * r['rate_low']:.0f}-{100 * r['rate_high']:.0f} % | {r['wall_mean']:.1f} ({r['wall_std']:.1f}) | "
-            f"{r['wall_median']:.1f} | {r['sim_mean']:.1f} ({r['sim_std']:.1f}) | "
+            f"{r['wall_median']:.1f} | {cpu} | {r['sim_mean']:.1f} ({r['sim_std']:.1f}) | "
             f"{r['grasps_mean']:.1f} ({r['grasps_std']:.1f}) |"
         )
     return "\n".join(lines)
@@ -290,6 +292,8 @@ CSV_COLUMNS = (
     "wall_mean",
     "wall_std",
     "wall_median",
+    "cpu_mean",
+    "cpu_std",
     "sim_mean",
     "sim_std",
     "grasps_mean",
@@ -455,6 +459,10 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
         "Success k/N with the 95 % Wilson interval of the rate; times in minutes, mean (std); grasp changes per "
         "trial, mean (std).\n\n" + table(rows) + "\n"
     )
+    made = [r for recs in everything.values() for r in recs]
+    wall_h = sum(float(r.get("wall_time_s") or 0.0) for r in made) / 3600
+    cpu_h = sum(float(r.get("cpu_time_s") or 0.0) for r in made) / 3600
+    text += f"\nWhat the {len(made)} trials cost: {wall_h:.2f} h of wall time, {cpu_h:.2f} h of CPU time.\n"
     skipped = invalid_seeds(out)
     if skipped:
         listed = "; ".join(f"{task}: {', '.join(map(str, seeds))}" for task, seeds in skipped.items())

@@ -27,7 +27,7 @@ def show(args: argparse.Namespace) -> int:
     grasps = {g: loc for g, loc in world.grasp_locs().items() if loc is not None}
     print(
         f"  grasps: {grasps or 'none'}; keypoint {world.keypoint().round(3).tolist()}, "
-        f"goal {list(trial.scene.goal_point)} r = {trial.scene.goal_radius} m"
+        f"goal {[round(float(x), 3) for x in trial.scene.goal_point]} r = {trial.scene.goal_radius} m"
     )
     try:
         with WorldRenderer(world, width=args.width, height=args.height) as renderer:

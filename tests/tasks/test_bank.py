@@ -1,0 +1,75 @@
+"""The trial bank keeps each seed's accepted draw: a banked trial is the trial the acceptance test accepted, made in
+the time of one attempt, and a bank of another scene is never used."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+
+import numpy as np
+import pytest
+
+from ropeplan.cli import main
+from ropeplan.sim import make_trial
+from ropeplan.tasks import bank
+from ropeplan.tasks.acceptance import make_task_trial
+from tests.scenes import UNTANGLE_ANY
+
+
+def test_a_draw_makes_the_accepted_attempt_alone():
+    first = make_trial("threading", 3)
+    again = make_trial("threading", 3, draw=first.draw)
+    np.testing.assert_array_equal(again.initial.state, first.initial.state)
+    assert again.attempts == first.attempts and again.draw == first.draw
+    # the draw is JSON: a bank file holds it as it is
+    assert json.loads(json.dumps(first.draw)) == first.draw
+    with pytest.raises(ValueError, match="draw: expected an accepted attempt and its generator state"):
+        make_trial("threading", 3, draw={"attempt": 1})
+
+
+def test_the_bank_keeps_the_accepted_draws_of_one_scene(tmp_path):
+    scene = UNTANGLE_ANY
+    path = bank.build(scene, [0, 1], lambda s, seed: make_trial(s, seed), directory=tmp_path)
+    assert path == tmp_path / "untangle.json"
+    for seed in (0, 1):
+        made = make_trial(scene, seed)
+        banked = bank.banked_trial(scene, seed, directory=tmp_path)
+        assert banked is not None
+        np.testing.assert_array_equal(banked.initial.state, made.initial.state)
+    assert bank.lookup(scene, 2, directory=tmp_path) is None  # not built
+    # another scene (another goal radius) is another bank: its seeds are not these
+    assert bank.lookup(dataclasses.replace(scene, goal_radius=0.05), 0, directory=tmp_path) is None
+    rows = bank.verify(scene, [0, 2], directory=tmp_path, retest=False)
+    assert rows[0]["in_bank"] and rows[0]["deviation_m"] == 0.0  # this machine made the bank
+    assert rows[1] == {"seed": 2, "in_bank": False}
+
+
+def test_a_banked_seed_starts_without_the_trap_test(tmp_path, monkeypatch):
+    trap = dataclasses.replace(UNTANGLE_ANY, acceptance="trap")
+    # bank the first valid draw of seed 0 under the trap scene's key (as if the test had accepted it)
+    bank.build(
+        trap, [0], lambda s, seed: make_trial(dataclasses.replace(s, acceptance="any"), seed), directory=tmp_path
+    )
+    monkeypatch.setattr(bank, "BANK_DIR", tmp_path)
+    ran: list[int] = []
+    monkeypatch.setattr("ropeplan.tasks.acceptance.mppi_alone", lambda *a, **k: ran.append(1))
+    t0 = time.perf_counter()
+    trial = make_task_trial(trap, 0)
+    assert time.perf_counter() - t0 < 10.0 and ran == []  # one set-up, no MPPI
+    np.testing.assert_array_equal(trial.initial.state, make_trial(UNTANGLE_ANY, 0).initial.state)
+
+
+def test_trials_verify_reports_agreement_and_names_seeds_outside_the_bank(tmp_path, capsys):
+    assert (
+        main(["trials", "build", "untangle", "--seeds", "0", "--bank", str(tmp_path), "--scene", "acceptance=any"]) == 0
+    )
+    assert "seed 0: attempt" in capsys.readouterr().out
+    args = ["trials", "verify", "untangle", "--bank", str(tmp_path), "--scene", "acceptance=any"]
+    assert main([*args, "--seeds", "0"]) == 0
+    assert "1 of 1 seeds agree with the bank" in capsys.readouterr().out
+    assert main([*args, "--seeds", "0-1"]) == 1
+    out = capsys.readouterr().out
+    assert "seed 1: not in the bank" in out and "1 of 2 seeds agree" in out
+    assert main(["trials", "verify", "untangle", "--seeds", "x"]) == 2
+    assert "--seeds: expected N or N-M" in capsys.readouterr().err
