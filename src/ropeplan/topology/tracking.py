@@ -145,8 +145,12 @@ def hidden_clearance(
     Where it is not, the signature may be wrong and a caller should call it uncertain.
 
     Args:
-        points, locs, smoothing, length, known: as for :func:`rope_from_tracked` (a ``length`` known is exact; the
-            estimate from noisy points errs long, which only makes this bound smaller).
+        points: as for :func:`rope_from_tracked`.
+        locs: as for :func:`rope_from_tracked`.
+        smoothing: as for :func:`rope_from_tracked`.
+        length: as for :func:`rope_from_tracked` (a ``length`` known is exact; the estimate from noisy points errs
+            long, which only makes this bound smaller).
+        known: as for :func:`rope_from_tracked`.
         skeletons: the obstacle loops.
         within: (lo, hi) locs: only occluded stretches overlapping it count (the rope of the grasp loops runs
             between the smallest and the largest loc of the grasps and attachments).
@@ -271,9 +275,11 @@ def gap_curve(
     the chord itself is returned; a tangent not known (None) is taken along the chord.
 
     Args:
-        start, end: (3,) float, the visible points on either side of the gap.
-        start_tangent, end_tangent: (3,) float, the rope's direction (any length > 0) at ``start`` and ``end``,
-            both pointing from ``start`` towards ``end`` along the rope; None for the chord's direction.
+        start: (3,) float, the visible point before the gap.
+        end: (3,) float, the visible point after the gap.
+        start_tangent: (3,) float, the rope's direction (any length > 0) at ``start``, pointing from ``start``
+            towards ``end`` along the rope; None for the chord's direction.
+        end_tangent: (3,) float, the same at ``end``.
         length: the missing rope's arc length from ``start`` to ``end`` (metres).
         at: (M,) float in [0, 1], the fractions of ``length`` at which to return points (material coordinate
             across the gap).
