@@ -58,13 +58,14 @@ UNTANGLE_TRIALS: dict[str, Any] = {}
 """Untangle's trial settings beyond the scene's own randomisation, which varies the rack's size, the goal's place on
 it, the cable's root and its route through either level (the paper's trials "vary in the initial configuration of
 the robot, grasp location, DOO configuration, in the size of the computer rack, and in the location of the goal").
-None: the right gripper starts at the tip. Both variations the scene offers beyond that were measured against the
-trap rule (trials that MPPI alone cannot solve) and left out. A start grasp drawn in the last 10 cm of the cable
-(``start_locs = [0.9, 1.0]``; further back the cable up to the grasp is too short for a route through the rack):
-seed 0 found no trial in 40 draws, MPPI alone solving all 22 that passed the checks (in 31-171 iterations), where
-with the tip grasped every seed of 0-24 found one within 20. Routes through the upper level taken in turn with
-the seed (``route_choice = "by-seed"``): seed 1 found no trial in 40 upper-level draws, MPPI alone solving all 32
-tested (in 28-100 iterations). So the trap rule keeps nearly only lower-level routes with the tip grasped."""
+None: the right gripper starts at the tip. Both variations the scene offers beyond that were tried against the
+trap rule (trials that MPPI alone cannot solve) on this project's 2-core VM with MuJoCo 4.2.0 and left out, since
+they made traps rarer still, though on few draws: a start grasp drawn in the last 10 cm of the cable
+(``start_locs = [0.9, 1.0]``; further back the cable up to the grasp is too short for a route through the rack)
+gave seed 0 no trap in 40 draws (MPPI alone solved all 21 it tested, in 31-171 iterations), where with the tip
+grasped seed 0 found one at its 35th draw (1 of the 16 it tested) and seeds 1 and 2 at their 2nd and 4th; upper-level
+routes in turn with the seed (``route_choice = "by-seed"``) gave seed 1 none in 40 draws (MPPI alone solved all 32
+tested, in 28-100 iterations). So the trap rule keeps nearly only lower-level routes with the tip grasped."""
 
 
 @dataclass(frozen=True)
