@@ -178,3 +178,15 @@ def test_a_signal_stops_the_benchmark_recording_what_finished(tmp_path, signum, 
     assert all(_wait_for(lambda p=p: _dead(p), 5.0) for p in _trial_pids(pids, 1))
     leftovers = list(Path(tempfile.gettempdir()).glob(f"{TRIAL_DIR_PREFIX}{bench.pid}-*"))
     assert leftovers == []
+
+
+def test_cpu_seconds_count_this_process_and_the_children_it_waited_for():
+    """A trial's ``cpu_time_s`` is the difference of :func:`~ropeplan.provenance.cpu_seconds` around it: its own
+    CPU time and its candidate workers', once they are closed. A child that spins for 0.3 s of CPU adds at least
+    that much (CPU time, so however loaded the machine is)."""
+    from ropeplan.provenance import cpu_seconds
+
+    spin = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.3:\n    pass\n"
+    before = cpu_seconds()
+    subprocess.run([sys.executable, "-c", spin], check=True, timeout=120)
+    assert cpu_seconds() - before >= 0.3

@@ -13,7 +13,7 @@ import pytest
 from ropeplan.cli import main
 from ropeplan.sim import make_trial
 from ropeplan.tasks import bank
-from ropeplan.tasks.acceptance import make_task_trial
+from ropeplan.tasks.acceptance import RULE_VERSION, make_task_trial
 from tests.scenes import UNTANGLE_ANY
 
 
@@ -30,17 +30,18 @@ def test_a_draw_makes_the_accepted_attempt_alone():
 
 def test_the_bank_keeps_the_accepted_draws_of_one_scene(tmp_path):
     scene = UNTANGLE_ANY
-    path = bank.build(scene, [0, 1], lambda s, seed: make_trial(s, seed), directory=tmp_path)
+    path = bank.build(scene, [0, 1], lambda s, seed: make_trial(s, seed), rule=RULE_VERSION, directory=tmp_path)
     assert path == tmp_path / "untangle.json"
     for seed in (0, 1):
         made = make_trial(scene, seed)
-        banked = bank.banked_trial(scene, seed, directory=tmp_path)
+        banked = bank.banked_trial(scene, seed, rule=RULE_VERSION, directory=tmp_path)
         assert banked is not None
         np.testing.assert_array_equal(banked.initial.state, made.initial.state)
-    assert bank.lookup(scene, 2, directory=tmp_path) is None  # not built
+    assert bank.lookup(scene, 2, rule=RULE_VERSION, directory=tmp_path) is None  # not built
     # another scene (another goal radius) is another bank: its seeds are not these
-    assert bank.lookup(dataclasses.replace(scene, goal_radius=0.05), 0, directory=tmp_path) is None
-    rows = bank.verify(scene, [0, 2], directory=tmp_path, retest=False)
+    assert bank.lookup(dataclasses.replace(scene, goal_radius=0.05), 0, rule=RULE_VERSION, directory=tmp_path) is None
+    assert bank.lookup(scene, 0, rule=RULE_VERSION + 1, directory=tmp_path) is None  # another rule: another bank
+    rows = bank.verify(scene, [0, 2], rule=RULE_VERSION, directory=tmp_path)
     assert rows[0]["in_bank"] and rows[0]["deviation_m"] == 0.0  # this machine made the bank
     assert rows[1] == {"seed": 2, "in_bank": False}
 
@@ -49,7 +50,11 @@ def test_a_banked_seed_starts_without_the_trap_test(tmp_path, monkeypatch):
     trap = dataclasses.replace(UNTANGLE_ANY, acceptance="trap")
     # bank the first valid draw of seed 0 under the trap scene's key (as if the test had accepted it)
     bank.build(
-        trap, [0], lambda s, seed: make_trial(dataclasses.replace(s, acceptance="any"), seed), directory=tmp_path
+        trap,
+        [0],
+        lambda s, seed: make_trial(dataclasses.replace(s, acceptance="any"), seed),
+        rule=RULE_VERSION,
+        directory=tmp_path,
     )
     monkeypatch.setattr(bank, "BANK_DIR", tmp_path)
     ran: list[int] = []

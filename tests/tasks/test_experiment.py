@@ -41,8 +41,7 @@ def test_a_library_caller_gets_the_record_with_its_provenance():
     assert config["provenance"]["machine"] == machine()
     assert config["provenance"]["revision"] == revision()
     assert record.schema_version == 2
-    # its cost: CPU seconds of at least the MPPI updates (each a CPU-bound computation in this process)
-    assert record.cpu_time_s >= 0.5 * sum(record.mpc_times_s) > 0
+    assert record.cpu_time_s > 0  # its cost (how CPU seconds are counted: tests/faults/test_processes.py)
     assert record.controller_time_s == pytest.approx(2 * 0.3)  # two control steps of the protocol's 0.3 s
 
 

@@ -34,7 +34,7 @@ def build(args: argparse.Namespace) -> int:
     seeds = _seeds(args.seeds)
     directory = _directory(args.bank)
     scene = scene_or_exit(args.task, args.scene_setting)
-    from ropeplan.tasks.acceptance import make_task_trial
+    from ropeplan.tasks.acceptance import RULE_VERSION, make_task_trial
     from ropeplan.tasks.bank import build as build_bank
 
     def make(s: Any, seed: int) -> Any:
@@ -49,7 +49,7 @@ def build(args: argparse.Namespace) -> int:
         else:
             print(f"seed {seed}: {how}, start loc {getattr(trial.scene, 'start_loc', 1.0):.3f}", flush=True)
 
-    path = build_bank(scene, seeds, make, directory=directory, on_seed=on_seed)
+    path = build_bank(scene, seeds, make, rule=RULE_VERSION, directory=directory, on_seed=on_seed)
     print(f"wrote {path} ({len(seeds) - len(missing)} of {len(seeds)} seeds)")
     return 0 if not missing else 1
 
@@ -58,9 +58,11 @@ def verify(args: argparse.Namespace) -> int:
     seeds = _seeds(args.seeds)
     directory = _directory(args.bank)
     scene = scene_or_exit(args.task, args.scene_setting)
+    from ropeplan.tasks.acceptance import RULE_VERSION, retest
     from ropeplan.tasks.bank import verify as verify_bank
 
-    rows = verify_bank(scene, seeds, directory=directory, retest=not args.no_retest)
+    again = None if args.no_retest else retest
+    rows = verify_bank(scene, seeds, rule=RULE_VERSION, directory=directory, retest=again)
     disagree = 0
     for r in rows:
         if not r["in_bank"]:

@@ -46,6 +46,7 @@ import numpy as np
 from ropeplan.provenance import software_versions
 from ropeplan.sim import Trial, World, make_trial
 from ropeplan.sim.trial import Acceptance
+from ropeplan.tasks.bank import banked_trial
 
 CACHE_ENV = "ROPEPLAN_CACHE_DIR"
 TRAP_ATTEMPTS = 40
@@ -153,6 +154,17 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
     return accept
 
 
+def retest(scene: Any, seed: int, world: World) -> str | None:
+    """The trap test of one draw (``world`` in its start state), run afresh, without the cache: None when it is a
+    trap, else the reason it is not (what ``ropeplan trials verify`` asks of each banked seed)."""
+    if getattr(scene, "acceptance", "any") != "trap":
+        return None
+    if (beyond := out_of_reach(world)) is not None:
+        return beyond
+    record = mppi_alone(world, seed=int(seed), iterations=int(scene.trap_budget))
+    return f"not a trap: MPPI alone reached the goal at iteration {record.iterations}" if record.success else None
+
+
 def make_task_trial(scene: Any, seed: int, *, robot: Any = None, bank: bool = True) -> Trial:
     """:func:`~ropeplan.sim.make_trial`, with the scene's acceptance test when it asks for one (``acceptance``
     other than ``"any"``); an Untangle scene with ``route_choice="by-seed"`` routes seed s through
@@ -165,9 +177,7 @@ def make_task_trial(scene: Any, seed: int, *, robot: Any = None, bank: bool = Tr
         scene = dataclasses.replace(scene, route_levels=(levels[seed % len(levels)],))
     if getattr(scene, "acceptance", "any") == "trap":
         if bank:
-            from ropeplan.tasks.bank import banked_trial
-
-            if (banked := banked_trial(scene, seed, robot)) is not None:
+            if (banked := banked_trial(scene, seed, robot, rule=RULE_VERSION)) is not None:
                 return banked
             if sys.stderr.isatty():
                 print(
@@ -204,4 +214,4 @@ def _write(path: Path, data: dict[str, Any]) -> None:
         Path(tmp).unlink(missing_ok=True)
 
 
-__all__ = ["CACHE_ENV", "cache_dir", "make_task_trial", "mppi_alone", "trap_loop", "trap_test"]
+__all__ = ["CACHE_ENV", "cache_dir", "make_task_trial", "mppi_alone", "retest", "trap_loop", "trap_test"]

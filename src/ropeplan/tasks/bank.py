@@ -31,17 +31,20 @@ import numpy as np
 from ropeplan.provenance import machine, software_versions
 from ropeplan.sim import Trial, make_trial
 from ropeplan.sim.scenes import Scene
-from ropeplan.tasks.acceptance import RULE_VERSION, mppi_alone
+
+Retest = Callable[[Scene, int, Any], "str | None"]
+"""The acceptance test of one draw, run afresh: (scene, seed, world in the draw's start state) -> None to accept,
+or the reason to reject (:func:`ropeplan.tasks.acceptance.retest`)."""
 
 BANK_DIR = Path(__file__).resolve().parent / "trial_bank"
 """Where the package keeps its trial banks, one file per task."""
 
 
-def bank_key(scene: Scene, robot: Any = None) -> str:
+def bank_key(scene: Scene, robot: Any = None, *, rule: int) -> str:
     """Which bank a scene's trials belong to: a digest of the scene as configured (before randomisation), the
-    robot and the acceptance rule's version."""
+    robot and the acceptance rule's version ``rule``."""
     data = {
-        "rule": RULE_VERSION,
+        "rule": rule,
         "scene": json.loads(json.dumps(dataclasses.asdict(scene), default=str)),
         "robot": "val" if robot is None else type(robot).__name__,
     }
@@ -62,18 +65,22 @@ def read_bank(path: Path) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
-def lookup(scene: Scene, seed: int, robot: Any = None, *, directory: Path | None = None) -> dict[str, Any] | None:
-    """The banked draw of ``seed`` for ``scene`` (None: not in the bank)."""
+def lookup(
+    scene: Scene, seed: int, robot: Any = None, *, rule: int, directory: Path | None = None
+) -> dict[str, Any] | None:
+    """The banked draw of ``seed`` for ``scene`` under acceptance rule ``rule`` (None: not in the bank)."""
     data = read_bank(bank_path(scene, directory))
-    if data.get("key") != bank_key(scene, robot):
+    if data.get("key") != bank_key(scene, robot, rule=rule):
         return None
     entry = (data.get("seeds") or {}).get(str(int(seed)))
     return entry if isinstance(entry, dict) else None
 
 
-def banked_trial(scene: Scene, seed: int, robot: Any = None, *, directory: Path | None = None) -> Trial | None:
+def banked_trial(
+    scene: Scene, seed: int, robot: Any = None, *, rule: int, directory: Path | None = None
+) -> Trial | None:
     """The trial of ``seed`` made from the bank (None: not in the bank)."""
-    entry = lookup(scene, seed, robot, directory=directory)
+    entry = lookup(scene, seed, robot, rule=rule, directory=directory)
     if entry is None:
         return None
     return make_trial(scene, seed, robot=robot, draw=entry)
@@ -88,6 +95,7 @@ def build(
     seeds: Iterable[int],
     make: Callable[[Scene, int], Trial],
     *,
+    rule: int,
     robot: Any = None,
     directory: Path | None = None,
     on_seed: Callable[[int, Trial | None, str], None] | None = None,
@@ -98,12 +106,12 @@ def build(
     reported to ``on_seed`` with the reason). Returns the file."""
     path = bank_path(scene, directory)
     data = read_bank(path)
-    key = bank_key(scene, robot)
+    key = bank_key(scene, robot, rule=rule)
     if data.get("key") != key:
         data = {
             "task": scene.name,
             "key": key,
-            "rule": RULE_VERSION,
+            "rule": rule,
             "scene": json.loads(json.dumps(dataclasses.asdict(scene), default=str)),
             "seeds": {},
         }
@@ -129,9 +137,10 @@ def verify(
     scene: Scene,
     seeds: Iterable[int],
     *,
+    rule: int,
     robot: Any = None,
     directory: Path | None = None,
-    retest: bool = True,
+    retest: Retest | None = None,
 ) -> list[dict[str, Any]]:
     """For each banked seed of ``seeds``: how far the start state made here is from the bank's (``deviation_m``,
     the largest distance of a rope point) and, with ``retest``, whether the acceptance test run here again accepts
@@ -139,30 +148,19 @@ def verify(
     such (``in_bank`` False)."""
     out = []
     for seed in seeds:
-        entry = lookup(scene, seed, robot, directory=directory)
+        entry = lookup(scene, seed, robot, rule=rule, directory=directory)
         if entry is None:
             out.append({"seed": seed, "in_bank": False})
             continue
         trial = make_trial(scene, seed, robot=robot, draw=entry)
         deviation = float(np.max(np.linalg.norm(trial.world.rope_points() - np.asarray(entry["rope"]), axis=1)))
         row: dict[str, Any] = {"seed": seed, "in_bank": True, "attempt": entry["attempt"], "deviation_m": deviation}
-        if retest and getattr(scene, "acceptance", "any") == "trap":
-            world = trial.world
-            world.restore(trial.initial)
-            reason = _retest(scene, seed, world, int(entry["attempt"]), robot)
+        if retest is not None:
+            trial.world.restore(trial.initial)
+            reason = retest(scene, seed, trial.world)
             row["accepted"] = True if reason is None else reason
         out.append(row)
     return out
-
-
-def _retest(scene: Any, seed: int, world: Any, attempt: int, robot: Any) -> str | None:
-    """The trap test of a draw, run afresh (no cached verdict)."""
-    from ropeplan.tasks.acceptance import out_of_reach
-
-    if (beyond := out_of_reach(world)) is not None:
-        return beyond
-    record = mppi_alone(world, seed=int(seed), iterations=int(scene.trap_budget))
-    return f"not a trap: MPPI alone reached the goal at iteration {record.iterations}" if record.success else None
 
 
 def _write(path: Path, data: dict[str, Any]) -> None:
@@ -174,4 +172,4 @@ def _write(path: Path, data: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-__all__ = ["BANK_DIR", "bank_key", "bank_path", "banked_trial", "build", "lookup", "read_bank", "verify"]
+__all__ = ["BANK_DIR", "Retest", "bank_key", "bank_path", "banked_trial", "build", "lookup", "read_bank", "verify"]
