@@ -29,15 +29,14 @@ from ropeplan.bench.resume import config_differences
 from ropeplan.bench.store import read_record
 from ropeplan.tasks.record import TrialEnd
 
-TIMINGS = ("wall_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
+TIMINGS = ("wall_time_s", "cpu_time_s", "planning_times_s", "mpc_times_s", "phase_times_s")
 """The fields that measure the machine, not the trial."""
 
 
 def differences(old: dict, new: dict) -> list[str]:
-    """The top-level fields (and config keys) in which two records differ, timings left out. A setting added to a
-    configuration since the old record was made counts as equal when it has the value that reproduces the old
-    behaviour (:data:`ropeplan.bench.resume.ADDED_SETTINGS`, as a resumed benchmark compares them), and a record
-    made before the ``end`` field existed has the end its reason names (:meth:`ropeplan.tasks.record.TrialEnd.of`)."""
+    """The top-level fields (and config keys) in which two records differ, timings and provenance (the revision and
+    machine that made them) left out; a record made before the ``end`` field existed has the end its reason names
+    (:meth:`ropeplan.tasks.record.TrialEnd.of`)."""
     out = []
     for key in sorted(set(old) | set(new)):
         if key in TIMINGS:
@@ -45,7 +44,7 @@ def differences(old: dict, new: dict) -> list[str]:
         if key == "config":
             a, b = old.get("config") or {}, new.get("config") or {}
             for k in sorted(set(a) | set(b)):
-                if k == "version":
+                if k in ("version", "provenance"):
                     continue
                 if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
                     out += [f"config.{k}.{name}" for name in config_differences(a[k], b[k])]
@@ -89,7 +88,10 @@ def main() -> int:
         task, method, seed = path.parts[-3], path.parts[-2], int(path.stem[5:])
         old = read_record(path)
         config = old.get("config") or {}
-        loop = config.get("threading") or config.get("point_reaching") or {}
+        # schema 2 keeps the loop in the protocol; schema 1 under the algorithm's name
+        loop = (
+            (config.get("protocol") or {}).get("loop") or config.get("threading") or config.get("point_reaching") or {}
+        )
         spec = {
             "task": task,
             "method": method,
