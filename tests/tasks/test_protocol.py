@@ -56,6 +56,10 @@ def test_protocol_difference_names_the_first_setting_that_differs_and_ignores_th
     assert protocol_difference(a, other) == "loop.mppi.duration"
     assert protocol_difference(a, None) == "protocol" and protocol_difference(None, None) is None
     assert protocol_difference(a, protocol_for("pulling").to_dict()) == "task"
+    # a protocol with a trial distribution of its own says so, and differs from one without
+    drawn = TaskProtocol("untangle", protocol_for("untangle").loop, scene_settings={"start_locs": [0.9, 1.0]})
+    assert drawn.to_dict()["trial_settings"] == {"start_locs": [0.9, 1.0]}
+    assert protocol_difference(a, drawn.to_dict()) == "trial_settings"
 
 
 @pytest.mark.parametrize("task", ["untangle", "threading"])

@@ -112,11 +112,12 @@ class TaskProtocol:
         return replace(self, loop=loop)
 
     def to_dict(self) -> dict[str, Any]:
-        """The protocol as a record keeps it (JSON values)."""
+        """The protocol as a record keeps it (JSON values); ``trial_settings`` only when there are any."""
         data = {
             "task": self.task,
             "version": self.version,
             "trials": self.trials,
+            **({"trial_settings": dict(self.scene_settings)} if self.scene_settings else {}),
             "loop": dataclasses.asdict(self.loop),
         }
         return json.loads(json.dumps(data, default=str))
