@@ -52,7 +52,7 @@ def test_the_table_check_names_the_protocol_setting_or_the_revision_that_differs
     one = recs[0]
     other = json.loads(json.dumps(one))
     other["seed"] = 99
-    other["config"]["protocol"]["loop"]["budget_s"] = 90.0
+    other["config"]["protocol"]["loop"]["budget_s"] = 60.0  # the records have the protocol's 90 s
     assert table_conflict({(task, method): [one], (task, "other"): [other]}) == (
         f"{task}: {method} seed {one['seed']} and other seed 99 ran under different protocols (differing in "
         "loop.budget_s)"

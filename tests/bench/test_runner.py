@@ -174,7 +174,7 @@ def test_report_numbers_on_hand_made_records(tmp_path):
     assert sig["grasps_mean"] == pytest.approx(2.0) and sig["grasps_std"] == pytest.approx(1.0)
     assert (sig["rate_low"], sig["rate_high"]) == pytest.approx(wilson_interval(2, 3))
     assert (tamp["success"], tamp["trials"], tamp["wall_std"]) == (0, 1, 0.0)
-    assert "| untangle | signature | 2/3 | 21-94 % | 2.0 (1.0) | 2.0 | 0.8 (0.6) | 2.0 (1.0) |" in table(rows)
+    assert "| untangle | signature | 2/3 | 21-94 % | 2.0 (1.0) | 2.0 | - | 0.8 (0.6) | 2.0 (1.0) |" in table(rows)
     csv = csv_table(rows).splitlines()
     assert csv[0].startswith("task,method,success,trials,rate_low,rate_high,wall_mean")
     assert csv[2].startswith("untangle,signature,2,3,0.2077,0.9385,2.0000,1.0000,2.0000")
@@ -189,6 +189,18 @@ def test_report_numbers_on_hand_made_records(tmp_path):
     for p in written:
         if p.suffix == ".png":
             assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_has_the_cpu_time_of_the_records_that_keep_it(tmp_path):
+    # 60 s and 180 s of CPU: 2.0 (1.4) min; a record without it (made before CPU time was kept) is left out of it
+    for seed, cpu in ((0, 60.0), (1, 180.0), (2, None)):
+        _record(tmp_path, "tamp5", seed, False, 600, 120, 0)
+        if cpu is not None:
+            path = TrialSpec("untangle", "tamp5", seed).path(tmp_path)
+            path.write_text(json.dumps({**json.loads(path.read_text()), "cpu_time_s": cpu}))
+    (row,) = summarize(tmp_path)
+    assert row["cpu_mean"] == pytest.approx(2.0) and row["cpu_std"] == pytest.approx(2**0.5)
+    assert "| untangle | tamp5 | 0/3 | 0-56 % | 10.0 (0.0) | 10.0 | 2.0 (1.4) | 2.0 (0.0) | 0.0 (0.0) |" in table([row])
 
 
 def test_software_summary_counts_the_versions_that_made_the_records():
@@ -251,7 +263,7 @@ def test_report_table_goes_between_the_markers_of_a_document(tmp_path):
     update_table(doc, summarize(tmp_path), block="lower")
     named = doc.read_text()
     assert named.startswith(text) and named.endswith(
-        "| untangle | signature | 1/2 | 9-91 % | 1.0 (0.0) | 1.0 | 0.5 (0.0) | 1.0 (0.0) |\n"
+        "| untangle | signature | 1/2 | 9-91 % | 1.0 (0.0) | 1.0 | - | 0.5 (0.0) | 1.0 (0.0) |\n"
         "<!-- /ropeplan report lower -->\n"
     )
     for bad in ("", "a b", "x-->"):
