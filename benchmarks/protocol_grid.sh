@@ -27,6 +27,9 @@ if [ ! -d "$tree" ]; then
   git -C "$here" worktree add --detach "$tree" "$rev"
 fi
 test "$(git -C "$tree" rev-parse HEAD)" = "$rev" || { echo "$tree is not at $rev" >&2; exit 2; }
+# the trial bank of this checkout: the same trials, without re-running the acceptance test of banked seeds
+mkdir -p "$tree/src/ropeplan/tasks/trial_bank"
+cp "$here"/src/ropeplan/tasks/trial_bank/*.json "$tree/src/ropeplan/tasks/trial_bank/" 2>/dev/null || true
 export PYTHONPATH="$tree/src"
 cd "$tree"
 for chunk in 0-4 5-9 10-14 15-19 20-24; do
