@@ -28,6 +28,18 @@ def test_a_draw_makes_the_accepted_attempt_alone():
         make_trial("threading", 3, draw={"attempt": 1})
 
 
+def test_a_draw_of_a_tested_scene_starts_from_the_state_its_test_ran_from():
+    """A scene with an acceptance test: its trial starts from the restored snapshot the test ran from, whose
+    positions are recomputed (the settled state holds them from its last step, about 1e-5 m away). The banked draw
+    must start from the same, or its trial would go on differently from the accepted one's."""
+    trap = dataclasses.replace(UNTANGLE_ANY, acceptance="trap")
+    accepted = make_trial(trap, 0, accept=lambda world, attempt: None)  # a test that accepts every checked state
+    banked = make_trial(trap, 0, draw=accepted.draw)
+    np.testing.assert_array_equal(banked.initial.state, accepted.initial.state)
+    np.testing.assert_array_equal(banked.world.rope_points(), accepted.world.rope_points())
+    np.testing.assert_array_equal(banked.world.data.sensordata, accepted.world.data.sensordata)
+
+
 def test_the_bank_keeps_the_accepted_draws_of_one_scene(tmp_path):
     scene = UNTANGLE_ANY
     path = bank.build(scene, [0, 1], lambda s, seed: make_trial(s, seed), rule=RULE_VERSION, directory=tmp_path)

@@ -187,6 +187,11 @@ def _redraw(
         raise TrialGenerationError(
             f"the drawn {base.name} trial of seed {seed} (attempt {attempt}): " + "; ".join(problems)
         )
+    if getattr(base, "acceptance", "any") != "any":
+        # as when the draw was accepted: the acceptance test ran from the restored snapshot and the trial starts
+        # from it (restoring recomputes positions and sensors, which the settled state holds from its last step)
+        start = world.snapshot()
+        world.restore(start)
     return Trial(
         scene=randomized,
         seed=seed,
