@@ -126,12 +126,7 @@ def make_trial(
     rejected: list[str] = []
     for attempt in range(1, max_attempts + 1):
         before = rng.bit_generator.state
-        randomized = base.randomized(rng)
-        world = World(randomized, robot=robot, sim=sim)
-        try:
-            problems = check_state(world, setup(world, rng))
-        except _Rejected as exc:
-            problems = [str(exc)]
+        randomized, world, problems = _attempt(base, rng, setup, robot, sim)
         if not problems and accept is not None:
             # the test starts from the restored snapshot, the very state the trial starts from: a run from the
             # state before the snapshot can differ (on Untangle seed 18, MPPI alone reached the goal at iteration
@@ -156,6 +151,23 @@ def make_trial(
     raise TrialGenerationError(f"no valid {base.name} trial for seed {seed}: " + " | ".join(rejected))
 
 
+def _attempt(
+    base: Scene,
+    rng: np.random.Generator,
+    setup: Callable[[World, np.random.Generator], GLSignature],
+    robot: RobotModel | None,
+    sim: SimConfig | None,
+) -> tuple[Scene, World, list[str]]:
+    """One attempt: randomise the scene, set the world up and check it; the problems found (empty: valid)."""
+    randomized = base.randomized(rng)
+    world = World(randomized, robot=robot, sim=sim)
+    try:
+        problems = check_state(world, setup(world, rng))
+    except _Rejected as exc:
+        problems = [str(exc)]
+    return randomized, world, problems
+
+
 def _json_ready(state: Mapping[str, Any]) -> dict[str, Any]:
     """A NumPy bit generator's state with its integers as JSON can hold them (PCG64's are 128-bit)."""
     return json.loads(json.dumps(dict(state), default=int))
@@ -177,12 +189,7 @@ def _redraw(
         rng.bit_generator.state = dict(draw["generator"])
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"draw: expected an accepted attempt and its generator state, got {dict(draw)!r}") from exc
-    randomized = base.randomized(rng)
-    world = World(randomized, robot=robot, sim=sim)
-    try:
-        problems = check_state(world, setup(world, rng))
-    except _Rejected as exc:
-        problems = [str(exc)]
+    randomized, world, problems = _attempt(base, rng, setup, robot, sim)
     if problems:
         raise TrialGenerationError(
             f"the drawn {base.name} trial of seed {seed} (attempt {attempt}): " + "; ".join(problems)
