@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     env = gymnasium.make(args.env, render_mode="rgb_array" if args.video else None)
-    obs, info = env.reset(seed=args.seed)
+    obs, info = env.reset(options={"trial": args.seed})
     env.action_space.seed(args.seed)
     print(f"{args.env} trial {info['trial_seed']}: start signature {info['signature']}, goal {obs['goal'].round(3)}")
     video = None

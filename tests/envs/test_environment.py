@@ -46,13 +46,34 @@ def _checked(env: gymnasium.Env, **kwargs) -> list[str]:
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
 def test_every_environment_passes_check_env(env_id):
-    # Untangle on the old distribution: check_env resets to several seeds, and each default (trap) trial costs a
-    # minute or two of MPPI to accept (tests/scenes.py); the environment's API is the same for both
-    env = gymnasium.make(env_id, **({"scene_settings": ANY} if env_id == "ropeplan/Untangle-v0" else {}))
+    # with the task's own trials: check_env resets with seeds 123 and None, and Untangle's default environment
+    # draws its trials from the trial bank, so no reset runs the trap test
+    env = gymnasium.make(env_id)
     try:
         assert _checked(env, skip_render_check=True) == []
     finally:
         env.close()
+
+
+def test_untangle_draws_its_trials_from_the_bank_and_a_seed_draws_the_same_trial_again():
+    from ropeplan.tasks.acceptance import RULE_VERSION
+    from ropeplan.tasks.bank import banked_seeds, lookup
+
+    env = gymnasium.make("ropeplan/Untangle-v0")
+    other = gymnasium.make("ropeplan/Untangle-v0")
+    try:
+        scene = env.unwrapped.scene
+        pool = banked_seeds(scene, robot_model("val"), rule=RULE_VERSION)
+        assert env.unwrapped.trial_seeds == tuple(pool) and set(range(12)) <= set(pool)
+        drawn = [env.reset(seed=s)[1]["trial_seed"] for s in (5, 6, 5)]
+        assert drawn[0] == drawn[2] and all(d in pool for d in drawn)
+        assert other.reset(seed=5)[1]["trial_seed"] == drawn[0]
+        # the banked draw is the accepted attempt
+        trial = env.unwrapped.trial
+        assert trial.attempts == lookup(scene, trial.seed, robot_model("val"), rule=RULE_VERSION)["attempt"]
+    finally:
+        env.close()
+        other.close()
 
 
 def test_untangle_passes_check_env_with_its_render_mode():
@@ -63,7 +84,7 @@ def test_untangle_passes_check_env_with_its_render_mode():
         except RenderingUnavailable as exc:  # pragma: no cover - depends on the machine's GL
             pytest.skip(str(exc))
         assert unexpected == []
-        env.reset(seed=SEED)
+        env.reset(options={"trial": SEED})
         frame = env.render()
         assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 10
     finally:
@@ -71,7 +92,7 @@ def test_untangle_passes_check_env_with_its_render_mode():
 
 
 def test_reset_with_a_seed_starts_the_trial_of_ropeplan_run(untangle):
-    obs, info = untangle.reset(seed=SEED)
+    obs, info = untangle.reset(options={"trial": SEED})
     # what `ropeplan run untangle --seed 0 --scene acceptance=any` runs on: ropeplan.tasks.experiment.prepare
     # (less OMPL's seeding)
     scene = configure_scene(scene_by_name("untangle"), ANY)
@@ -93,7 +114,7 @@ def test_reset_with_a_seed_starts_the_trial_of_ropeplan_run(untangle):
 
 
 def _replay(env: gymnasium.Env, actions: np.ndarray) -> list:
-    obs, _ = env.reset(seed=SEED)
+    obs, _ = env.reset(options={"trial": SEED})
     out = [obs]
     for a in actions:
         obs, reward, terminated, truncated, _ = env.step(a)
@@ -122,7 +143,7 @@ def test_a_seed_and_its_actions_replay_exactly_in_this_and_in_a_new_environment(
 
 
 def test_100_random_steps_on_untangle(untangle):
-    obs, _ = untangle.reset(seed=SEED)
+    obs, _ = untangle.reset(options={"trial": SEED})
     untangle.action_space.seed(SEED)
     start = obs["rope"]
     for k in range(1, 101):
@@ -137,7 +158,7 @@ def test_100_random_steps_on_untangle(untangle):
 
 
 def test_the_reward_is_minus_the_point_reaching_cost_of_the_step(untangle):
-    obs, _ = untangle.reset(seed=SEED)
+    obs, _ = untangle.reset(options={"trial": SEED})
     env = untangle.unwrapped
     world = env.world
     action = np.zeros(untangle.action_space.shape, dtype=np.float32)
@@ -153,7 +174,7 @@ def test_the_reward_is_minus_the_point_reaching_cost_of_the_step(untangle):
 def test_the_iteration_limit_truncates():
     env = gymnasium.make("ropeplan/Threading-v0", max_iterations=2)
     try:
-        env.reset(seed=SEED)
+        env.reset(options={"trial": SEED})
         zero = np.zeros(env.action_space.shape, dtype=np.float32)
         assert env.step(zero)[3] is False
         *_, terminated, truncated, info = env.step(zero)
@@ -163,7 +184,7 @@ def test_the_iteration_limit_truncates():
 
 
 def test_the_keypoint_at_the_goal_terminates_with_success(untangle, monkeypatch):
-    untangle.reset(seed=SEED)
+    untangle.reset(options={"trial": SEED})
     env = untangle.unwrapped
     monkeypatch.setattr(env, "target", lambda: env.world.keypoint())  # the goal moved onto the tip
     *_, terminated, truncated, info = untangle.step(np.zeros(untangle.action_space.shape, dtype=np.float32))
@@ -173,7 +194,7 @@ def test_the_keypoint_at_the_goal_terminates_with_success(untangle, monkeypatch)
 def test_threading_aims_at_the_next_fixture_and_needs_the_signature_for_success(monkeypatch):
     env = gymnasium.make("ropeplan/Threading-v0")
     try:
-        obs, info = env.reset(seed=SEED)
+        obs, info = env.reset(options={"trial": SEED})
         world = env.unwrapped.world
         np.testing.assert_allclose(obs["goal"], world.skeleton["loop1"].mean(axis=0))
         assert obs["subgoal"] == 0 and info["signature"] == [[0, 0, 0]]
@@ -187,7 +208,7 @@ def test_threading_aims_at_the_next_fixture_and_needs_the_signature_for_success(
 
 
 def test_an_unstable_step_ends_the_episode_in_its_last_stable_state(untangle, monkeypatch):
-    obs, _ = untangle.reset(seed=SEED)
+    obs, _ = untangle.reset(options={"trial": SEED})
     world = untangle.unwrapped.world
 
     def diverge(ctrl, duration=None):
@@ -215,11 +236,21 @@ def test_bad_arguments_are_named():
     env = RopeEnv("pulling")
     with pytest.raises(RuntimeError, match="step: call reset"):
         env.step(np.zeros(env.action_space.shape, np.float32))
-    env.reset(seed=1)
+    env.reset(options={"trial": 1})
     with pytest.raises(ValueError, match="action: expected 18 finite joint velocities"):
         env.step(np.zeros(3, np.float32))
     with pytest.raises(ValueError, match="seed: expected an integer seed"):
         env.reset(seed=-1)
+    with pytest.raises(ValueError, match=r"options\['trial'\]: expected an integer seed"):
+        env.reset(options={"trial": 1.5})
+    with pytest.raises(ValueError, match=r"options: expected keys among \['trial'\], got \['seed'\]"):
+        env.reset(options={"seed": 1})
+    with pytest.raises(ValueError, match="trial_seeds: expected at least one seed"):
+        RopeEnv("pulling", trial_seeds=[])
+    with pytest.raises(ValueError, match="trial_seeds: expected an integer seed"):
+        RopeEnv("pulling", trial_seeds=[3, -2])
+    with pytest.raises(ValueError, match="trial_seeds: expected seeds"):
+        RopeEnv("pulling", trial_seeds="0-9")
 
 
 def test_the_ids_are_registered_on_import_and_nothing_else_imports_gymnasium():
@@ -249,16 +280,22 @@ def test_the_random_agent_example_runs(tmp_path, capsys):
 
 def test_gymnasiums_standard_wrappers_and_vector_envs_take_them():
     flat = gymnasium.wrappers.FlattenObservation(gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY))
-    obs, _ = flat.reset(seed=SEED)
+    obs, _ = flat.reset(options={"trial": SEED})
     assert obs.ndim == 1 and obs in flat.observation_space
     scaled = gymnasium.wrappers.RescaleAction(
         gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY), np.float32(-1), np.float32(1)
     )
-    scaled.reset(seed=SEED)
+    scaled.reset(options={"trial": SEED})
     *_, info = scaled.step(np.ones(scaled.action_space.shape, np.float32))  # every actuator at its upper limit
     assert info["iteration"] == 1
     vec = gymnasium.make_vec("ropeplan/Untangle-v0", num_envs=2, vectorization_mode="sync", scene_settings=ANY)
     obs, info = vec.reset(seed=[SEED, SEED + 1])
-    assert obs["rope"].shape == (2, 12, 3) and list(info["trial_seed"]) == [SEED, SEED + 1]
+    # each sub-environment draws its trial from its own seeded generator, as a single one seeded alike does
+    alone = []
+    for s in (SEED, SEED + 1):
+        single = gymnasium.make("ropeplan/Untangle-v0", scene_settings=ANY)
+        alone.append(single.reset(seed=s)[1]["trial_seed"])
+        single.close()
+    assert obs["rope"].shape == (2, 12, 3) and list(info["trial_seed"]) == alone
     for env in (flat, scaled, vec):
         env.close()

@@ -90,3 +90,22 @@ def test_trials_verify_reports_agreement_and_names_seeds_outside_the_bank(tmp_pa
     assert "seed 1: not in the bank" in out and "1 of 2 seeds agree" in out
     assert main(["trials", "verify", "untangle", "--seeds", "x"]) == 2
     assert "--seeds: expected N or N-M" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("task", ["pulling", "threading"])
+def test_the_packaged_banks_of_the_untested_tasks_give_the_generated_trials(task):
+    """Pulling's and Threading's packaged banks hold seeds 0-99 of the protocol's scene; a trial made from the bank
+    is the trial generation makes, bit for bit (same machine), and starts from the same rope points as the bank's
+    to well under a micrometre on any machine (the bank's were made on another, possibly)."""
+    from ropeplan.tasks.protocol import task_scene
+
+    scene = task_scene(task, {})
+    assert bank.banked_seeds(scene, rule=RULE_VERSION) == list(range(100))
+    for seed in (0, 57, 99):
+        banked = make_task_trial(scene, seed)
+        generated = make_task_trial(scene, seed, bank=False)
+        np.testing.assert_array_equal(banked.initial.state, generated.initial.state)
+        np.testing.assert_array_equal(banked.initial.eq_data, generated.initial.eq_data)
+        assert banked.draw == generated.draw and banked.signature == generated.signature
+        entry = bank.lookup(scene, seed, rule=RULE_VERSION)
+        assert np.abs(banked.world.rope_points() - np.asarray(entry["rope"])).max() < 1e-9

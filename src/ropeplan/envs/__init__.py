@@ -7,7 +7,7 @@ Importing this package registers ``ropeplan/Pulling-v0``, ``ropeplan/Untangle-v0
     import ropeplan.envs  # registers the environments
 
     env = gymnasium.make("ropeplan/Untangle-v0", render_mode="rgb_array")
-    obs, info = env.reset(seed=7)  # the trial of `ropeplan run untangle --seed 7`
+    obs, info = env.reset(options={"trial": 7})  # the trial of `ropeplan run untangle --seed 7`
 
 Keyword arguments of :class:`RopeEnv` pass through ``gymnasium.make`` (``robot``, ``scene_settings``,
 ``max_iterations``, ``grasp_dynamics``, ...). ``gymnasium.make("ropeplan.envs:ropeplan/Untangle-v0")`` imports this

@@ -25,23 +25,26 @@
   before the step, that state is the observation, ``info["reason"]`` says why, the reward holds the cost's
   ``unstable`` term, and the episode cannot go on (reset it).
 - **truncated**: at the iteration limit (the scene's, 300 or 325 as the paper's, or ``max_iterations``).
-- **reset(seed=s)** gives the trial of ``ropeplan run TASK --seed s`` (the same scene settings and robot), in its
-  initial state; ``reset()`` draws the trial's seed from the environment's generator. Generated trials are kept
-  (the last :data:`TRIAL_CACHE`), so resetting to a seed again costs a snapshot restore, not a generation.
+- **reset(seed=s)** seeds the environment's generator, as Gymnasium's environments do, and the generator draws the
+  trial: a trial seed from :attr:`RopeEnv.trial_seeds` (for Untangle, whose trials need the trap test, the seeds
+  of the trial bank, :mod:`ropeplan.tasks.bank`, so that a reset takes a second, not minutes; for Pulling and
+  Threading, any seed). ``reset(options={"trial": k})`` starts the trial of ``ropeplan run TASK --seed k`` (the
+  same scene settings and robot) whatever the pool. Generated trials are kept (the last :data:`TRIAL_CACHE`), so
+  resetting to a trial again costs a snapshot restore, not a generation.
 - **render_mode="rgb_array"**: :class:`~ropeplan.sim.render.WorldRenderer`'s picture (skeleton, grasp loops, goal,
   keypoint), offscreen through EGL by default.
 
 Example:
     >>> import gymnasium, ropeplan.envs  # doctest: +SKIP
     >>> env = gymnasium.make("ropeplan/Untangle-v0")  # doctest: +SKIP
-    >>> obs, info = env.reset(seed=7)  # doctest: +SKIP
+    >>> obs, info = env.reset(options={"trial": 7})  # doctest: +SKIP
     >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import gymnasium
@@ -62,7 +65,8 @@ from ropeplan.sim import (
     make_world,
 )
 from ropeplan.sim.render import WorldRenderer
-from ropeplan.tasks.acceptance import make_task_trial
+from ropeplan.tasks.acceptance import RULE_VERSION, make_task_trial
+from ropeplan.tasks.bank import banked_seeds
 from ropeplan.tasks.protocol import task_scene
 from ropeplan.tasks.record import elements_of
 from ropeplan.tasks.registry import ROBOTS, TASKS, robot_model
@@ -76,7 +80,9 @@ STEP_DURATION = MPPIConfig().duration
 """Simulated seconds of one action (MPPI's mean control-step duration, 0.2 s)."""
 TRIAL_CACHE = 4
 """How many generated trials an environment keeps for resets to their seeds."""
-UNSEEDED_DRAWS = 8  # reset() without a seed: trial seeds drawn before giving up (a seed may have no valid trial)
+TRIAL_DRAWS = 8  # reset(): trial seeds drawn before giving up (a seed may have no valid trial)
+RESET_OPTIONS = ("trial",)
+"""The keys ``reset(options=...)`` reads."""
 
 
 class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
@@ -94,10 +100,13 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         render_mode: None or ``"rgb_array"``.
         width: picture width (px).
         height: picture height (px).
+        trial_seeds: the trial seeds ``reset()`` draws from (None: the banked seeds when the task's trials need the
+            acceptance test and the bank holds some, else every seed in ``[0, MAX_SEED]``). A seed outside the bank
+            of such a task costs the test at its first reset (minutes).
 
     Raises:
-        ValueError: naming the argument, for an unknown task, robot or render mode, a bad scene setting, or a
-            non-positive limit, patience or picture size.
+        ValueError: naming the argument, for an unknown task, robot or render mode, a bad scene setting, an empty
+            or out-of-range set of trial seeds, or a non-positive limit, patience or picture size.
     """
 
     # Gymnasium reads the metadata from the class (gymnasium.make, check_env), as a dict
@@ -115,6 +124,7 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
+        trial_seeds: Iterable[int] | None = None,
     ) -> None:
         if task not in TASKS:
             raise ValueError(f"task: expected one of {list(TASKS)}, got {task!r}")
@@ -136,6 +146,7 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         self.robot = robot
         self.scene = task_scene(task, scene_settings)  # the protocol's trials, as ropeplan run makes them
         self.max_iterations = self.scene.max_iterations if max_iterations is None else max_iterations
+        self.trial_seeds = self._pool(trial_seeds)
         self.grasp_dynamics = bool(grasp_dynamics)
         self.render_mode = render_mode
         self.width, self.height = width, height
@@ -209,20 +220,19 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Start the trial of ``seed`` (``ropeplan run --seed``'s), or of a seed drawn from the environment's
-        generator. ``options`` are not used.
+        """Start a trial drawn from :attr:`trial_seeds` by the environment's generator (seeded with ``seed``), or,
+        with ``options={"trial": k}``, the trial of ``ropeplan run --seed k``; ``info["trial_seed"]`` says which.
 
         Raises:
-            ValueError: for a seed outside ``[0, MAX_SEED]``.
-            ropeplan.sim.TrialGenerationError: when the seed has no valid trial (``ropeplan run`` exits 3).
+            ValueError: for a seed or trial outside ``[0, MAX_SEED]``, or an option other than ``"trial"``.
+            ropeplan.sim.TrialGenerationError: when the chosen trial seed has no valid trial (``ropeplan run``
+                exits 3), or none of :data:`TRIAL_DRAWS` drawn seeds has one.
         """
         if seed is not None:
             seed = as_seed(seed)
+        chosen = self._chosen_trial(options)
         super().reset(seed=seed)
-        if seed is not None:
-            trial = self._trial_of(seed)
-        else:
-            trial = self._drawn_trial()
+        trial = self._trial_of(chosen) if chosen is not None else self._drawn_trial()
         world = trial.world
         world.restore(trial.initial)
         if self._trial is None or world is not self._trial.world:
@@ -337,16 +347,49 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         self._trials.move_to_end(seed)
         return trial
 
+    def _pool(self, trial_seeds: Iterable[int] | None) -> tuple[int, ...] | None:
+        """The trial seeds ``reset()`` draws from (None: every seed)."""
+        if trial_seeds is None:
+            if getattr(self.scene, "acceptance", "any") == "any":
+                return None
+            banked = banked_seeds(self.scene, robot_model(self.robot), rule=RULE_VERSION)
+            return tuple(banked) or None
+        if isinstance(trial_seeds, (str, bytes, Mapping)) or not isinstance(trial_seeds, Iterable):
+            raise ValueError(f"trial_seeds: expected seeds in [0, {MAX_SEED}], got {trial_seeds!r}")
+        pool = tuple(dict.fromkeys(as_seed(s, "trial_seeds") for s in trial_seeds))
+        if not pool:
+            raise ValueError("trial_seeds: expected at least one seed, got none")
+        return pool
+
+    @staticmethod
+    def _chosen_trial(options: Mapping[str, Any] | None) -> int | None:
+        """The trial seed ``options`` names (None: draw one)."""
+        if options is None:
+            return None
+        if not isinstance(options, Mapping):
+            raise ValueError(f"options: expected a mapping such as {{'trial': 7}}, got {options!r}")
+        unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"options: expected keys among {list(RESET_OPTIONS)}, got {unknown}")
+        trial = options.get("trial")
+        if trial is None:
+            return None
+        return as_seed(trial, "options['trial']")
+
     def _drawn_trial(self) -> Trial:
-        """A trial of a seed drawn from ``np_random``; a seed with no valid trial is skipped for the next draw."""
+        """A trial of a seed drawn from :attr:`trial_seeds` by ``np_random``; a seed with no valid trial is skipped
+        for the next draw."""
         failures = []
-        for _ in range(UNSEEDED_DRAWS):
-            seed = int(self.np_random.integers(0, MAX_SEED, endpoint=True))
+        for _ in range(TRIAL_DRAWS):
+            if self.trial_seeds is None:
+                seed = int(self.np_random.integers(0, MAX_SEED, endpoint=True))
+            else:
+                seed = self.trial_seeds[int(self.np_random.integers(len(self.trial_seeds)))]
             try:
                 return self._trial_of(seed)
             except TrialGenerationError as exc:
                 failures.append(str(exc))
-        raise TrialGenerationError(f"reset: no valid trial in {UNSEEDED_DRAWS} drawn seeds: " + " | ".join(failures))
+        raise TrialGenerationError(f"reset: no valid trial in {TRIAL_DRAWS} drawn seeds: " + " | ".join(failures))
 
 
-__all__ = ["ENV_IDS", "STEP_DURATION", "TRIAL_CACHE", "RopeEnv"]
+__all__ = ["ENV_IDS", "RESET_OPTIONS", "STEP_DURATION", "TRIAL_CACHE", "TRIAL_DRAWS", "RopeEnv"]

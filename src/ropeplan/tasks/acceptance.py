@@ -169,25 +169,23 @@ def make_task_trial(scene: Any, seed: int, *, robot: Any = None, bank: bool = Tr
     """:func:`~ropeplan.sim.make_trial`, with the scene's acceptance test when it asks for one (``acceptance``
     other than ``"any"``); an Untangle scene with ``route_choice="by-seed"`` routes seed s through
     ``route_levels[s % len(route_levels)]``. With ``bank`` (the default) a seed the trial bank holds for this
-    scene is made from its banked draw, without the test (:mod:`ropeplan.tasks.bank`); another seed runs the test,
-    saying so on a terminal."""
-    accept = None
+    scene is made from its banked draw, without the test or the rejected draws (:mod:`ropeplan.tasks.bank`);
+    another seed is generated, and a seed whose draws need the acceptance test says so on a terminal."""
     if getattr(scene, "route_choice", "drawn") == "by-seed":
         levels = scene.route_levels
         scene = dataclasses.replace(scene, route_levels=(levels[seed % len(levels)],))
-    if getattr(scene, "acceptance", "any") == "trap":
-        if bank:
-            if (banked := banked_trial(scene, seed, robot, rule=RULE_VERSION)) is not None:
-                return banked
-            if sys.stderr.isatty():
-                print(
-                    f"{scene.name} seed {seed}: not in the trial bank; testing its draws (MPPI alone, up to "
-                    f"{scene.trap_budget} iterations each; verdicts are cached in {cache_dir()})",
-                    file=sys.stderr,
-                    flush=True,
-                )
-        accept = trap_test(scene, seed, robot=robot)
-    return make_trial(scene, seed, robot=robot, accept=accept, max_attempts=TRAP_ATTEMPTS if accept else 8)
+    if bank and (banked := banked_trial(scene, seed, robot, rule=RULE_VERSION)) is not None:
+        return banked
+    if getattr(scene, "acceptance", "any") != "trap":
+        return make_trial(scene, seed, robot=robot, max_attempts=8)
+    if bank and sys.stderr.isatty():
+        print(
+            f"{scene.name} seed {seed}: not in the trial bank; testing its draws (MPPI alone, up to "
+            f"{scene.trap_budget} iterations each; verdicts are cached in {cache_dir()})",
+            file=sys.stderr,
+            flush=True,
+        )
+    return make_trial(scene, seed, robot=robot, accept=trap_test(scene, seed, robot=robot), max_attempts=TRAP_ATTEMPTS)
 
 
 def _read(path: Path) -> dict[str, str | None]:

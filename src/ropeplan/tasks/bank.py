@@ -1,9 +1,10 @@
 """The trial bank: the accepted draw of each seed, kept so that a trial starts in seconds.
 
 Untangle's trials are the states that MPPI alone cannot solve (:mod:`ropeplan.tasks.acceptance`), so finding a
-seed's trial runs MPPI for up to 300 iterations on each of its draws: minutes. The bank keeps, for each seed, which
-attempt was accepted and the state of the seed's generator before it; :func:`~ropeplan.sim.make_trial` then makes
-that attempt alone (``draw=``), with no test: the same trial in the time of one set-up. A bank file belongs to one
+seed's trial runs MPPI for up to 300 iterations on each of its draws: minutes. Pulling's and Threading's trials need
+only the scene's checks, but a seed may still take several draws. The bank keeps, for each seed, which attempt was
+accepted and the state of the seed's generator before it; :func:`~ropeplan.sim.make_trial` then makes that attempt
+alone (``draw=``), with no test: the same trial in the time of one set-up. A bank file belongs to one
 scene (the task's scene with its settings: :func:`bank_key`) and one version of the acceptance rule; a scene or rule
 it does not match runs the test as before.
 
@@ -74,6 +75,18 @@ def lookup(
         return None
     entry = (data.get("seeds") or {}).get(str(int(seed)))
     return entry if isinstance(entry, dict) else None
+
+
+def banked_seeds(scene: Scene, robot: Any = None, *, rule: int, directory: Path | None = None) -> list[int]:
+    """The seeds whose draws ``scene``'s bank holds under acceptance rule ``rule``, in increasing order (empty when
+    the bank is of another scene or rule, or there is none)."""
+    data = read_bank(bank_path(scene, directory))
+    if data.get("key") != bank_key(scene, robot, rule=rule):
+        return []
+    seeds = data.get("seeds")
+    if not isinstance(seeds, dict):
+        return []
+    return sorted(int(k) for k, v in seeds.items() if k.isdigit() and isinstance(v, dict))
 
 
 def banked_trial(
@@ -172,4 +185,15 @@ def _write(path: Path, data: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-__all__ = ["BANK_DIR", "Retest", "bank_key", "bank_path", "banked_trial", "build", "lookup", "read_bank", "verify"]
+__all__ = [
+    "BANK_DIR",
+    "Retest",
+    "bank_key",
+    "bank_path",
+    "banked_seeds",
+    "banked_trial",
+    "build",
+    "lookup",
+    "read_bank",
+    "verify",
+]
