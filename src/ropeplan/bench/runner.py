@@ -44,6 +44,7 @@ from ropeplan.bench.store import (
     write_record,
 )
 from ropeplan.process import CORES_ENV, NO_TRIAL_EXIT, PARENT_ENV, available_cores
+from ropeplan.progress import bar as progress_bar
 from ropeplan.tasks.record import SCHEMA_VERSION, TrialEnd
 
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
@@ -360,14 +361,16 @@ def no_trial_record(spec: TrialSpec, reason: str) -> dict[str, Any]:
 
 
 class Progress:
-    """A one-line progress bar over trials: done/total, successes so far, and the ETA from the mean trial time of
-    this run (kept records count as done but not in the ETA)."""
+    """What a benchmark reports per trial: one line per finished trial (done/total, successes so far, the ETA from
+    the mean trial time of this run, kept records counting as done but not in the ETA, and the trial's outcome),
+    under a :func:`ropeplan.progress.bar` over the trials when ``stream`` is a terminal."""
 
     def __init__(self, total: int, *, width: int = 24, stream: Any = None) -> None:
         self.total, self.width = total, width
         self.stream = stream or sys.stdout
         self.done = self.successes = self.ran = 0
         self.t0 = time.perf_counter()
+        self.bar = progress_bar(total, desc="trials", unit="trial", stream=self.stream)
 
     def update(self, spec: TrialSpec, record: dict[str, Any], reused: bool) -> str:
         self.done += 1
@@ -383,7 +386,14 @@ class Progress:
             f"successes, ETA {eta} | {'kept' if reused else 'ran '} {spec.task} {spec.label} seed {spec.seed}: "
             f"{outcome}, {record.get('wall_time_s', 0.0):.0f} s"
         )
-        print(line, file=self.stream, flush=True)
+        if self.bar is None:
+            print(line, file=self.stream, flush=True)
+        else:
+            self.bar.write(line.split("| ", 1)[1], file=self.stream)
+            self.bar.set_postfix_str(f"{self.successes} successes")
+            self.bar.update(1)
+            if self.done >= self.total:
+                self.bar.close()
         return line
 
 

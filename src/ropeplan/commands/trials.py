@@ -109,9 +109,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"{title} trial {args.seed}, method {args.method}: start signature {trial.signature}")
     target = "the current fixture or the goal" if task == "threading" else "the goal"
     print(f"  (keypoint: the tip's distance to {target})")
+    printer = TrialPrinter(limit=spec.iterations or trial.scene.max_iterations)
     try:
-        record = run_experiment(spec, trial=trial, on_iteration=TrialPrinter(), recorder=video.recorder)
+        record = run_experiment(spec, trial=trial, on_iteration=printer, recorder=video.recorder)
     finally:
+        printer.close()
         video.close()
     print(summary(record))
     if args.out:

@@ -36,13 +36,13 @@ import dataclasses
 import hashlib
 import json
 import os
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ropeplan.progress import bar
 from ropeplan.provenance import software_versions
 from ropeplan.sim import Trial, World, make_trial
 from ropeplan.sim.trial import Acceptance
@@ -178,14 +178,23 @@ def make_task_trial(scene: Any, seed: int, *, robot: Any = None, bank: bool = Tr
         return banked
     if getattr(scene, "acceptance", "any") != "trap":
         return make_trial(scene, seed, robot=robot, max_attempts=8)
-    if bank and sys.stderr.isatty():
-        print(
-            f"{scene.name} seed {seed}: not in the trial bank; testing its draws (MPPI alone, up to "
-            f"{scene.trap_budget} iterations each; verdicts are cached in {cache_dir()})",
-            file=sys.stderr,
-            flush=True,
-        )
-    return make_trial(scene, seed, robot=robot, accept=trap_test(scene, seed, robot=robot), max_attempts=TRAP_ATTEMPTS)
+    test = trap_test(scene, seed, robot=robot)
+    progress = bar(TRAP_ATTEMPTS, desc=f"{scene.name} seed {seed}: trap test of its draws", unit="draw")
+    if progress is None:
+        return make_trial(scene, seed, robot=robot, accept=test, max_attempts=TRAP_ATTEMPTS)
+    if bank:
+        progress.write(f"{scene.name} seed {seed}: not in the trial bank; verdicts are cached in {cache_dir()}")
+
+    def shown(world: World, attempt: int) -> str | None:
+        progress.update(attempt - progress.n)
+        verdict = test(world, attempt)
+        progress.set_postfix_str("a trap" if verdict is None else verdict[:40])
+        return verdict
+
+    try:
+        return make_trial(scene, seed, robot=robot, accept=shown, max_attempts=TRAP_ATTEMPTS)
+    finally:
+        progress.close()
 
 
 def _read(path: Path) -> dict[str, str | None]:

@@ -4,23 +4,43 @@ callback for :func:`~ropeplan.tasks.experiment.run_experiment`, and :func:`summa
 from __future__ import annotations
 
 import sys
-from typing import TextIO
+from typing import Any, TextIO
 
+from ropeplan.progress import bar
 from ropeplan.tasks.record import TrialRecord
 
 
 class TrialPrinter:
     """Prints each executed grasp change, threading milestone and event as it happens, and every ``every``
-    iterations the keypoint's distance, the signature and the number of grasp changes, to ``stream`` (stdout)."""
+    iterations the keypoint's distance, the signature and the number of grasp changes, to ``stream`` (stdout).
 
-    def __init__(self, stream: TextIO | None = None, *, every: int = 10) -> None:
+    With ``limit`` (the trial's iteration limit) and ``stream`` a terminal, a :func:`ropeplan.progress.bar` over
+    the iterations shows the keypoint's distance and the grasp changes instead of the lines every ``every``
+    iterations; the other lines print above it. Call :meth:`close` when the trial ends."""
+
+    def __init__(self, stream: TextIO | None = None, *, every: int = 10, limit: int | None = None) -> None:
         if every < 1:
             raise ValueError(f"every: expected at least 1 iteration, got {every}")
         self.stream, self.every = stream, every
         self._grasps, self._milestones, self._events = 1, 0, 0
+        self._bar: Any = None if limit is None else bar(limit, desc="iterations", unit="it", stream=self.out)
+
+    @property
+    def out(self) -> TextIO:
+        """Where the lines go."""
+        return self.stream or sys.stdout
+
+    def close(self) -> None:
+        """Take the bar off the terminal (nothing without one)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
     def _print(self, text: str, flush: bool = False) -> None:
-        print(text, file=self.stream or sys.stdout, flush=flush)
+        if self._bar is not None:
+            self._bar.write(text, file=self.out)
+        else:
+            print(text, file=self.out, flush=flush)
 
     def __call__(self, rec: TrialRecord) -> None:
         if len(rec.grasps) > self._grasps:
@@ -38,7 +58,10 @@ class TrialPrinter:
             rest = ", ".join(f"{k} {v}" for k, v in e.items() if k not in ("iteration", "what"))
             self._print(f"  iteration {e['iteration']:4d}: {e['what']}" + (f" ({rest})" if rest else ""))
         self._events = len(rec.events)
-        if rec.iterations % self.every == 0:
+        if self._bar is not None:
+            self._bar.set_postfix_str(f"keypoint {rec.distances[-1]:.3f} m, grasps {len(rec.grasps) - 1}")
+            self._bar.update(rec.iterations - self._bar.n)
+        elif rec.iterations % self.every == 0:
             self._print(
                 f"  iteration {rec.iterations:4d}: keypoint {rec.distances[-1]:.3f} m, "
                 f"signature {rec.signatures[-1]}, grasps {len(rec.grasps) - 1}",
