@@ -15,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 
 import ropeplan.envs
 from ropeplan.envs import ENV_IDS, RopeEnv
-from ropeplan.sim import configure_scene, scene_by_name
+from ropeplan.sim import Instability, InstabilityKind, configure_scene, scene_by_name
 from ropeplan.sim.render import RenderingUnavailable
 from ropeplan.tasks.acceptance import make_task_trial
 from ropeplan.tasks.registry import robot_model
@@ -213,13 +213,13 @@ def test_an_unstable_step_ends_the_episode_in_its_last_stable_state(untangle, mo
 
     def diverge(ctrl, duration=None):
         world.data.qpos[:] = np.nan
-        world.instability = "a test's divergence"
+        world.instability = Instability(InstabilityKind.NON_FINITE, float(world.data.time))
         return False
 
     monkeypatch.setattr(world, "control_step", diverge)
     after, reward, terminated, truncated, info = untangle.step(np.zeros(untangle.action_space.shape, np.float32))
     assert (terminated, truncated, info["is_success"]) == (True, False, False)
-    assert info["reason"] == "unstable: a test's divergence"
+    assert info["reason"] == f"unstable: non-finite state at t = {world.data.time:.3f} s"
     assert _same(after, obs)  # the state before the step, put back
     assert info["cost_terms"]["unstable"] == 100.0 and reward <= -100.0
     with pytest.raises(RuntimeError, match="the episode has ended"):

@@ -7,6 +7,7 @@ import pytest
 
 from ropeplan.sim import PullingScene, SimulationUnstable, ThreadingScene, UntangleScene, World, make_world
 from ropeplan.sim.rope import RopeConfig, chain_quaternions, loc_to_body, resample_chain
+from ropeplan.sim.world import InstabilityKind
 from ropeplan.topology import biot_savart_field
 
 
@@ -104,11 +105,13 @@ def test_injected_instability_is_reported_not_reset():
     world.data.qvel[rope_dof] = np.nan
     assert world.step(3) is False
     assert world.instability is not None
-    assert "t = " in world.instability
+    # a NaN velocity is either MuJoCo's warning or the guard's own non-finite check, and the text says which, when
+    assert world.instability.kind in (InstabilityKind.WARNING, InstabilityKind.NON_FINITE)
+    assert world.instability.time == world.data.time
     # not silently reset to the initial state; stepping stopped at the step that diverged (stepping on from a NaN
     # state crashes MuJoCo 4.1)
     assert world.data.time == pytest.approx(t0 + world.model.opt.timestep)
-    assert world.instability.endswith(f"t = {world.data.time:.3f} s")
+    assert str(world.instability).endswith(f"t = {world.data.time:.3f} s")
     with pytest.raises(SimulationUnstable, match="went unstable earlier"):
         world.step(1)
     with pytest.raises(SimulationUnstable, match="no signature of an unstable state"):

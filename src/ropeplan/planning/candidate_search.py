@@ -31,10 +31,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ropeplan.planning.grasp_cost import CandidateResult, best_feasible
+from ropeplan.planning.grasp_cost import CandidateResult, CandidateStatus, GraspTerm, best_feasible
 from ropeplan.planning.strategies import GraspCandidate
 
-SKIPPED = "not simulated"
+SKIPPED = CandidateStatus.NOT_SIMULATED
 """The reason (and the record's outcome) of a candidate the search did not need."""
 
 Raw = tuple[CandidateResult, "np.ndarray | None", "np.ndarray | None"]
@@ -75,7 +75,9 @@ class CandidateSearch:
 
     def placeholder(self, key: int) -> CandidateResult:
         """The result shown for candidate ``key`` while it is not needed."""
-        return CandidateResult(self.candidates[key], False, SKIPPED, None, None, 0.0, {"not_simulated": math.inf})
+        return CandidateResult(
+            self.candidates[key], False, SKIPPED, None, None, 0.0, {GraspTerm.NOT_SIMULATED: math.inf}
+        )
 
     def complete(
         self, results: Sequence[CandidateResult]
@@ -89,7 +91,7 @@ class CandidateSearch:
             k = self._key.get(id(r.candidate))
             if k is not None and self.candidates[k] is r.candidate:
                 where[k] = p
-        shown = {k for k, p in where.items() if out[p].reason != SKIPPED}  # they stay shown
+        shown = {k for k, p in where.items() if out[p].status is not SKIPPED}  # they stay shown
         best = [_best(out)]  # (cost, position)
 
         def could_win(k: int) -> bool:
@@ -101,7 +103,7 @@ class CandidateSearch:
             r = self._score(k, self._raw[k])
             p = where[k]
             out[p] = r
-            if r.feasible and "unchanged" not in r.terms:
+            if r.usable:
                 if math.isnan(r.cost):
                     best[0] = (math.nan, p)
                 elif not math.isnan(best[0][0]) and (r.cost, p) < best[0]:
@@ -121,7 +123,7 @@ class CandidateSearch:
             if could_win(k):
                 show(k)
 
-        waiting = [k for k, p in where.items() if out[p].reason == SKIPPED]
+        waiting = [k for k, p in where.items() if out[p].status is SKIPPED]
         self._run(sorted(waiting, key=lambda k: (self.bounds[k], where[k])), skip, done)
         cost, q = best[0]
         if not math.isnan(cost):
@@ -134,7 +136,7 @@ class CandidateSearch:
 
 def _best(results: Sequence[CandidateResult]) -> tuple[float, int]:
     """(cost, position) of the cheapest feasible, changed result (the first of equal costs); (inf, len) if none."""
-    feasible = [(r.cost, p) for p, r in enumerate(results) if r.feasible and "unchanged" not in r.terms]
+    feasible = [(r.cost, p) for p, r in enumerate(results) if r.usable]
     if any(math.isnan(c) for c, _ in feasible):
         return (math.nan, 0)
     return min(feasible, default=(math.inf, len(results)))

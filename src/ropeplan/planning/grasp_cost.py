@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
+from enum import StrEnum
 
 import numpy as np
 
@@ -18,6 +19,41 @@ from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot
 from ropeplan.topology import GLSignature
 from ropeplan.validation import check_fields
+
+
+class GraspTerm(StrEnum):
+    """The named terms of a candidate's grasp cost (:attr:`CandidateResult.terms` keys; a record keeps their
+    values). A method may add terms of its own under other names."""
+
+    INFEASIBLE = "infeasible"
+    """The candidate failed (its simulation, plan or check): the whole cost."""
+    UNCHANGED = "unchanged"
+    """A move to (almost) the loc the gripper already holds: the whole cost; never chosen."""
+    NOT_SIMULATED = "not_simulated"
+    """A candidate lazy planning did not need (infinite)."""
+    GEODESIC = "geodesic"
+    BLOCKLISTED = "blocklisted"
+    GOAL_SIGNATURE = "goal_signature"
+    RELINK = "relink"
+    JOINT_MOTION = "joint_motion"
+    ROPE_MOTION = "rope_motion"
+    LOOKAHEAD = "lookahead"
+    """TAMP's look-ahead: its weight times the keypoint's distance after H MPPI steps."""
+    LOOKAHEAD_SKIPPED = "lookahead_skipped"
+    """A candidate the look-ahead did not need to run (infinite)."""
+
+
+class CandidateStatus(StrEnum):
+    """What became of a candidate (:attr:`CandidateResult.status`)."""
+
+    FEASIBLE = "ok"
+    """Simulated, and it worked."""
+    UNCHANGED = "unchanged"
+    """Not simulated: it would not change the grasp (:attr:`GraspTerm.UNCHANGED`)."""
+    NOT_SIMULATED = "not simulated"
+    """Not simulated: lazy planning did not need it."""
+    INFEASIBLE = "infeasible"
+    """Simulated, and it failed (:attr:`CandidateResult.failure` says how)."""
 
 
 @dataclass(frozen=True)
@@ -48,8 +84,9 @@ def geodesic(locs: Mapping[str, float | None], keypoint_loc: float) -> float:
 
 @dataclass(frozen=True)
 class CandidateResult:
-    """A simulated candidate: whether it worked (``reason``: "ok", "unchanged" or the failure's message; ``failure``:
-    the typed failure of an infeasible one), its end state, signature and cost terms."""
+    """A simulated candidate: whether it worked (``reason``: "ok", "unchanged", "not simulated" or the failure's
+    message; ``failure``: the typed failure of an infeasible one), its end state, signature and cost terms
+    (:class:`GraspTerm` names, and any a method adds)."""
 
     candidate: GraspCandidate
     feasible: bool
@@ -61,6 +98,20 @@ class CandidateResult:
     failure: Failure | None = None
     motion: tuple[Snapshot, ...] = ()
     """States along the candidate's simulation, when PlanGrasp was asked to record them (``motion_frames``)."""
+
+    @property
+    def status(self) -> CandidateStatus:
+        """What became of the candidate."""
+        if self.reason == CandidateStatus.NOT_SIMULATED:
+            return CandidateStatus.NOT_SIMULATED
+        if GraspTerm.UNCHANGED in self.terms:
+            return CandidateStatus.UNCHANGED
+        return CandidateStatus.FEASIBLE if self.feasible else CandidateStatus.INFEASIBLE
+
+    @property
+    def usable(self) -> bool:
+        """Whether the candidate can be chosen: simulated, feasible and a change of grasp."""
+        return self.feasible and GraspTerm.UNCHANGED not in self.terms
 
     @property
     def outcome(self) -> str:
@@ -90,26 +141,27 @@ def score(
     start's signature, the relink term: :attr:`GraspCostWeights.relink`)."""
     c = result.candidate
     if _unchanged(c, start_locs, weights.loc_tolerance):
-        return {"unchanged": weights.unchanged}
+        return {GraspTerm.UNCHANGED: weights.unchanged}
     if not result.feasible or result.signature is None:
-        return {"infeasible": weights.infeasible}
-    terms = {"geodesic": weights.geodesic * geodesic(c.locs, keypoint_loc)}
+        return {GraspTerm.INFEASIBLE: weights.infeasible}
+    terms: dict[str, float] = {GraspTerm.GEODESIC: weights.geodesic * geodesic(c.locs, keypoint_loc)}
     if blocklist.blocks(result.signature, c.locs):
-        terms["blocklisted"] = weights.blocklisted
+        terms[GraspTerm.BLOCKLISTED] = weights.blocklisted
     if goal_signature is not None:
-        terms["goal_signature"] = weights.goal_signature * signature_distance(result.signature, goal_signature)
+        terms[GraspTerm.GOAL_SIGNATURE] = weights.goal_signature * signature_distance(result.signature, goal_signature)
     if weights.relink and start_signature is not None and result.signature.linked() - start_signature.linked():
-        terms["relink"] = weights.relink
+        terms[GraspTerm.RELINK] = weights.relink
     if end_qpos is not None and end_rope is not None:
-        terms["joint_motion"] = weights.joint_motion * float(np.clip(np.sum((end_qpos - start_qpos) ** 2), 0, 50))
+        motion = float(np.clip(np.sum((end_qpos - start_qpos) ** 2), 0, 50))
+        terms[GraspTerm.JOINT_MOTION] = weights.joint_motion * motion
         drope = float(np.linalg.norm(end_rope - start_rope, axis=1).mean())
-        terms["rope_motion"] = weights.rope_motion * float(np.clip(drope, 0, 50))
+        terms[GraspTerm.ROPE_MOTION] = weights.rope_motion * float(np.clip(drope, 0, 50))
     return terms
 
 
 def best_feasible(results: Sequence[CandidateResult]) -> CandidateResult | None:
     """The cheapest feasible, changed candidate (the first of equal costs), or None."""
-    feasible = [r for r in results if r.feasible and "unchanged" not in r.terms]
+    feasible = [r for r in results if r.usable]
     if not feasible:
         return None
     return min(feasible, key=lambda r: r.cost)  # min keeps the first of equal costs: deterministic ties
@@ -137,4 +189,13 @@ def signature_distance(a: GLSignature, b: GLSignature) -> float:
     return float(best + len(large) - len(small))
 
 
-__all__ = ["CandidateResult", "GraspCostWeights", "best_feasible", "geodesic", "score", "signature_distance"]
+__all__ = [
+    "CandidateResult",
+    "CandidateStatus",
+    "GraspCostWeights",
+    "GraspTerm",
+    "best_feasible",
+    "geodesic",
+    "score",
+    "signature_distance",
+]

@@ -34,7 +34,9 @@ from ropeplan.planning.candidate_search import CandidateSearch, Raw
 from ropeplan.planning.execution import ExecutionConfig
 from ropeplan.planning.grasp_cost import (
     CandidateResult,
+    CandidateStatus,
     GraspCostWeights,
+    GraspTerm,
     _unchanged,
     best_feasible,
     geodesic,
@@ -118,9 +120,9 @@ class GraspPlan:
         updated = []
         for r in self.results:
             terms = dict(r.terms)
-            if r.signature is not None and "infeasible" not in terms and "unchanged" not in terms:
+            if r.signature is not None and GraspTerm.INFEASIBLE not in terms and GraspTerm.UNCHANGED not in terms:
                 if blocklist.blocks(r.signature, r.candidate.locs):
-                    terms["blocklisted"] = weights.blocklisted
+                    terms[GraspTerm.BLOCKLISTED] = weights.blocklisted
             updated.append(dataclasses.replace(r, terms=terms))
         return self.revised(updated)
 
@@ -224,9 +226,11 @@ def plan_grasp(
 
     bounds = [cfg.weights.geodesic * geodesic(c.locs, keypoint_loc) for c in candidates]
     search = CandidateSearch(candidates, bounds, run, scored)
-    unchanged = {"unchanged": cfg.weights.unchanged}
+    unchanged: dict[str, float] = {GraspTerm.UNCHANGED: cfg.weights.unchanged}
     results = [
-        search.placeholder(i) if i in todo else CandidateResult(c, False, "unchanged", None, None, 0.0, dict(unchanged))
+        search.placeholder(i)
+        if i in todo
+        else CandidateResult(c, False, CandidateStatus.UNCHANGED, None, None, 0.0, dict(unchanged))
         for i, c in enumerate(candidates)
     ]
     if cfg.lazy and not looking:
@@ -288,7 +292,7 @@ class LookaheadSearch:
         waiting = [i for i, r in enumerate(results) if _looked_ahead(r)]
         self.bound = {i: results[i].cost for i in waiting}
         self.order = sorted(waiting, key=lambda i: (self.bound[i], i))
-        final = [i for i, r in enumerate(results) if r.feasible and "unchanged" not in r.terms and i not in self.bound]
+        final = [i for i, r in enumerate(results) if r.usable and i not in self.bound]
         self.best = min(((results[i].cost, i) for i in final), default=(float("inf"), len(results)))
         self.exhaustive = any(np.isnan(b) for b in self.bound.values()) or np.isnan(self.best[0])
         self.values: dict[int, float] = {}
@@ -304,7 +308,7 @@ class LookaheadSearch:
     def done(self, i: int, value: float) -> None:
         """Candidate ``i``'s look-ahead gave ``value`` (the keypoint's final distance)."""
         self.values[i] = value
-        cost = self._with(i, "lookahead", self.weight * value).cost
+        cost = self._with(i, GraspTerm.LOOKAHEAD, self.weight * value).cost
         if np.isnan(cost):
             self.exhaustive = True
         elif (cost, i) < self.best:
@@ -315,9 +319,9 @@ class LookaheadSearch:
         out = []
         for i, r in enumerate(self._results):
             if i in self.values:
-                r = self._with(i, "lookahead", self.weight * self.values[i])
+                r = self._with(i, GraspTerm.LOOKAHEAD, self.weight * self.values[i])
             elif i in self.bound:
-                r = self._with(i, "lookahead_skipped", float("inf"))
+                r = self._with(i, GraspTerm.LOOKAHEAD_SKIPPED, float("inf"))
             out.append(r)
         return out
 
@@ -327,7 +331,7 @@ class LookaheadSearch:
 
 
 def _looked_ahead(r: CandidateResult) -> bool:
-    return r.feasible and "infeasible" not in r.terms and "unchanged" not in r.terms
+    return r.usable and GraspTerm.INFEASIBLE not in r.terms
 
 
 __all__ = [

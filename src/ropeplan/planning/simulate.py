@@ -12,7 +12,7 @@ from ropeplan.control.costs import point_reaching_cost, threading_cost
 from ropeplan.control.step import mpc_step
 from ropeplan.planning.execution import ExecutionConfig, execute_grasp, release
 from ropeplan.planning.failures import Failure
-from ropeplan.planning.grasp_cost import CandidateResult
+from ropeplan.planning.grasp_cost import CandidateResult, CandidateStatus
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot, World
 from ropeplan.timing import phase
@@ -79,7 +79,9 @@ def _simulate(
         for g in letting_go:
             if (failure := release(world, g, config)) is not None:
                 return failed(failure)
-    return CandidateResult(candidate, True, "ok", world.snapshot(), world.signature(), world.data.time - t0)
+    return CandidateResult(
+        candidate, True, CandidateStatus.FEASIBLE, world.snapshot(), world.signature(), world.data.time - t0
+    )
 
 
 def lookahead(

@@ -21,7 +21,7 @@ from ropeplan.sim.scenes import (
     scene_settings,
 )
 from ropeplan.sim.trial import Trial, TrialGenerationError, make_trial, make_world
-from ropeplan.sim.world import KeptState, SimConfig, SimulationUnstable, Snapshot, World
+from ropeplan.sim.world import Instability, InstabilityKind, KeptState, SimConfig, SimulationUnstable, Snapshot, World
 
 __all__ = [
     "PULLING_HOSE",
@@ -30,6 +30,8 @@ __all__ = [
     "THREADING_CABLE",
     "UNTANGLE_CABLE",
     "GripperDescription",
+    "Instability",
+    "InstabilityKind",
     "KeptState",
     "PullingScene",
     "RobotDescription",

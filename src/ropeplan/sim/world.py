@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -96,13 +97,42 @@ class SimConfig:
         return max(1, round(self.control_duration / self.timestep))
 
 
+class InstabilityKind(StrEnum):
+    """How the stability guard saw a world go unstable."""
+
+    WARNING = "MuJoCo warning"
+    """MuJoCo raised one of the guarded warnings (``detail``: its name)."""
+    NON_FINITE = "non-finite state"
+    """A position or velocity is not finite."""
+    SPEED = "joint speed"
+    """A joint moves faster than the guard's limit (``detail``: the speed)."""
+
+
+@dataclass(frozen=True)
+class Instability:
+    """Why a world went unstable, and when: its text (``str()``) is what records and messages say."""
+
+    kind: InstabilityKind
+    time: float
+    """Simulated time (s)."""
+    detail: str = ""
+
+    def __str__(self) -> str:
+        at = f"at t = {self.time:.3f} s"
+        if self.kind is InstabilityKind.WARNING:
+            return f"MuJoCo warning {self.detail} {at}"
+        if self.kind is InstabilityKind.SPEED:
+            return f"joint speed {self.detail} exceeds {MAX_SPEED:g} {at}"
+        return f"{self.kind} {at}"
+
+
 @dataclass(frozen=True)
 class Snapshot:
     """A world state: MuJoCo's integration state and the grasp constraints' anchors (see the module docs)."""
 
     state: NDArray[np.float64]
     eq_data: NDArray[np.float64]
-    instability: str | None
+    instability: Instability | None
 
 
 @dataclass(frozen=True)
@@ -114,7 +144,7 @@ class KeptState:
 
     data: mujoco.MjData
     eq_data: NDArray[np.float64]
-    instability: str | None
+    instability: Instability | None
     warnings_seen: NDArray[np.int64]
 
 
@@ -211,7 +241,7 @@ class World:
         diverged = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS")
         self._diverged_index = [int(getattr(mujoco.mjtWarning, w)) for w in diverged]
         self.skeleton = scene.skeleton()
-        self.instability: str | None = None
+        self.instability: Instability | None = None
         # called with the world after every physics step of :meth:`step` (e.g. to measure a held tool's drift)
         self.step_observers: list[Callable[[World], None]] = []
         self._state_buf = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
@@ -362,15 +392,15 @@ class World:
         new = counts > self._warnings_seen
         if new.any():
             first = WARNINGS[int(np.argmax(new))]
-            self.instability = f"MuJoCo warning {first} at t = {d.time:.3f} s"
+            self.instability = Instability(InstabilityKind.WARNING, float(d.time), first)
             self._warnings_seen = counts
             return False
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            self.instability = f"non-finite state at t = {d.time:.3f} s"
+            self.instability = Instability(InstabilityKind.NON_FINITE, float(d.time))
             return False
         speed = float(np.abs(d.qvel).max()) if d.qvel.size else 0.0
         if speed > MAX_SPEED:
-            self.instability = f"joint speed {speed:.3g} exceeds {MAX_SPEED:g} at t = {d.time:.3f} s"
+            self.instability = Instability(InstabilityKind.SPEED, float(d.time), f"{speed:.3g}")
             return False
         return True
 

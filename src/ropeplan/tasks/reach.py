@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -44,9 +45,19 @@ class StepReport:
     terms: dict[str, float]
 
 
+class ReachEnd(StrEnum):
+    """How a reach ended (:attr:`ReachResult.end`)."""
+
+    REACHED = "reached"
+    TRAPPED = "trapped"
+    STEP_LIMIT = "step limit"
+    UNSTABLE = "unstable"
+
+
 @dataclass(frozen=True)
 class ReachResult:
-    """How a reach ended. ``reason`` is ``"reached"``, ``"trapped"``, ``"step limit"`` or ``"unstable: ..."``."""
+    """How a reach ended: ``end``, and ``reason``, its text (``"reached"``, ``"trapped"``, ``"step limit"`` or
+    ``"unstable: ..."`` with the world's instability)."""
 
     success: bool
     reason: str
@@ -56,6 +67,7 @@ class ReachResult:
     wall_time: float
     mpc_times: tuple[float, ...]
     distances: tuple[float, ...]
+    end: ReachEnd = ReachEnd.STEP_LIMIT
 
     @property
     def real_time_factor(self) -> float:
@@ -94,17 +106,17 @@ def reach(
     t_start, sim_start = time.perf_counter(), world.data.time
     mpc_times: list[float] = []
     distances = [float(np.linalg.norm(world.keypoint() - goal))]
-    reason = "step limit"
+    end, reason = ReachEnd.STEP_LIMIT, str(ReachEnd.STEP_LIMIT)
     try:
         for step in range(1, max_steps + 1):
             if distances[-1] < scene.goal_radius:
-                reason = "reached"
+                end = ReachEnd.REACHED
                 break
             done = mpc_step(world, mppi, cost, rollouts)
             command = done.command
             mpc_times.append(done.mpc_time)
             if not done.stepped:
-                reason = f"unstable: {world.instability}"
+                end, reason = ReachEnd.UNSTABLE, f"{ReachEnd.UNSTABLE}: {world.instability}"
                 break
             trapped = trap.update(world.trap_state())
             distances.append(float(np.linalg.norm(world.keypoint() - goal)))
@@ -115,21 +127,25 @@ def reach(
                     )
                 )
             if trapped and cfg.stop_when_trapped and distances[-1] >= scene.goal_radius:
-                reason = "trapped"
+                end = ReachEnd.TRAPPED
                 break
         else:
             if distances[-1] < scene.goal_radius:
-                reason = "reached"
+                end = ReachEnd.REACHED
     finally:
         if own_backend:
             rollouts.close()
     return ReachResult(
-        success=reason == "reached",
-        reason=reason,
+        success=end is ReachEnd.REACHED,
+        reason=reason if end is ReachEnd.UNSTABLE else str(end),
         steps=len(mpc_times),
         distance=distances[-1],
         sim_time=world.data.time - sim_start,
         wall_time=time.perf_counter() - t_start,
         mpc_times=tuple(mpc_times),
         distances=tuple(distances),
+        end=end,
     )
+
+
+__all__ = ["ReachConfig", "ReachEnd", "ReachResult", "StepReport", "reach"]
