@@ -13,7 +13,8 @@ from typing import Any
 
 from ropeplan import __version__
 from ropeplan.commands.common import RECORD_NOT_WRITTEN_EXIT, CommandError
-from ropeplan.tasks.names import POINT_REACHING_METHODS, ROBOTS, TASKS, THREADING_METHODS
+from ropeplan.tasks.methods import Algorithm, builtin_names
+from ropeplan.tasks.names import ROBOTS, TASKS
 from ropeplan.validation import MAX_SEED, SEED_RANGE
 
 
@@ -138,9 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
         default="signature",
         help="signature (ropeplan's: the paper's method with whole-body grasp changes and the reach blocklist rule; "
         "default), signature-paper (the paper's rules exactly); "
-        f"pulling/untangle: {', '.join(POINT_REACHING_METHODS[2:])}, or a method of one's own, module:Class or "
+        f"pulling/untangle: {', '.join(builtin_names(Algorithm.POINT_REACHING)[2:])}, or a method of one's own, "
+        "module:Class or "
         "path/to/file.py:Class (a RegraspPolicy; examples/random_regrasp.py); "
-        f"threading: {', '.join(THREADING_METHODS[2:])}",
+        f"threading: {', '.join(builtin_names(Algorithm.THREADING)[2:])}",
     )
     run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")

@@ -14,7 +14,6 @@ import time
 from collections.abc import Callable
 from contextlib import ExitStack, closing
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -24,53 +23,33 @@ from ropeplan.control.step import mpc_step
 from ropeplan.planning.candidate_pool import trial_pool
 from ropeplan.planning.plan_grasp import PlanGraspConfig
 from ropeplan.sim.world import World
-from ropeplan.tasks.policies import (
-    BLOCKLIST_RULES,
-    NoSignaturePolicy,
-    PointReachingMethod,
-    RegraspPolicy,
-    SignaturePolicy,
-    TampPolicy,
-    TrapContext,
-)
+from ropeplan.tasks.methods import BUILTIN, Algorithm, entries, entry, policy_class
+from ropeplan.tasks.policies import BLOCKLIST_RULES, PointReachingMethod, RegraspPolicy, TrapContext
 from ropeplan.tasks.record import TrialEnd, TrialRecord, budget_spent, elements_of, iteration_limit, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.validation import check_fields
 
-PAPER: dict[str, Any] = {"whole_body": False, "blocklist_rule": "paper"}
 METHODS = {
-    "signature": PointReachingMethod(
-        hanging=True,
-        one_grasp_classes=True,
-        unlinked_open=True,
-        reach_moves=True,
-        reach_cost=30.0,
-        relink_cost=100.0,
-    ),
-    "signature-paper": PointReachingMethod("signature-paper", **PAPER),
-    # as the authors: the current signature blocklisted at every trap, whatever grasps it
-    "always-blocklist": PointReachingMethod("always-blocklist", always_blocklist=True, blocklist_rule="paper"),
-    "no-signature": PointReachingMethod("no-signature", use_signature=False),
-    "tamp5": PointReachingMethod("tamp5", use_signature=False, tamp_horizon=5),
-    "tamp50": PointReachingMethod("tamp50", use_signature=False, tamp_horizon=50),
+    e.name: PointReachingMethod(e.name, **e.settings) for e in BUILTIN if e.algorithm is Algorithm.POINT_REACHING
 }
-"""Alg. 1's methods, on Pulling, Untangle and a scene file's point reaching alike."""
+"""Alg. 1's built-in methods (:data:`ropeplan.tasks.methods.BUILTIN`), on Pulling, Untangle and a scene file's point
+reaching alike."""
 
 
 def methods_of(task: str) -> dict[str, PointReachingMethod]:
-    """The built-in Alg. 1 methods of ``task`` (Pulling, Untangle, a scene file's point reaching): :data:`METHODS`
-    for each."""
-    return METHODS
+    """The registered Alg. 1 methods of ``task`` (Pulling, Untangle, a scene file's point reaching), configured."""
+    return {e.name: PointReachingMethod(e.name, **e.settings) for e in entries(task)}
 
 
 def builtin_policy(method: PointReachingMethod) -> RegraspPolicy:
-    """The policy that runs a method of the paper's table: TAMP's look-ahead, No-signature's plain grasp cost, or
-    the signature methods' blocklist."""
-    if method.tamp_horizon:
-        return TampPolicy(method)
-    if not method.use_signature:
-        return NoSignaturePolicy(method)
-    return SignaturePolicy(method)
+    """The policy of a registered Alg. 1 method (:mod:`ropeplan.tasks.methods`: the entry of ``method.name``),
+    configured by ``method``.
+
+    Raises:
+        ValueError: when no Alg. 1 method of that name is registered.
+    """
+    policy: RegraspPolicy = policy_class(entry("untangle", method.name))(method)
+    return policy
 
 
 @dataclass(frozen=True)

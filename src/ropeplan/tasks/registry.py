@@ -8,7 +8,8 @@ from typing import Any
 
 from ropeplan.sim.scene_file import FILE_TASKS
 from ropeplan.sim.world import World
-from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS, method_names
+from ropeplan.tasks.methods import Algorithm, algorithm_of
+from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS
 from ropeplan.tasks.point_reaching import PointReachingMethod, methods_of, point_reaching
 from ropeplan.tasks.policies.base import RegraspPolicy
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
@@ -16,7 +17,7 @@ from ropeplan.tasks.policies.threading_base import ThreadingPolicy
 from ropeplan.tasks.protocol import TaskProtocol, protocol_for
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.recording import Recorder, recording
-from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, ThreadingMethod, threading
+from ropeplan.tasks.threading import ThreadingConfig, ThreadingMethod, threading, threading_methods
 
 
 def robot_model(name: str) -> Any:
@@ -39,14 +40,15 @@ def robot_model(name: str) -> Any:
 
 
 def methods_for(task: str) -> dict[str, Any]:
-    """The methods of a task: Alg. 1's for Pulling and Untangle, Alg. 2's for Threading.
+    """The registered methods of a task (:mod:`ropeplan.tasks.methods`), configured: Alg. 1's for Pulling,
+    Untangle and a scene file's point reaching, Alg. 2's for Threading.
 
     Raises:
         ValueError: for an unknown task.
     """
-    names = method_names(task)
-    known = methods_of(task) if task != "threading" else THREADING_METHODS
-    return {name: known[name] for name in names}
+    if algorithm_of(task) is Algorithm.THREADING:
+        return dict(threading_methods())
+    return dict(methods_of(task))
 
 
 def check_method(task: str, method: str) -> None:

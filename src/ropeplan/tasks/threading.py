@@ -52,10 +52,8 @@ from ropeplan.planning.plan_grasp import (
 from ropeplan.planning.simulate import lookahead
 from ropeplan.sim.world import Snapshot, World
 from ropeplan.tasks.handovers import threading_candidates
+from ropeplan.tasks.methods import BUILTIN, Algorithm, entries, entry, policy_class
 from ropeplan.tasks.policies import ThreadingMethod, ThreadingPolicy
-from ropeplan.tasks.policies.signature import SignatureThreading
-from ropeplan.tasks.policies.tamp import TampThreading
-from ropeplan.tasks.policies.wang import WangThreading
 from ropeplan.tasks.record import TrialEnd, TrialRecord, budget_spent, elements_of, iteration_limit, regrasp_summary
 from ropeplan.tasks.recording import Recorder, caption, show_grasp_change
 from ropeplan.topology import GLSignature
@@ -64,21 +62,25 @@ from ropeplan.validation import check_fields
 THREADING_NOISE = float(np.deg2rad(1.0))
 """The paper's MPPI noise for threading (facts 8.6), also the TAMP look-ahead's there (as in the authors' code)."""
 THREADING_METHODS = {
-    "signature": ThreadingMethod(goal_lookahead=6),
-    "signature-paper": ThreadingMethod("signature-paper", whole_body=False),
-    "wang": ThreadingMethod("wang", "wang"),
-    "tamp5": ThreadingMethod("tamp5", "tamp", 5, lookahead_noise=THREADING_NOISE),
-    "tamp50": ThreadingMethod("tamp50", "tamp", 50, lookahead_noise=THREADING_NOISE),
+    e.name: ThreadingMethod(e.name, **e.settings) for e in BUILTIN if e.algorithm is Algorithm.THREADING
 }
+"""Alg. 2's built-in methods (:data:`ropeplan.tasks.methods.BUILTIN`)."""
+
+
+def threading_methods() -> dict[str, ThreadingMethod]:
+    """The registered Threading methods, configured."""
+    return {e.name: ThreadingMethod(e.name, **e.settings) for e in entries("threading")}
 
 
 def threading_policy(method: ThreadingMethod) -> ThreadingPolicy:
-    """The policy that runs a method of the paper's Threading table (:mod:`ropeplan.tasks.policies`)."""
-    if method.planner == "wang":
-        return WangThreading(method)
-    if method.planner == "tamp":
-        return TampThreading(method)
-    return SignatureThreading(method)
+    """The policy of a registered Threading method (:mod:`ropeplan.tasks.methods`: the entry of ``method.name``),
+    configured by ``method``.
+
+    Raises:
+        ValueError: when no Threading method of that name is registered.
+    """
+    policy: ThreadingPolicy = policy_class(entry("threading", method.name))(method)
+    return policy
 
 
 @dataclass(frozen=True)
@@ -493,4 +495,12 @@ def threading(
     return record
 
 
-__all__ = ["THREADING_METHODS", "Episode", "ThreadingConfig", "ThreadingMethod", "threading", "threading_policy"]
+__all__ = [
+    "THREADING_METHODS",
+    "Episode",
+    "ThreadingConfig",
+    "ThreadingMethod",
+    "threading",
+    "threading_methods",
+    "threading_policy",
+]

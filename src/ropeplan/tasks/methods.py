@@ -1,0 +1,234 @@
+"""The registry of methods: every method's name, algorithm, policy class and settings, in one table.
+
+The command line, the benchmark, the reports and the docs take their lists of methods from here, and a run makes
+its policy from here: the built-in methods of the paper's tables are entries like any other, and a user's method
+is registered the same way (:func:`register`), or named by a plug-in spec (``module:Class``, ``file.py:Class``:
+:mod:`ropeplan.tasks.policies.plugins`).
+
+The module imports nothing that simulates, so that ``ropeplan --help`` works without MuJoCo: an entry names its
+policy as ``"module:Class"``, imported when the method runs (:func:`policy_class`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from types import MappingProxyType
+from typing import Any
+
+from ropeplan.tasks.names import POLICY_TASKS, TASKS
+
+
+class Algorithm(StrEnum):
+    """The paper's two episode loops: which tasks a method runs on, and which configuration it takes."""
+
+    POINT_REACHING = "point_reaching"
+    """Alg. 1 (Pulling, Untangle, a scene file's point reaching): a :class:`~ropeplan.tasks.policies.RegraspPolicy`
+    configured by a :class:`~ropeplan.tasks.policies.PointReachingMethod`."""
+    THREADING = "threading"
+    """Alg. 2 (Threading): a :class:`~ropeplan.tasks.policies.ThreadingPolicy` configured by a
+    :class:`~ropeplan.tasks.policies.ThreadingMethod`."""
+
+
+def algorithm_of(task: str) -> Algorithm:
+    """The episode loop of ``task`` (a scene file's task ``point_reaching`` included).
+
+    Raises:
+        ValueError: for an unknown task.
+    """
+    if task == "threading":
+        return Algorithm.THREADING
+    if task in POLICY_TASKS:
+        return Algorithm.POINT_REACHING
+    raise ValueError(f"task: unknown task {task!r}; known tasks are {list(TASKS)}")
+
+
+@dataclass(frozen=True)
+class MethodEntry:
+    """One method of the registry.
+
+    Attributes:
+        name: the method's name in records, tables and result directories.
+        algorithm: the episode loop it runs in.
+        policy: its policy class, as ``"module:Class"``.
+        settings: the keyword arguments of its configuration (the algorithm's method configuration, with ``name``),
+            beside that configuration's defaults.
+        summary: one line saying what the method does, for help texts and docs.
+    """
+
+    name: str
+    algorithm: Algorithm
+    policy: str
+    settings: Mapping[str, Any] = field(default_factory=dict)
+    summary: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name or not all(ch.isalnum() or ch in "-_" for ch in self.name):
+            raise ValueError(f"name: expected letters, digits, '-' and '_', got {self.name!r}")
+        if ":" not in self.policy:
+            raise ValueError(f"policy: expected 'module:Class', got {self.policy!r}")
+        object.__setattr__(self, "algorithm", Algorithm(self.algorithm))
+        object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
+
+
+_PR = Algorithm.POINT_REACHING
+_TH = Algorithm.THREADING
+_POLICIES = "ropeplan.tasks.policies"
+_PAPER = {"whole_body": False, "blocklist_rule": "paper"}
+_THREADING_NOISE = math.radians(1.0)  # the paper's MPPI noise for threading (facts 8.6)
+
+BUILTIN: tuple[MethodEntry, ...] = (
+    MethodEntry(
+        "signature",
+        _PR,
+        f"{_POLICIES}.signature:SignaturePolicy",
+        {
+            "hanging": True,
+            "one_grasp_classes": True,
+            "unlinked_open": True,
+            "reach_moves": True,
+            "reach_cost": 30.0,
+            "relink_cost": 100.0,
+        },
+        "the paper's method with whole-body grasp changes, reach moves and ropeplan's blocklist rule and costs",
+    ),
+    MethodEntry("signature-paper", _PR, f"{_POLICIES}.signature:SignaturePolicy", _PAPER, "the paper's method"),
+    MethodEntry(
+        "always-blocklist",
+        _PR,
+        f"{_POLICIES}.signature:SignaturePolicy",
+        {"always_blocklist": True, "blocklist_rule": "paper"},
+        "the current signature blocklisted at every trap, whatever grasps it",
+    ),
+    MethodEntry(
+        "no-signature",
+        _PR,
+        f"{_POLICIES}.no_signature:NoSignaturePolicy",
+        {"use_signature": False},
+        "PlanGrasp's cost without the signature terms",
+    ),
+    MethodEntry(
+        "tamp5",
+        _PR,
+        f"{_POLICIES}.tamp:TampPolicy",
+        {"use_signature": False, "tamp_horizon": 5},
+        "each candidate scored by the keypoint's distance after 5 MPPI steps",
+    ),
+    MethodEntry(
+        "tamp50",
+        _PR,
+        f"{_POLICIES}.tamp:TampPolicy",
+        {"use_signature": False, "tamp_horizon": 50},
+        "each candidate scored by the keypoint's distance after 50 MPPI steps",
+    ),
+    MethodEntry(
+        "signature",
+        _TH,
+        f"{_POLICIES}.signature:SignatureThreading",
+        {"goal_lookahead": 6},
+        "the paper's method with whole-body hand-overs and a look-ahead towards the goal signature",
+    ),
+    MethodEntry(
+        "signature-paper",
+        _TH,
+        f"{_POLICIES}.signature:SignatureThreading",
+        {"whole_body": False},
+        "the paper's method",
+    ),
+    MethodEntry("wang", _TH, f"{_POLICIES}.wang:WangThreading", {"planner": "wang"}, "Wang et al.'s threading"),
+    MethodEntry(
+        "tamp5",
+        _TH,
+        f"{_POLICIES}.tamp:TampThreading",
+        {"planner": "tamp", "tamp_horizon": 5, "lookahead_noise": _THREADING_NOISE},
+        "hand-overs scored by a 5-step MPPI look-ahead",
+    ),
+    MethodEntry(
+        "tamp50",
+        _TH,
+        f"{_POLICIES}.tamp:TampThreading",
+        {"planner": "tamp", "tamp_horizon": 50, "lookahead_noise": _THREADING_NOISE},
+        "hand-overs scored by a 50-step MPPI look-ahead",
+    ),
+)
+"""The methods of the paper's tables (ours and the baselines), in table order per algorithm."""
+
+_REGISTRY: dict[tuple[Algorithm, str], MethodEntry] = {(e.algorithm, e.name): e for e in BUILTIN}
+
+
+def register(entry: MethodEntry, *, replace: bool = False) -> MethodEntry:
+    """Add ``entry`` to the registry, so that ``ropeplan run`` and ``bench`` (in this process) and
+    :func:`~ropeplan.tasks.registry.run_task` know it by name. Returns it.
+
+    Raises:
+        ValueError: when a method of that name and algorithm is registered already (unless ``replace``; a built-in
+            method is never replaced).
+    """
+    key = (entry.algorithm, entry.name)
+    if key in _REGISTRY and (not replace or _REGISTRY[key] in BUILTIN):
+        raise ValueError(f"method: {entry.name!r} is a registered {entry.algorithm} method already; rename it")
+    _REGISTRY[key] = entry
+    return entry
+
+
+def entries(task: str) -> tuple[MethodEntry, ...]:
+    """The registered methods of ``task``, built-in ones first in table order.
+
+    Raises:
+        ValueError: for an unknown task.
+    """
+    algorithm = algorithm_of(task)
+    return tuple(e for (a, _), e in _REGISTRY.items() if a is algorithm)
+
+
+def method_names(task: str) -> tuple[str, ...]:
+    """The names of ``task``'s registered methods (see :func:`entries`)."""
+    return tuple(e.name for e in entries(task))
+
+
+def builtin_names(algorithm: Algorithm) -> tuple[str, ...]:
+    """The built-in methods of ``algorithm``, in table order."""
+    return tuple(e.name for e in BUILTIN if e.algorithm is algorithm)
+
+
+def entry(task: str, name: str) -> MethodEntry:
+    """The registered method ``name`` of ``task``.
+
+    Raises:
+        ValueError: naming the available methods, for an unknown one.
+    """
+    found = _REGISTRY.get((algorithm_of(task), name))
+    if found is None:
+        raise ValueError(f"method: {name!r} is not a method of {task}; available: {sorted(method_names(task))}")
+    return found
+
+
+def policy_class(found: MethodEntry) -> type:
+    """The policy class an entry names (imported now).
+
+    Raises:
+        ValueError: when its module or class cannot be imported.
+    """
+    module, _, cls = found.policy.partition(":")
+    try:
+        found_class: type = getattr(importlib.import_module(module), cls)
+        return found_class
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"method: {found.name!r}: cannot import its policy {found.policy!r} ({exc})") from None
+
+
+__all__ = [
+    "BUILTIN",
+    "Algorithm",
+    "MethodEntry",
+    "algorithm_of",
+    "builtin_names",
+    "entries",
+    "entry",
+    "method_names",
+    "policy_class",
+    "register",
+]
