@@ -12,7 +12,7 @@ For each scene's trial (seed 0, in its initial grasping state) it measures:
    with one thread per core, grasps carried through ``mjSTATE_EQ_ACTIVE``: steps per second and real-time factor;
 3. ``World.snapshot`` / ``World.restore`` (with and without the forward pass) in microseconds.
 
-Times are medians over repeats on whatever machine runs this; the README lists the last figures.
+Times are medians over repeats on whatever machine runs this; docs/performance.md lists the last figures.
 """
 
 from __future__ import annotations

@@ -1,36 +1,32 @@
-"""Whole trials under a method's own settings and under speed settings, paired on the same seeds: success, simulated
-time, wall time and the real-time factor (simulated / wall time, planning included), for issue 16's question of
-which speed settings keep every success.
+"""Whole trials under the task's protocol and under a variant of its substrate, paired on the same seeds: success,
+simulated time, wall time and the real-time factor (simulated / wall time, planning included), to see which
+substrate settings keep every success at what speed.
 
     pip install ".[sim]"
-    python benchmarks/trial_speed.py --task untangle --seeds 0-3 --profile all-goals+budget-15k+k16
+    python benchmarks/trial_speed.py --task untangle --seeds 0-3 --profile budget-15k+k16
     python benchmarks/trial_speed.py --task threading --method signature --seeds 0-9 --profile budget-15k
 
 Each trial runs in a fresh interpreter (OMPL's generator is global and seeded once a process, as the CLI seeds it),
-first with the method as ``ropeplan bench`` runs it ("default"), then with the profile's settings, seed after seed,
-so both see the same machine load. A profile is one or more of these joined by ``+``:
+first under the task's protocol as ``ropeplan bench`` runs it ("default"), then under the profile's variant of it,
+seed after seed, so both see the same machine load. A profile is one or more of these joined by ``+``, each a
+change to the protocol's loop configuration (:mod:`ropeplan.tasks.protocol`):
 
-- ``all-goals``: one motion query to all of a grasp's IK solutions (``MotionConfig(all_goals=True)``);
+- ``all-goals`` / ``one-goal``: one motion query to all of a grasp's IK solutions, or one query a solution;
 - ``budget-15k``: 15,000 validity checks a query and 3,750 for the simplification (default 60,000 and 15,000);
-- ``k16``: 16 MPPI samples (default 32);
-- ``lazy``: seeded plans, and PlanGrasp simulating only the candidates that can be chosen (``lazy_planning``);
-- ``coarse``: MPPI predicting at 0.2 / 7 s, seven physics steps a control step (``rollout_timestep``; default: the
+- ``k16``, ``k24``: 16 or 24 MPPI samples (the protocol's 32);
+- ``eager``: PlanGrasp simulates every candidate (the protocol's lazy evaluation simulates only those that can
+  be chosen);
+- ``coarse``: MPPI predicting at 0.3 / 7 s, seven physics steps a control step (``rollout_timestep``; default: the
   world's 0.02 s);
-- ``k24``: 24 MPPI samples;
 - ``fine5``: MPPI predicting the first 5 control steps at the world's step and the rest at 0.04 s
   (``rollout_timestep``, ``rollout_fine_steps``);
-- ``step03``: MPPI's control step 0.3 s with a 10-step horizon (``control_duration``, ``mppi_horizon``; default
-  0.2 s and 15 steps: the same 3 s look-ahead and physics per update);
-- ``relink``: the relink term at 100 (``relink_cost``; a change to the method, not a speed setting; Pulling and
-  Untangle only).
+- ``step02``: MPPI's control step 0.2 s with a 15-step horizon (the paper's; the protocol's 0.3 s over 10 look as
+  far ahead with the same physics per update).
 
-The parts are set on the method (``PointReachingMethod``'s or ``ThreadingMethod``'s settings, which the loop's
-configuration gets from it); on Threading, the motion budgets, which its methods do not have, on the loop's
-configuration. The default run of
-a seed makes the same trial as ``ropeplan bench`` (the same record but for timings), so its success can be checked
-against docs/results. Printed: a line per seed and setting, the successes, the seeds that flipped either way and
-the median real-time factors. Wall times are this machine's: run it with nothing else running to compare with the
-README's figures.
+The default run of a seed makes the same trial as ``ropeplan bench`` (the same record but for timings), so its
+success can be checked against docs/results. Printed: a line per seed and setting, the successes, the seeds that
+flipped either way and the median real-time factors. Wall times are this machine's: run it with nothing else
+running, or compare the pairs only.
 """
 
 from __future__ import annotations
@@ -43,61 +39,68 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ropeplan.bench.spec import parse_seeds
 
-SETTINGS: dict[str, dict[str, Any]] = {
-    "all-goals": {"all_goals": True},
-    "budget-15k": {"motion_checks": 15_000, "simplify_checks": 3_750},
-    "k16": {"mppi_samples": 16},
-    "lazy": {"lazy_planning": True},
-    "coarse": {"rollout_timestep": 0.2 / 7},
-    "k24": {"mppi_samples": 24},
-    "fine5": {"rollout_timestep": 0.04, "rollout_fine_steps": 5},
-    "relink": {"relink_cost": 100.0},
-    "step03": {"control_duration": 0.3, "mppi_horizon": 10},
+Loop = Any  # the protocol's loop configuration (PointReachingConfig or ThreadingConfig)
+
+
+def _motion(loop: Loop, **changes: Any) -> Loop:
+    pg = loop.plan_grasp
+    motion = dataclasses.replace(pg.execution.motion, **changes)
+    return dataclasses.replace(
+        loop, plan_grasp=dataclasses.replace(pg, execution=dataclasses.replace(pg.execution, motion=motion))
+    )
+
+
+def _mppi(loop: Loop, **changes: Any) -> Loop:
+    return dataclasses.replace(loop, mppi=dataclasses.replace(loop.mppi, **changes))
+
+
+PARTS: dict[str, Callable[[Loop], Loop]] = {
+    "all-goals": lambda loop: _motion(loop, all_goals=True),
+    "one-goal": lambda loop: _motion(loop, all_goals=False),
+    "budget-15k": lambda loop: _motion(loop, max_checks=15_000, simplify_checks=3_750),
+    "k16": lambda loop: _mppi(loop, samples=16),
+    "k24": lambda loop: _mppi(loop, samples=24),
+    "eager": lambda loop: dataclasses.replace(loop, plan_grasp=dataclasses.replace(loop.plan_grasp, lazy=False)),
+    "coarse": lambda loop: _mppi(loop, rollout_timestep=0.3 / 7),
+    "fine5": lambda loop: _mppi(loop, rollout_timestep=0.04, rollout_fine_steps=5),
+    "step02": lambda loop: _mppi(loop, duration=0.2, horizon=15),
 }
-"""Each profile part's speed settings (those of ``PointReachingMethod`` and ``with_speed_settings``)."""
+"""Each profile part's change to the protocol's loop configuration."""
 
 
-def profile_settings(profile: str) -> dict[str, Any]:
-    """The speed settings of ``profile``'s parts ("default": none), each part checked."""
-    settings: dict[str, Any] = {}
-    for part in (p for p in profile.split("+") if p and p != "default"):
-        if part not in SETTINGS:
-            raise ValueError(f"profile: unknown part {part!r}; expected parts of {tuple(SETTINGS)} joined by '+'")
-        settings.update(SETTINGS[part])
-    return settings
+def profile_parts(profile: str) -> list[str]:
+    """The parts of ``profile`` ("default": none), each checked."""
+    parts = [p for p in profile.split("+") if p and p != "default"]
+    for part in parts:
+        if part not in PARTS:
+            raise ValueError(f"profile: unknown part {part!r}; expected parts of {tuple(PARTS)} joined by '+'")
+    return parts
 
 
 def one_trial(task: str, method: str, seed: int, profile: str, iterations: int | None) -> dict:
     """One trial in this process (run by the fresh interpreter)."""
     from ropeplan.planning import seed_ompl
-    from ropeplan.sim import scene_by_name
+    from ropeplan.provenance import cpu_seconds
     from ropeplan.tasks.acceptance import make_task_trial
+    from ropeplan.tasks.protocol import protocol_for, task_scene
+    from ropeplan.tasks.registry import run_task
 
     seed_ompl(seed)
-    world = make_task_trial(scene_by_name(task), seed).world
-    t0 = time.perf_counter()
-    if task == "threading":
-        from ropeplan.tasks.policies.base import with_speed_settings
-        from ropeplan.tasks.threading import THREADING_METHODS, ThreadingConfig, threading
-
-        settings = profile_settings(profile)
-        own = {f.name for f in dataclasses.fields(THREADING_METHODS[method])}
-        loop = {k: v for k, v in settings.items() if k not in own}
-        if "relink_cost" in loop:
-            raise ValueError("profile: relink is a setting of the Pulling and Untangle methods")
-        chosen = dataclasses.replace(THREADING_METHODS[method], **{k: v for k, v in settings.items() if k in own})
-        cfg = with_speed_settings(ThreadingConfig(max_iterations=iterations), **loop)
-        record = threading(world, method=chosen, seed=seed, config=cfg)
-    else:
-        from ropeplan.tasks.point_reaching import PointReachingConfig, methods_of, point_reaching
-
-        chosen = dataclasses.replace(methods_of(task)[method], **profile_settings(profile))
-        record = point_reaching(world, method=chosen, seed=seed, config=PointReachingConfig(max_iterations=iterations))
+    protocol = protocol_for(task)
+    loop = protocol.loop
+    for part in profile_parts(profile):
+        loop = PARTS[part](loop)
+    world = make_task_trial(task_scene(task), seed).world
+    t0, cpu0 = time.perf_counter(), cpu_seconds()
+    record = run_task(
+        world, task, method, seed=seed, max_iterations=iterations, protocol=dataclasses.replace(protocol, loop=loop)
+    )
     wall = time.perf_counter() - t0
     return {
         "seed": seed,
@@ -106,6 +109,7 @@ def one_trial(task: str, method: str, seed: int, profile: str, iterations: int |
         "sim_s": record.sim_time_s,
         "wall_s": wall,
         "rtf": record.sim_time_s / wall,
+        "cpu_s": cpu_seconds() - cpu0,
         "planning_s": sum(record.planning_times_s),
         "mpc_s": sum(record.mpc_times_s),
         "grasps": len(record.grasps),
@@ -126,9 +130,7 @@ def main() -> None:
     parser.add_argument("--task", choices=["pulling", "untangle", "threading"], default="untangle")
     parser.add_argument("--method", default="signature")
     parser.add_argument("--seeds", default="0-3", help="N or N-M")
-    parser.add_argument(
-        "--profile", default="all-goals+budget-15k+k16", help=f"parts of {tuple(SETTINGS)} joined by '+'"
-    )
+    parser.add_argument("--profile", default="budget-15k+k16", help=f"parts of {tuple(PARTS)} joined by '+'")
     parser.add_argument("--iterations", type=int, default=None, help="iteration limit (default: the scene's)")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--one", help=argparse.SUPPRESS)
@@ -138,7 +140,7 @@ def main() -> None:
         return
     try:
         seeds = parse_seeds(args.seeds)
-        profile_settings(args.profile)  # refuses an unknown part before any trial runs
+        profile_parts(args.profile)  # refuses an unknown part before any trial runs
     except ValueError as e:
         parser.error(str(e))
     if args.json is not None and not args.json.parent.is_dir():

@@ -33,7 +33,7 @@ from ropeplan.validation import as_seed, check_fields
 
 @dataclass(frozen=True)
 class MPPIConfig:
-    """MPPI's parameters, with the paper's defaults except the sample count (see the README for why 32) and the
+    """MPPI's parameters, with the paper's defaults except the sample count (docs/performance.md, "MPPI", says why 32) and the
     duration spread.
 
     Attributes:
