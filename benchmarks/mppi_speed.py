@@ -15,7 +15,8 @@ For each scene's trial 0 (seed 0) and each sample count K (horizon H = 15, dt = 
    in how many steps, and the loop's real-time factor. This is what justifies the sample count.
 
 The paper's system took 12 minutes of wall time for 1.4 minutes of simulated Untangle (real-time factor 0.12,
-planning included). Results are medians/values on whatever machine runs this; docs/performance.md lists the last figures.
+planning included). Results are medians/values on whatever machine runs this;
+docs/performance.md lists the last figures.
 """
 
 from __future__ import annotations

@@ -12,8 +12,8 @@ For each scene's trial 0 (Untangle: the trap trial) and each rollout step (the w
 2. the wall time of one ``MPPI.command`` (median of 5) and a closed loop of ``--steps`` MPPI steps from the trial's
    start: the keypoint's final distance to the goal and the loop's real-time factor.
 
-Whole trials are what decides a default (docs/performance.md, "Whole trials"); this shows why a step between 0.02 and 0.04 s is
-where to look. Wall times are this machine's.
+Whole trials are what decides a default (docs/performance.md, "Whole trials"); this shows why a step between 0.02
+and 0.04 s is where to look. Wall times are this machine's.
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ What it measures, on the Untangle example states (8 rack obstacle loops of 4 seg
 3. the batched form, ``h_signatures`` of 1,000 loops at once (signatures per second);
 4. the full ``grasp_loop_signature`` per state (graph, cycles, loops, signatures).
 
-Times are medians over repeated runs (``timeit``), on whatever machine runs this; docs/performance.md lists the last figures.
+Times are medians over repeated runs (``timeit``), on whatever machine runs this;
+docs/performance.md lists the last figures.
 """
 
 from __future__ import annotations

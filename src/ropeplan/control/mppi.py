@@ -33,8 +33,8 @@ from ropeplan.validation import as_seed, check_fields
 
 @dataclass(frozen=True)
 class MPPIConfig:
-    """MPPI's parameters, with the paper's defaults except the sample count (docs/performance.md, "MPPI", says why 32) and the
-    duration spread.
+    """MPPI's parameters, with the paper's defaults except the sample count (docs/performance.md, "MPPI", says why
+    32) and the duration spread.
 
     Attributes:
         horizon: H, control steps per sample (the paper's 15).
