@@ -14,6 +14,7 @@ nav:
   - Planning: planning.md
   - Tasks: tasks.md
   - Methods: methods.md
+  - Robots: robots.md
   - Scenes: scenes.md
   - Environments: envs.md
   - Benchmarks: bench.md

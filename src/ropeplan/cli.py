@@ -14,7 +14,8 @@ from typing import Any
 from ropeplan import __version__
 from ropeplan.commands.common import RECORD_NOT_WRITTEN_EXIT, CommandError
 from ropeplan.tasks.methods import Algorithm, builtin_names
-from ropeplan.tasks.names import ROBOTS, TASKS
+from ropeplan.tasks.names import TASKS
+from ropeplan.tasks.robots import DEFAULT_ROBOT, robot_names
 from ropeplan.validation import MAX_SEED, SEED_RANGE
 
 
@@ -287,9 +288,10 @@ def _positive_seconds(text: str) -> float:
 def _add_robot_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--robot",
-        choices=ROBOTS,
-        default="val",
-        help="the paper's dual-arm robot (default) or OpenArm (needs ropeplan[openarm])",
+        default=DEFAULT_ROBOT,
+        metavar="ROBOT",
+        help=f"one of {', '.join(robot_names())} (default {DEFAULT_ROBOT}, the paper's; openarm needs "
+        "ropeplan[openarm]), or a robot of one's own: module:name or path/to/file.py:name (docs/robots.md)",
     )
 
 

@@ -87,7 +87,9 @@ def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
     from ropeplan.bench.runner import trial_command
     from ropeplan.tasks.record import TrialEnd
 
-    with pytest.raises(ValueError, match=r"robot: expected one of \['val', 'openarm'\], got 'ur5'"):
+    with pytest.raises(
+        ValueError, match=r"robot: expected one of \['val', 'openarm'\] or a 'module:name' spec, got 'ur5'"
+    ):
         ExperimentSpec("untangle", "signature", 0, robot="ur5")
     spec = TrialSpec.with_settings("untangle", "signature", 3, None, "openarm")
     import json

@@ -11,6 +11,7 @@ from ropeplan.bench.spec import TrialSpec
 from ropeplan.provenance import software_versions
 from ropeplan.tasks.protocol import protocol_difference
 from ropeplan.tasks.record import SCHEMA_VERSION
+from ropeplan.tasks.robots import DEFAULT_ROBOT
 
 
 def record_settings(record: dict[str, Any]) -> dict[str, Any]:
@@ -75,7 +76,7 @@ def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | N
     config = record.get("config") or {}
     if (made := record_settings(record)) != spec.settings:
         return f"scene settings {made}, not {spec.settings}"
-    if (robot := config.get("robot", "val")) != spec.robot:
+    if (robot := config.get("robot", DEFAULT_ROBOT)) != spec.robot:
         return f"the robot {robot!r}, not {spec.robot!r}"
     if config and record.get("schema_version", 1) != SCHEMA_VERSION:
         return (

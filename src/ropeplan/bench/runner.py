@@ -46,6 +46,7 @@ from ropeplan.bench.store import (
 from ropeplan.process import CORES_ENV, NO_TRIAL_EXIT, PARENT_ENV, available_cores
 from ropeplan.progress import bar as progress_bar
 from ropeplan.tasks.record import SCHEMA_VERSION, TrialEnd
+from ropeplan.tasks.robots import DEFAULT_ROBOT
 
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
@@ -348,7 +349,7 @@ def failed_record(spec: TrialSpec, end: TrialEnd, detail: str = "", wall_time: f
         "sim_time_s": 0.0,
         "wall_time_s": wall_time,
         "grasps": [],
-        "config": {"scene_settings": spec.settings, **({} if spec.robot == "val" else {"robot": spec.robot})},
+        "config": {"scene_settings": spec.settings, **({} if spec.robot == DEFAULT_ROBOT else {"robot": spec.robot})},
         "schema_version": SCHEMA_VERSION,
     }
 

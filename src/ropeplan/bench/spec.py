@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ropeplan.tasks.robots import DEFAULT_ROBOT
 from ropeplan.validation import MAX_SEED, SEED_RANGE
 
 
@@ -19,19 +20,20 @@ class TrialSpec:
         scene: scene settings that differ from the task's defaults, as ``(name, JSON value)`` pairs (see
             :func:`ropeplan.sim.configure_scene`), e.g. ``(("route_levels", "[1]"),)``; a record keeps them in
             ``config["scene_settings"]``, and a directory's records must all have been made with the same ones.
-        robot: ``"val"`` (the paper's) or ``"openarm"``; a record of another robot says so in ``config["robot"]``,
-            and a directory's records must all have been made with the same one.
+        robot: a robot of :mod:`ropeplan.tasks.robots` (``"val"``, the paper's, or another name or spec); a record
+            of another robot says so in ``config["robot"]``, and a directory's records must all have been made with
+            the same one.
     """
 
     task: str
     method: str
     seed: int
     scene: tuple[tuple[str, str], ...] = ()
-    robot: str = "val"
+    robot: str = DEFAULT_ROBOT
 
     @classmethod
     def with_settings(
-        cls, task: str, method: str, seed: int, settings: dict[str, Any] | None = None, robot: str = "val"
+        cls, task: str, method: str, seed: int, settings: dict[str, Any] | None = None, robot: str = DEFAULT_ROBOT
     ) -> TrialSpec:
         """A spec whose scene settings are given as a dict of values."""
         pairs = tuple(sorted((k, json.dumps(v)) for k, v in (settings or {}).items()))

@@ -38,7 +38,9 @@ def bench(args: argparse.Namespace) -> int:
     if settings:
         scene_or_exit(args.task, args.scene_setting)  # checked here, before any trial runs
     check_dir(args.out, "--out")
-    if args.robot != "val":
+    from ropeplan.tasks.robots import DEFAULT_ROBOT
+
+    if args.robot != DEFAULT_ROBOT:
         from ropeplan.tasks.registry import robot_model
 
         try:

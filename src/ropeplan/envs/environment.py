@@ -69,7 +69,8 @@ from ropeplan.tasks.acceptance import RULE_VERSION, make_task_trial
 from ropeplan.tasks.bank import banked_seeds
 from ropeplan.tasks.protocol import task_scene
 from ropeplan.tasks.record import elements_of
-from ropeplan.tasks.registry import ROBOTS, TASKS, robot_model
+from ropeplan.tasks.registry import TASKS, robot_model
+from ropeplan.tasks.robots import DEFAULT_ROBOT, robot_entry
 from ropeplan.tasks.threading import ThreadingConfig
 from ropeplan.topology import GLSignature
 from ropeplan.validation import MAX_SEED, as_seed
@@ -90,7 +91,8 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
 
     Args:
         task: ``"pulling"``, ``"untangle"`` or ``"threading"``.
-        robot: ``"val"`` (the paper's) or ``"openarm"`` (extra ``openarm``).
+        robot: a robot of :mod:`ropeplan.tasks.robots` (``"val"``, the paper's; ``"openarm"``, extra ``openarm``)
+            or a ``module:name`` spec.
         scene_settings: scene setting -> value, as ``ropeplan run --scene-setting`` takes them
             (:func:`ropeplan.sim.configure_scene`).
         max_iterations: the iteration limit (None: the scene's).
@@ -116,7 +118,7 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         self,
         task: str = "untangle",
         *,
-        robot: str = "val",
+        robot: str = DEFAULT_ROBOT,
         scene_settings: Mapping[str, Any] | None = None,
         max_iterations: int | None = None,
         grasp_dynamics: bool = True,
@@ -128,8 +130,7 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
     ) -> None:
         if task not in TASKS:
             raise ValueError(f"task: expected one of {list(TASKS)}, got {task!r}")
-        if robot not in ROBOTS:
-            raise ValueError(f"robot: expected one of {list(ROBOTS)}, got {robot!r}")
+        robot_entry(robot)  # a registered robot or a spec
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = self.metadata["render_modes"]
             raise ValueError(f"render_mode: expected None or one of {modes}, got {render_mode!r}")

@@ -9,6 +9,7 @@ simulation is cheap. :mod:`ropeplan.sim.openarm` describes a second, real robot 
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -110,6 +111,14 @@ class RobotModel(Protocol):
     """Anything that can add a robot to a spec and describe it (:class:`ValRobot`, ``OpenArmRobot``)."""
 
     def build(self, spec: mujoco.MjSpec) -> RobotDescription: ...
+
+
+def robot_key(robot: RobotModel | None) -> str:
+    """A robot's identity in caches and trial banks: ``"val"`` for the worlds' default (None), else its class's name
+    and a digest of its settings (``repr``), so that two robots of one class with other settings differ."""
+    if robot is None:
+        return "val"
+    return f"{type(robot).__name__}-{hashlib.sha256(repr(robot).encode()).hexdigest()[:12]}"
 
 
 @dataclass(frozen=True)

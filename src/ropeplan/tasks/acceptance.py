@@ -45,6 +45,7 @@ import numpy as np
 from ropeplan.progress import bar
 from ropeplan.provenance import software_versions
 from ropeplan.sim import Trial, World, make_trial
+from ropeplan.sim.robot import robot_key
 from ropeplan.sim.trial import Acceptance
 from ropeplan.tasks.bank import banked_trial
 
@@ -131,7 +132,7 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
         "rule": RULE_VERSION,
         "scene": json.loads(json.dumps(dataclasses.asdict(scene))),
         "seed": int(seed),
-        "robot": "val" if robot is None else type(robot).__name__,
+        "robot": robot_key(robot),
         "loop": loop,
         "software": {k: versions.get(k) for k in ("mujoco", "numpy")},
     }

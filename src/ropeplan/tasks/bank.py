@@ -31,6 +31,7 @@ import numpy as np
 
 from ropeplan.provenance import machine, software_versions
 from ropeplan.sim import Trial, make_trial
+from ropeplan.sim.robot import robot_key
 from ropeplan.sim.scenes import Scene
 
 Retest = Callable[[Scene, int, Any], "str | None"]
@@ -47,7 +48,7 @@ def bank_key(scene: Scene, robot: Any = None, *, rule: int) -> str:
     data = {
         "rule": rule,
         "scene": json.loads(json.dumps(dataclasses.asdict(scene), default=str)),
-        "robot": "val" if robot is None else type(robot).__name__,
+        "robot": robot_key(robot),
     }
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 

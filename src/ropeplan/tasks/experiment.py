@@ -21,7 +21,8 @@ from typing import Any
 
 from ropeplan.provenance import SOFTWARE, cpu_seconds, machine, revision, software_versions
 from ropeplan.tasks.record import TrialRecord
-from ropeplan.tasks.registry import FILE_TASKS, ROBOTS, TASKS, check_method, robot_model, run_task
+from ropeplan.tasks.registry import FILE_TASKS, TASKS, check_method, robot_model, run_task
+from ropeplan.tasks.robots import DEFAULT_ROBOT, robot_entry
 from ropeplan.timing import CLOCK, phase
 from ropeplan.validation import as_seed
 
@@ -30,7 +31,8 @@ from ropeplan.validation import as_seed
 class ExperimentSpec:
     """One trial to run: ``task`` with ``method`` on the trial generated from ``seed``, the task's scene changed by
     ``scene_settings`` (name -> value, :func:`ropeplan.sim.configure_scene`), at most ``iterations`` iterations
-    (None: the scene's limit, the paper's), on ``robot`` (:data:`ropeplan.tasks.registry.ROBOTS`). With
+    (None: the scene's limit, the paper's), on ``robot`` (:mod:`ropeplan.tasks.robots`: a registered name or a
+    spec). With
     ``scene_file`` the scene is read from that file (:func:`ropeplan.sim.scene_file.load_scene_file`) and ``task``
     is the task it names (:data:`ropeplan.sim.scene_file.FILE_TASKS`)."""
 
@@ -39,7 +41,7 @@ class ExperimentSpec:
     seed: int
     scene_settings: Mapping[str, Any] = field(default_factory=dict)
     iterations: int | None = None
-    robot: str = "val"
+    robot: str = DEFAULT_ROBOT
     scene_file: str | None = None
 
     def __post_init__(self) -> None:
@@ -53,8 +55,7 @@ class ExperimentSpec:
             isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1
         ):
             raise ValueError(f"iterations: expected a positive integer or None, got {self.iterations!r}")
-        if self.robot not in ROBOTS:
-            raise ValueError(f"robot: expected one of {list(ROBOTS)}, got {self.robot!r}")
+        robot_entry(self.robot)  # a registered robot or a spec
         if not isinstance(self.scene_settings, Mapping):
             raise ValueError(f"scene_settings: expected a mapping name -> value, got {self.scene_settings!r}")
 
@@ -135,7 +136,7 @@ def run_experiment(
         "scene": dataclasses.asdict(trial.scene),
         "scene_settings": dict(spec.scene_settings),
         **({} if spec.scene_file is None else {"scene_file": spec.scene_file}),
-        **({} if spec.robot == "val" else {"robot": spec.robot}),
+        **({} if spec.robot == DEFAULT_ROBOT else {"robot": spec.robot}),
         **record.config,
     }
     return record

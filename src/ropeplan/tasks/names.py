@@ -1,5 +1,5 @@
-"""The names of the tasks and robots, without importing what runs them (the methods' are in
-:mod:`ropeplan.tasks.methods`).
+"""The names of the tasks, without importing what runs them (the methods' are in :mod:`ropeplan.tasks.methods`,
+the robots' in :mod:`ropeplan.tasks.robots`).
 
 The command line takes its choices from here, so that ``ropeplan --help`` and the commands that need no simulator
 work without MuJoCo; :mod:`ropeplan.tasks.registry` maps the same names to what runs them.
@@ -9,13 +9,10 @@ from __future__ import annotations
 
 TASKS = ("pulling", "untangle", "threading")
 """The paper's tasks."""
-ROBOTS = ("val", "openarm")
-"""The robots a trial can run on: the paper's dual-arm Val (default) and OpenArm (``pip install
-'ropeplan[openarm]'``)."""
 POLICY_TASKS = ("pulling", "untangle", "point_reaching", "threading")
 """The tasks whose methods are policies (:mod:`ropeplan.tasks.policies`), so that a plug-in method can run on them:
 Alg. 1's (a scene file's task is ``point_reaching``) with a ``RegraspPolicy``, Threading with a
 ``ThreadingPolicy``."""
 
 
-__all__ = ["POLICY_TASKS", "ROBOTS", "TASKS"]
+__all__ = ["POLICY_TASKS", "TASKS"]

@@ -9,7 +9,7 @@ from typing import Any
 from ropeplan.sim.scene_file import FILE_TASKS
 from ropeplan.sim.world import World
 from ropeplan.tasks.methods import Algorithm, algorithm_of
-from ropeplan.tasks.names import POLICY_TASKS, ROBOTS, TASKS
+from ropeplan.tasks.names import POLICY_TASKS, TASKS
 from ropeplan.tasks.point_reaching import PointReachingMethod, methods_of, point_reaching
 from ropeplan.tasks.policies.base import RegraspPolicy
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
@@ -17,26 +17,8 @@ from ropeplan.tasks.policies.threading_base import ThreadingPolicy
 from ropeplan.tasks.protocol import TaskProtocol, protocol_for
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.recording import Recorder, recording
+from ropeplan.tasks.robots import robot_model, robot_names
 from ropeplan.tasks.threading import ThreadingConfig, ThreadingMethod, threading, threading_methods
-
-
-def robot_model(name: str) -> Any:
-    """The robot model for a name of :data:`ROBOTS` (None for Val, the worlds' default).
-
-    Raises:
-        ValueError: for an unknown name, or OpenArm's model package missing.
-    """
-    if name == "val":
-        return None
-    if name == "openarm":
-        try:
-            from ropeplan.sim.openarm import OpenArmRobot
-        except ImportError as exc:
-            raise ValueError(
-                f"robot: OpenArm needs its model package ({exc}): pip install 'ropeplan[openarm]'"
-            ) from None
-        return OpenArmRobot()
-    raise ValueError(f"robot: expected one of {list(ROBOTS)}, got {name!r}")
 
 
 def methods_for(task: str) -> dict[str, Any]:
@@ -130,12 +112,12 @@ def run_task(
 __all__ = [
     "FILE_TASKS",
     "POLICY_TASKS",
-    "ROBOTS",
     "TASKS",
     "check_method",
     "method_config",
     "method_label",
     "methods_for",
     "robot_model",
+    "robot_names",
     "run_task",
 ]

@@ -21,6 +21,7 @@ import importlib.util
 import re
 import sys
 from pathlib import Path
+from types import ModuleType
 
 from ropeplan.tasks.policies.base import RegraspPolicy
 from ropeplan.tasks.policies.threading_base import ThreadingPolicy
@@ -33,17 +34,23 @@ def is_plugin_spec(method: str) -> bool:
     return ":" in method
 
 
-def _module(target: str, spec: str):
+def load_module(target: str, spec: str, *, option: str = "method") -> ModuleType:
+    """The module ``target`` of a plug-in spec: an importable module's name, or a Python file (relative to the
+    working directory or absolute), imported once a process. Errors name ``option`` and the spec.
+
+    Raises:
+        ValueError: for a file that does not exist or a module that cannot be imported.
+    """
     if target.endswith(".py"):
         path = Path(target).expanduser().resolve()
         if not path.is_file():
-            raise ValueError(f"method: {spec!r}: no file {target!r} (from {Path.cwd()})")
+            raise ValueError(f"{option}: {spec!r}: no file {target!r} (from {Path.cwd()})")
         name = f"ropeplan_plugin_{path.stem}_{hashlib.sha1(str(path).encode()).hexdigest()[:8]}"
         if name in sys.modules:
             return sys.modules[name]
         loader_spec = importlib.util.spec_from_file_location(name, path)
         if loader_spec is None or loader_spec.loader is None:
-            raise ValueError(f"method: {spec!r}: {target!r} cannot be imported")
+            raise ValueError(f"{option}: {spec!r}: {target!r} cannot be imported")
         module = importlib.util.module_from_spec(loader_spec)
         sys.modules[name] = module
         try:
@@ -55,7 +62,7 @@ def _module(target: str, spec: str):
     try:
         return importlib.import_module(target)
     except ImportError as exc:
-        raise ValueError(f"method: {spec!r}: cannot import {target!r} ({exc})") from None
+        raise ValueError(f"{option}: {spec!r}: cannot import {target!r} ({exc})") from None
 
 
 def load_policy(spec: str) -> type[RegraspPolicy] | type[ThreadingPolicy]:
@@ -69,7 +76,7 @@ def load_policy(spec: str) -> type[RegraspPolicy] | type[ThreadingPolicy]:
     target, sep, cls_name = spec.rpartition(":")
     if not sep or not target or not cls_name.isidentifier():
         raise ValueError(f"method: {spec!r}: expected 'module:Class' or 'path/to/file.py:Class'")
-    module = _module(target, spec)
+    module = load_module(target, spec)
     cls = getattr(module, cls_name, None)
     if cls is None:
         raise ValueError(f"method: {spec!r}: {target!r} has no {cls_name!r}")
@@ -100,4 +107,4 @@ def make_policy(spec: str) -> RegraspPolicy | ThreadingPolicy:
         ) from None
 
 
-__all__ = ["is_plugin_spec", "load_policy", "make_policy"]
+__all__ = ["is_plugin_spec", "load_module", "load_policy", "make_policy"]
