@@ -21,7 +21,7 @@ scene's: ``p_scene = R p + t``.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Generator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -88,7 +88,7 @@ def read_tracked(
     transform: ArrayLike | None = None,
     max_messages: int = MAX_MESSAGES,
     max_points: int = MAX_POINTS,
-) -> Iterator[TrackedMessage]:
+) -> Generator[TrackedMessage, None, None]:
     """The tracked points of each message on ``topic``, in the order the bag recorded them.
 
     Args:
@@ -134,7 +134,8 @@ def read_tracked(
             points = pointcloud2_points(msg, where) if msgtype == POINTCLOUD2 else marker_array_points(msg, where)
             if len(points) > max_points:
                 raise BagError(
-                    "bag", f"{where} has {len(points)} points, more than {max_points}: a tracker's rope, not a depth cloud?"
+                    "bag",
+                    f"{where} has {len(points)} points, more than {max_points} (a depth cloud, not a tracker's rope?)",
                 )
             if matrix is not None:
                 points = points @ matrix[:3, :3].T + matrix[:3, 3]

@@ -40,7 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     sig = sub.add_parser(
         "signature",
         help="compute a G_L-signature",
-        description="Compute the G_L-signature of example states (--demo) or of a state given as JSON (--input).",
+        description="Compute the G_L-signature of example states (--demo), of a state given as JSON (--input), or of "
+        "each message of a rope tracker's recording (--bag, a ROS 1 or ROS 2 bag read without ROS: one JSON line "
+        "per message, the rope from the message and the rest of the state from a scene's trial; docs/scenes.md).",
     )
     src = sig.add_mutually_exclusive_group(required=True)
     src.add_argument("--demo", action="store_true", help="the Untangle example states")
@@ -49,7 +51,46 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="STATE.json",
         help='a JSON object with "rope", "grasps", "arm_paths", "skeletons", optional "attachments" and "base"',
     )
+    src.add_argument(
+        "--bag",
+        metavar="BAG",
+        help="a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml with .db3 or .mcap); needs --topic and a scene "
+        "(its name or --scene-file) whose trial gives the obstacle loops, grasps, arms and attachments",
+    )
     sig.add_argument("--json", action="store_true", help="print JSON instead of text")
+    rec = sig.add_argument_group("tracker recordings (--bag)")
+    rec.add_argument("--topic", help="the tracker's topic: sensor_msgs/PointCloud2 or visualization_msgs/MarkerArray")
+    rec.add_argument("scene", nargs="?", choices=TASKS, help="the built-in scene the recording is of")
+    _add_scene_file_option(rec)
+    rec.add_argument("--seed", type=_seed, default=0, help="the scene's trial seed (default 0)")
+    _add_robot_option(rec)
+    _add_scene_option(rec)
+    rec.add_argument(
+        "--transform",
+        metavar="X,Y,Z,QW,QX,QY,QZ|FILE",
+        help="the rigid transform from the messages' frame to the scene's (p_scene = R p + t): a translation in metres "
+        "and a scalar-first quaternion, or a text file of a 4 x 4 matrix (default: none)",
+    )
+    rec.add_argument("--reverse", action="store_true", help="the tracker's first point is loc 1, not loc 0")
+    rec.add_argument(
+        "--locs",
+        choices=("even", "arclength"),
+        default="even",
+        help="the points' material coordinates: evenly spaced (default) or by arc length",
+    )
+    rec.add_argument(
+        "--smoothing", type=float, default=0.0, help="std. dev. in loc of the smoothing kernel (default 0: none)"
+    )
+    rec.add_argument(
+        "--fill", choices=("curve", "chord"), default="curve", help="how an occluded stretch is filled (default curve)"
+    )
+    rec.add_argument("--length", type=float, default=None, help="the rope's length in metres (default: estimated)")
+    rec.add_argument(
+        "--max-messages",
+        type=_positive,
+        default=None,
+        help="read at most this many messages (default and upper limit: ropeplan.bag.MAX_MESSAGES, 100000)",
+    )
     sig.set_defaults(command_impl=("signature", "signature"))
 
     show = sub.add_parser(
@@ -284,7 +325,7 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
-def _add_robot_option(parser: argparse.ArgumentParser) -> None:
+def _add_robot_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     parser.add_argument(
         "--robot",
         choices=ROBOTS,
@@ -293,7 +334,7 @@ def _add_robot_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_scene_file_option(parser: argparse.ArgumentParser) -> None:
+def _add_scene_file_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     parser.add_argument(
         "--scene-file",
         metavar="SCENE.toml",
@@ -303,7 +344,7 @@ def _add_scene_file_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_scene_option(parser: argparse.ArgumentParser) -> None:
+def _add_scene_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     parser.add_argument(
         "--scene",
         dest="scene_setting",

@@ -179,7 +179,7 @@ def hidden_clearance(
             t_hi, t_lo = np.where(left, m2, t_hi), np.where(left, t_lo, m1)
         reach = float(_focal_sum(s0, s1, 0.5 * (t_lo + t_hi), a, b).min())
         best = min(best, (reach - k * seen.per_loc * (hi - lo)) / 2.0)
-    return best
+    return float(best)
 
 
 _GOLD = (np.sqrt(5.0) - 1.0) / 2.0
