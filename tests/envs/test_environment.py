@@ -24,9 +24,12 @@ from tests.scenes import ANY
 # Untangle seed 0: its first generated state fails the trial checks, so a reset to it also replays the generator's
 # redraw (trial.attempts == 2)
 SEED = 0
-# what check_env says of every one of our environments, by design: the action Box is the actuators' ranges (the
-# issue's choice; gymnasium.wrappers.RescaleAction gives [-1, 1]), and positions and velocities are unbounded
-EXPECTED_WARNINGS = ("symmetric and normalized space", "minimum value is -infinity", "maximum value is infinity")
+# what check_env says of every one of our environments, by design: the joint velocities have no known bound (the
+# only infinite bounds of the observation space), and by default the action Box is the actuators' ranges
+# (normalized_actions=True gives [-1, 1])
+UNBOUNDED = ("minimum value is -infinity", "maximum value is infinity")
+RAW_ACTIONS = ("symmetric and normalized space",)
+EXPECTED_WARNINGS = UNBOUNDED + RAW_ACTIONS
 
 
 @pytest.fixture(scope="module")
@@ -36,21 +39,24 @@ def untangle():
     env.close()
 
 
-def _checked(env: gymnasium.Env, **kwargs) -> list[str]:
+def _checked(env: gymnasium.Env, expected: tuple[str, ...] = EXPECTED_WARNINGS, **kwargs) -> list[str]:
     """check_env's warnings that are not among the expected ones."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped, **kwargs)
-    return [str(w.message) for w in caught if not any(e in str(w.message) for e in EXPECTED_WARNINGS)]
+    return [str(w.message) for w in caught if not any(e in str(w.message) for e in expected)]
 
 
+@pytest.mark.parametrize("normalized", [False, True])
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
-def test_every_environment_passes_check_env(env_id):
+def test_every_environment_passes_check_env(env_id, normalized):
     # with the task's own trials: check_env resets with seeds 123 and None, and Untangle's default environment
     # draws its trials from the trial bank, so no reset runs the trap test
-    env = gymnasium.make(env_id)
+    env = gymnasium.make(env_id, normalized_actions=normalized)
     try:
-        assert _checked(env, skip_render_check=True) == []
+        assert _checked(env, UNBOUNDED if normalized else EXPECTED_WARNINGS, skip_render_check=True) == []
+        infinite = [k for k, box in env.observation_space.items() if not np.all(np.isfinite(getattr(box, "low", 0)))]
+        assert infinite == ["qvel"]
     finally:
         env.close()
 

@@ -1,11 +1,14 @@
-"""The paper's tasks as Gymnasium environments: the agent is the controller, one action per control step.
+r"""The paper's tasks as Gymnasium environments: the agent is the controller, one action per control step.
 
 ``RopeEnv(task)`` runs a Pulling, Untangle or Threading trial with the agent in MPPI's place and no planner:
 
 - **action**: the joint-velocity command of one control step, one entry per actuator in the robot description's
   control order (torso, then per gripper its arm and its fingers; rad/s), a ``Box`` in the actuators' ranges,
   executed for :data:`STEP_DURATION` = 0.2 s (MPPI's mean control-step duration, the paper's) with the world's
-  wind-up clamp (:meth:`~ropeplan.sim.World.control_step`). An action outside the ranges is clipped to them.
+  wind-up clamp (:meth:`~ropeplan.sim.World.control_step`). An action outside the ranges is clipped to them. With
+  ``normalized_actions=True`` the action is a ``Box(-1, 1)`` instead, mapped affinely onto the ranges
+  (:math:`u = \ell + (a + 1)(h - \ell)/2`, so -1 is an actuator's lowest velocity and 1 its highest), as most
+  reinforcement-learning libraries expect; clipped to [-1, 1] first.
   After the step, the paper's grasp dynamics (:meth:`~ropeplan.sim.World.update_grasps`) let the fingers grasp and
   release: a gripper opened past its threshold lets go, a closed one near the rope takes it. Threading's loop has
   no grasp dynamics (its grasps change only by planned hand-overs); here no planner hands over, so they are on in
@@ -103,6 +106,8 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         trial_seeds: the trial seeds ``reset()`` draws from (None: the banked seeds when the task's trials need the
             acceptance test and the bank holds some, else every seed in ``[0, MAX_SEED]``). A seed outside the bank
             of such a task costs the test at its first reset (minutes).
+        normalized_actions: the action space is ``Box(-1, 1)``, mapped onto the actuators' ranges (module text),
+            instead of the ranges themselves (rad/s).
 
     Raises:
         ValueError: naming the argument, for an unknown task, robot or render mode, a bad scene setting, an empty
@@ -125,6 +130,7 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         width: int = 640,
         height: int = 480,
         trial_seeds: Iterable[int] | None = None,
+        normalized_actions: bool = False,
     ) -> None:
         if task not in TASKS:
             raise ValueError(f"task: expected one of {list(TASKS)}, got {task!r}")
@@ -161,7 +167,12 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         self.observation_space = Observer(shape_world, len(self._subgoals)).space()
         ranges = shape_world.model.actuator_ctrlrange[shape_world.actuator_ids]
         self._low, self._high = ranges[:, 0].copy(), ranges[:, 1].copy()
-        self.action_space = spaces.Box(self._low.astype(np.float32), self._high.astype(np.float32), dtype=np.float32)
+        self.normalized_actions = bool(normalized_actions)
+        if self.normalized_actions:
+            self.action_space = spaces.Box(-1.0, 1.0, shape=self._low.shape, dtype=np.float32)
+        else:
+            low, high = self._low.astype(np.float32), self._high.astype(np.float32)
+            self.action_space = spaces.Box(low, high, dtype=np.float32)
         self._trials: OrderedDict[int, Trial] = OrderedDict()
         self._trial: Trial | None = None
         self._observer: Observer | None = None
@@ -265,6 +276,8 @@ class RopeEnv(gymnasium.Env[dict[str, Any], NDArray[np.float32]]):
         command = np.asarray(action, dtype=np.float64)
         if command.shape != self._low.shape or not np.all(np.isfinite(command)):
             raise ValueError(f"action: expected {self._low.shape[0]} finite joint velocities, got {action!r}")
+        if self.normalized_actions:
+            command = self._low + (np.clip(command, -1.0, 1.0) + 1.0) * (0.5 * (self._high - self._low))
         command = np.clip(command, self._low, self._high)
         world = self.world
         grasps = world.grasp_locs()

@@ -3,10 +3,15 @@
 The observation is a dict of fixed-shape arrays (``G`` grippers, ``J`` robot hinges, ``R`` rope points, ``S``
 obstacle loops of the scene's skeleton, ``M = 2 G`` signature rows):
 
-- ``qpos``: (J,) float64, the robot's hinge angles (torso, arms, fingers; rad), in model order;
-- ``qvel``: (J,) float64, their velocities (rad/s);
-- ``rope``: (R, 3) float64, the rope points from loc 0 to the tip (m, world frame);
-- ``keypoint``: (3,) float64, the rope point that must reach the goal (the scene's keypoint loc);
+- ``qpos``: (J,) float64, the robot's hinge angles (torso, arms, fingers; rad), in model order, bounded by the
+  joints' ranges widened by :data:`QPOS_MARGIN` (MuJoCo's joint limits are soft: a joint pressed against its limit
+  passes it by a little); an angle beyond that is clipped to the bound;
+- ``qvel``: (J,) float64, their velocities (rad/s), unbounded (a velocity command is a set-point, not a limit);
+- ``rope``: (R, 3) float64, the rope points from loc 0 to the tip (m, world frame), bounded by the floor's extent
+  widened by the rope's length L (the rope hangs from a root inside that extent and no point is further than L
+  from it);
+- ``keypoint``: (3,) float64, the rope point that must reach the goal (the scene's keypoint loc), in the same
+  bounds;
 - ``grasped``: (G,) int8, 1 where the gripper holds the rope (grippers in the robot description's order);
 - ``grasp_locs``: (G,) float64 in [0, 1], the loc each gripper holds, 0 where it holds nothing;
 - ``signature``: (M, S) int64, the G_L-signature's elements (one h-signature per grasp loop, each row the loop's
@@ -15,7 +20,7 @@ obstacle loops of the scene's skeleton, ``M = 2 G`` signature rows):
 - ``signature_loops``: int64 in [0, M], how many rows of ``signature`` are grasp loops (a row of zeros below that
   count is a loop that links nothing; above it, padding). The multiset is ``signature[:signature_loops]``;
 - ``goal``: (3,) float64, the point the task's cost pulls the keypoint towards now: the goal region's centre, or
-  during Threading the centre of the fixture to thread next;
+  during Threading the centre of the fixture to thread next (the rope's bounds: a goal is within its reach);
 - ``subgoal``: int64, Threading's stage (how many fixtures are threaded, 0 to 3); always 0 for Pulling and
   Untangle.
 
@@ -34,10 +39,13 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from ropeplan.sim.scenes import FLOOR_HALF_SIZE, FLOOR_Z
 from ropeplan.sim.world import World
 from ropeplan.topology import GLSignature
 
 MAX_H = np.iinfo(np.int32).max  # bound of a linking number in the signature's Box (real ones are a handful)
+QPOS_MARGIN = 0.05
+"""rad: how far the ``qpos`` bounds lie outside the joints' ranges (a soft limit is passed by well under this)."""
 
 
 def encode_signature(signature: GLSignature, *, rows: int, width: int) -> tuple[NDArray[np.int64], int]:
@@ -71,8 +79,16 @@ class Observer:
         self.max_loops = 2 * len(world.robot.grippers)
         m = world.model
         joint_at = {int(m.jnt_qposadr[j]): j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE}
+        joints = [joint_at[int(a)] for a in world.robot_qpos_index]
         # qvel addresses of the robot's hinges, aligned with World.robot_qpos_index
-        self.qvel_index = np.array([m.jnt_dofadr[joint_at[int(a)]] for a in world.robot_qpos_index], dtype=np.intp)
+        self.qvel_index = np.array([m.jnt_dofadr[j] for j in joints], dtype=np.intp)
+        limited = m.jnt_limited[joints].astype(bool)
+        ranges = m.jnt_range[joints]
+        self.qpos_low = np.where(limited, ranges[:, 0] - QPOS_MARGIN, -np.inf)
+        self.qpos_high = np.where(limited, ranges[:, 1] + QPOS_MARGIN, np.inf)
+        reach = float(world.scene.rope.length)
+        self.point_low = np.array([-FLOOR_HALF_SIZE, -FLOOR_HALF_SIZE, FLOOR_Z]) - reach
+        self.point_high = np.full(3, FLOOR_HALF_SIZE + reach)
 
     def space(self) -> spaces.Dict:
         """The observation space (see the module's text)."""
@@ -81,20 +97,21 @@ class Observer:
         n_rope = len(w.rope_bodies) + 1
         n_grippers = len(w.robot.grippers)
 
-        def box(*shape: int) -> spaces.Box:
-            return spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float64)
+        def points(*shape: int) -> spaces.Box:
+            low, high = np.broadcast_to(self.point_low, shape), np.broadcast_to(self.point_high, shape)
+            return spaces.Box(low, high, shape=shape, dtype=np.float64)
 
         return spaces.Dict(
             {
-                "qpos": box(n_joints),
-                "qvel": box(n_joints),
-                "rope": box(n_rope, 3),
-                "keypoint": box(3),
+                "qpos": spaces.Box(self.qpos_low, self.qpos_high, shape=(n_joints,), dtype=np.float64),
+                "qvel": spaces.Box(-np.inf, np.inf, shape=(n_joints,), dtype=np.float64),
+                "rope": points(n_rope, 3),
+                "keypoint": points(3),
                 "grasped": spaces.MultiBinary(n_grippers),
                 "grasp_locs": spaces.Box(0.0, 1.0, shape=(n_grippers,), dtype=np.float64),
                 "signature": spaces.Box(0, MAX_H, shape=(self.max_loops, len(w.skeleton)), dtype=np.int64),
                 "signature_loops": spaces.Discrete(self.max_loops + 1),
-                "goal": box(3),
+                "goal": points(3),
                 "subgoal": spaces.Discrete(self.n_subgoals + 1),
             }
         )
@@ -108,7 +125,7 @@ class Observer:
         names = w.robot.gripper_names
         rows, count = encode_signature(signature, rows=self.max_loops, width=len(w.skeleton))
         return {
-            "qpos": d.qpos[w.robot_qpos_index].astype(np.float64),
+            "qpos": np.clip(d.qpos[w.robot_qpos_index], self.qpos_low, self.qpos_high).astype(np.float64),
             "qvel": d.qvel[self.qvel_index].astype(np.float64),
             "rope": w.rope_points().astype(np.float64),
             "keypoint": w.keypoint().astype(np.float64),
@@ -121,4 +138,4 @@ class Observer:
         }
 
 
-__all__ = ["MAX_H", "Observer", "encode_signature"]
+__all__ = ["MAX_H", "QPOS_MARGIN", "Observer", "encode_signature"]
