@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import _GeneratorContextManager, contextmanager
 
 PHASES = (
     "generation",
@@ -75,7 +75,7 @@ CLOCK = PhaseClock()
 """This process's clock."""
 
 
-def phase(name: str):
+def phase(name: str) -> _GeneratorContextManager[None]:
     """``with phase(name):``, or ``@phase(name)`` on a function, on this process's :data:`CLOCK`."""
     return CLOCK.phase(name)
 

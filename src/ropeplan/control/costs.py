@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ropeplan.control.rollout import RolloutResult
+from ropeplan.sim.robot import GripperDescription
 from ropeplan.topology import Skeleton, biot_savart_field
 from ropeplan.topology.grasp_loops import rope_point
 from ropeplan.validation import as_loc, as_point, check_fields
@@ -92,7 +93,9 @@ def _contact_shaping(n: NDArray[np.float64], w: PointReachingWeights) -> NDArray
     return np.minimum((n / w.max_expected_contacts) ** w.contact_exponent, 1.0)
 
 
-def _finger_targets(result: RolloutResult, goal: GraspGoal, grippers: Sequence, w: PointReachingWeights):
+def _finger_targets(
+    result: RolloutResult, goal: GraspGoal, grippers: Sequence[GripperDescription], w: PointReachingWeights
+) -> NDArray[np.float64]:
     """Desired finger angle per gripper: open (1.5 x the open threshold) or closed."""
     targets = []
     for i, g in enumerate(grippers):

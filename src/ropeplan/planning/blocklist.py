@@ -3,7 +3,7 @@ planner failed to reach the goal."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 
 from ropeplan.topology import GLSignature
 
@@ -56,7 +56,7 @@ class Blocklist:
     def __len__(self) -> int:
         return len(self._set)
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[GLSignature]:
         """The blocklisted signatures (each once)."""
         return iter(sorted({s for s, _ in self._set}, key=repr))
 

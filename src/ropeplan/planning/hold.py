@@ -15,7 +15,9 @@ planning (``ompl.base.Constraint``); :class:`HoldTolerance` states and measures 
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -117,7 +119,7 @@ class HoldKinematics:
 
 
 @functools.cache
-def _constraint_class():
+def _constraint_class() -> type:
     from ompl import base as ob
 
     class HoldConstraint(ob.Constraint):
@@ -127,16 +129,16 @@ def _constraint_class():
             super().__init__(len(kinematics.qadr), 6 * len(kinematics.sites), tolerance)
             self.kinematics = kinematics
 
-        def function(self, x, out) -> None:  # OMPL's name
+        def function(self, x: Sequence[float], out: NDArray[np.float64]) -> None:  # OMPL's name
             self.kinematics.residual(np.asarray(x), out)
 
-        def jacobian(self, x, out) -> None:  # OMPL's name
+        def jacobian(self, x: Sequence[float], out: NDArray[np.float64]) -> None:  # OMPL's name
             self.kinematics.jacobian(np.asarray(x), out)
 
     return HoldConstraint
 
 
-def hold_constraint(kinematics: HoldKinematics, tolerance: float):
+def hold_constraint(kinematics: HoldKinematics, tolerance: float) -> Any:
     """An ``ompl.base.Constraint`` whose manifold is F(q) = 0 (OMPL projects onto it within ``tolerance``, the
     norm of F)."""
     return _constraint_class()(kinematics, tolerance)

@@ -132,7 +132,9 @@ class ArmIK:
         self.constraints: list = [self.freeze]
         self.seed_mask = np.ones(len(self.joints))
 
-    def _solve(self, q_full: NDArray[np.float64], seed: NDArray[np.float64], target: NDArray[np.float64]):
+    def _solve(
+        self, q_full: NDArray[np.float64], seed: NDArray[np.float64], target: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], float]:
         c = self.config
         q = q_full.copy()
         q[self.qadr] = seed

@@ -31,6 +31,7 @@ from __future__ import annotations
 import itertools
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -268,12 +269,12 @@ def plan_motion(
         setup = og.SimpleSetup(ob.ConstrainedSpaceInformation(space))
     indices = range(n)
 
-    def is_valid(state) -> bool:
+    def is_valid(state: Any) -> bool:
         return checker.valid([state[i] for i in indices])
 
     setup.setStateValidityChecker(is_valid)
 
-    def state(q: np.ndarray):
+    def state(q: np.ndarray) -> Any:
         st = space.allocState()
         if constraint is None:
             for i in range(n):
@@ -339,13 +340,13 @@ def _densify(path: NDArray[np.float64], resolution: float) -> NDArray[np.float64
 
 
 def _check_budget(
-    ob,
+    ob: Any,
     checker: CollisionChecker,
     until: int,
     time_limit: float,
     held: HoldKinematics | None = None,
     evaluations: int = 0,
-):
+) -> Any:
     """Stop when ``checker`` has made ``until`` validity checks, or, for a constrained plan, when the constraint has
     been evaluated ``evaluations`` times (a projection that does not converge costs 50 evaluations and no validity
     check), or (a guard) after ``time_limit`` seconds."""

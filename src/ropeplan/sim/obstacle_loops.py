@@ -154,7 +154,9 @@ def _directions(n: int) -> NDArray[np.float64]:
     return np.vstack([np.eye(3), -np.eye(3), fib])
 
 
-def _support(kind: int, size: NDArray[np.float64], dirs: NDArray[np.float64], verts: NDArray[np.float64] | None):
+def _support(
+    kind: int, size: NDArray[np.float64], dirs: NDArray[np.float64], verts: NDArray[np.float64] | None
+) -> NDArray[np.float64]:
     """The support function h(n) = max over the geom of n . x, in the geom's frame, for unit ``dirs`` (K, 3)."""
     g = mujoco.mjtGeom
     if kind == g.mjGEOM_BOX:

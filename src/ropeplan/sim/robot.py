@@ -10,7 +10,7 @@ simulation is cheap. :mod:`ropeplan.sim.openarm` describes a second, real robot 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -340,7 +340,9 @@ class ValRobot:
         )
 
 
-def set_intvelocity(act: mujoco.MjsActuator, *, kp: float, velocity: float, force: float, position_range) -> None:
+def set_intvelocity(
+    act: mujoco.MjsActuator, *, kp: float, velocity: float, force: float, position_range: Sequence[float]
+) -> None:
     """Make ``act`` an integrated-velocity servo: ctrl is a velocity (|ctrl| <= ``velocity``), the activation
     integrates it into a position set-point clamped to ``position_range``, tracked with gain ``kp``."""
     act.set_to_intvelocity(kp=kp)

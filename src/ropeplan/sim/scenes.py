@@ -8,7 +8,7 @@ returns a new scene with the paper's randomisation applied (the initial robot po
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -27,7 +27,15 @@ OBSTACLE_RGBA = (0.55, 0.57, 0.62, 0.55)  # see-through, so the rope inside the 
 WALL_RGBA = (0.8, 0.8, 0.78, 1.0)
 
 
-def _box(body: mujoco.MjsBody, name: str, center, half, rgba=OBSTACLE_RGBA, quat=None, collide=True) -> None:
+def _box(
+    body: mujoco.MjsBody,
+    name: str,
+    center: Sequence[float],
+    half: Sequence[float],
+    rgba: Sequence[float] = OBSTACLE_RGBA,
+    quat: Sequence[float] | None = None,
+    collide: bool = True,
+) -> None:
     contype, conaffinity = CONTACT["env"] if collide else (0, 0)
     kwargs = {} if quat is None else {"quat": list(quat)}
     body.add_geom(

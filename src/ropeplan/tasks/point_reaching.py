@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ropeplan.control import MPPI, GraspGoal, MPPIConfig, MujocoRollout, RolloutBackend, TrapConfig, TrapDetector
-from ropeplan.control.costs import point_reaching_cost
+from ropeplan.control.costs import Cost, point_reaching_cost
 from ropeplan.control.step import mpc_step
 from ropeplan.planning.candidate_pool import trial_pool
 from ropeplan.planning.plan_grasp import PlanGraspConfig
@@ -112,7 +112,7 @@ def point_reaching(
     t_start, sim_start = time.perf_counter(), world.data.time
     trapped = False
 
-    def cost_for(g: GraspGoal):
+    def cost_for(g: GraspGoal) -> Cost:
         return point_reaching_cost(
             goal_point=goal, keypoint_loc=scene.keypoint_loc, grippers=world.robot.grippers, grasp_goal=g
         )
