@@ -26,7 +26,7 @@ FLOORS = {
     "envs": 8,
 }
 ENVS_MAY_IMPORT = {"topology", "sim", "control", "tasks", "envs"}
-BASE = {"validation", "process", "timing", "provenance", "__init__"}
+BASE = {"validation", "process", "timing", "provenance", "files", "__init__"}
 
 
 def _modules() -> dict[str, Path]:

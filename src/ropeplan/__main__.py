@@ -2,6 +2,9 @@
 
 import sys
 
-from ropeplan.cli import main
+try:
+    from ropeplan.cli import main
+except KeyboardInterrupt:  # Ctrl-C while the command is still starting
+    sys.exit(130)
 
 sys.exit(main())

@@ -7,14 +7,23 @@ import argparse
 import importlib
 import json
 import math
+import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ropeplan import __version__
 from ropeplan.commands.common import RECORD_NOT_WRITTEN_EXIT, CommandError
 from ropeplan.tasks.names import POINT_REACHING_METHODS, ROBOTS, TASKS, THREADING_METHODS
-from ropeplan.validation import MAX_SEED, SEED_RANGE
+from ropeplan.validation import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS, MAX_WORKERS, SEED_RANGE
+
+MIN_PIXELS, MAX_PIXELS = 16, 4096
+"""The sizes of a picture ``show`` draws (MuJoCo's offscreen buffer grows to it)."""
+MAX_SAMPLES = 100_000
+"""The most MPPI samples per step ``reach`` takes."""
+MIN_MESH_PITCH = 0.002
+"""The finest grid, in metres, of ``skeleton --meshes solid`` (its cells grow with the cube of 1/pitch)."""
 
 
 class _VersionAction(argparse.Action):
@@ -62,8 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--seed", type=_seed, default=0, help="trial seed (default 0)")
     _add_robot_option(show)
     show.add_argument("--out", default="scene.png", help="PNG file to write (default scene.png)")
-    show.add_argument("--width", type=int, default=800)
-    show.add_argument("--height", type=int, default=600)
+    show.add_argument("--width", type=_pixels, default=800, help=f"pixels, {MIN_PIXELS}-{MAX_PIXELS} (default 800)")
+    show.add_argument("--height", type=_pixels, default=600, help=f"pixels, {MIN_PIXELS}-{MAX_PIXELS} (default 600)")
     _add_scene_option(show)
     show.set_defaults(command_impl=("scenes", "show"))
 
@@ -83,11 +92,13 @@ def build_parser() -> argparse.ArgumentParser:
     skel.add_argument("--check", action="store_true", help="compare with the scene's skeleton (exit 0 or 1)")
     skel.add_argument(
         "--candidates",
-        type=_positive,
+        type=_bounded(1, 1000),
         default=6,
         help="with --check: locs sampled per grasp strategy (default 6, about 18 grasp changes; PlanGrasp's is 17)",
     )
-    skel.add_argument("--gap", type=float, default=0.001, help="metres: geoms closer than this touch (default 0.001)")
+    skel.add_argument(
+        "--gap", type=_metres(0.0, 1.0), default=0.001, help="metres: geoms closer than this touch (default 0.001)"
+    )
     skel.add_argument(
         "--meshes",
         choices=("hull", "solid"),
@@ -96,7 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
         "included (the skeleton of the real object)",
     )
     skel.add_argument(
-        "--mesh-pitch", type=float, default=0.01, help="metres: the grid of --meshes solid (default 0.01)"
+        "--mesh-pitch",
+        type=_metres(MIN_MESH_PITCH, 1.0),
+        default=0.01,
+        help=f"metres: the grid of --meshes solid (default 0.01, at least {MIN_MESH_PITCH})",
     )
     _add_scene_option(skel)
     skel.set_defaults(command_impl=("scenes", "skeleton"))
@@ -109,8 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rch.add_argument("scene", choices=TASKS)
     rch.add_argument("--seed", type=_seed, default=0, help="trial and controller seed (default 0)")
-    rch.add_argument("--steps", type=_positive, default=None, help="MPPI steps at most (default: the scene's limit)")
-    rch.add_argument("--samples", type=_positive, default=32, help="MPPI samples per step (default 32)")
+    rch.add_argument("--steps", type=_iterations, default=None, help="MPPI steps at most (default: the scene's limit)")
+    rch.add_argument("--samples", type=_bounded(1, MAX_SAMPLES), default=32, help="MPPI samples per step (default 32)")
     rch.add_argument(
         "--grasp",
         type=_grasp,
@@ -143,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
         f"threading: {', '.join(THREADING_METHODS[2:])}",
     )
     run.add_argument("--seed", type=_seed, default=0)
-    run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
+    run.add_argument("--iterations", type=_iterations, default=None, help="iteration limit (default: the paper's)")
     run.add_argument("--out", metavar="TRIAL.json", help="write the trial record here")
     run.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
     _add_robot_option(run)
@@ -167,11 +181,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="methods, space- or comma-separated (default signature); pulling and untangle also take a method of "
         "one's own, module:Class or path/to/file.py:Class (examples/random_regrasp.py)",
     )
-    bench.add_argument("--trials", type=_positive, default=None, help="seeds 0..N-1 (overrides --seeds)")
+    bench.add_argument("--trials", type=_bounded(1, MAX_SEEDS), default=None, help="seeds 0..N-1 (overrides --seeds)")
     bench.add_argument("--seeds", default="0-4", help="N or N-M (default 0-4)")
     bench.add_argument("--out", default="results", help="result directory (default results/)")
     _add_robot_option(bench)
-    bench.add_argument("--workers", type=int, default=1, help="trials at once on this machine (default 1)")
+    bench.add_argument(
+        "--workers", type=_bounded(1, MAX_WORKERS), default=1, help="trials at once on this machine (default 1)"
+    )
     bench.add_argument(
         "--order",
         choices=("seed", "method"),
@@ -186,9 +202,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the trials as Ray tasks: 'auto' (a running cluster), 'local' (start one here) or an address; "
         "needs ropeplan[ray]",
     )
-    bench.add_argument("--iterations", type=_positive, default=None)
+    bench.add_argument("--iterations", type=_iterations, default=None)
     bench.add_argument(
-        "--timeout", type=_positive_seconds, default=3600.0, help="seconds per trial before it is killed"
+        "--timeout",
+        type=_positive_seconds,
+        default=3600.0,
+        help="seconds per trial before it is killed (a harness failure: left out of the tables, run again on resume)",
+    )
+    bench.add_argument(
+        "--keep-infrastructure-failures",
+        action="store_true",
+        help="on resume, keep the records of trials the harness ended (timed out, killed, the method could not be "
+        "made) instead of running them again",
     )
     _add_scene_option(bench)
     bench.set_defaults(command_impl=("results", "bench"))
@@ -272,6 +297,39 @@ def _positive(text: str) -> int:
     return value
 
 
+def _bounded(low: int, high: int) -> Callable[[str], int]:
+    """An argument type: an integer in [low, high]."""
+
+    def parse(text: str) -> int:
+        value = _count(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{low}, {high}], got {value}")
+        return value
+
+    parse.__name__ = f"integer in [{low}, {high}]"
+    return parse
+
+
+_iterations = _bounded(1, MAX_ITERATIONS)
+_pixels = _bounded(MIN_PIXELS, MAX_PIXELS)
+
+
+def _metres(low: float, high: float) -> Callable[[str], float]:
+    """An argument type: a length in metres in [low, high]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number of metres, got {text!r}") from None
+        if not (math.isfinite(value) and low <= value <= high):
+            raise argparse.ArgumentTypeError(f"expected metres in [{low:g}, {high:g}], got {text!r}")
+        return value
+
+    parse.__name__ = "metres"
+    return parse
+
+
 def _positive_seconds(text: str) -> float:
     try:
         value = float(text)
@@ -325,6 +383,8 @@ def _scene_setting(text: str) -> tuple[str, Any]:
 
 
 def _count(text: str) -> int:
+    if len(text) > 30:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {len(text)} characters")
     try:
         value = int(text)
     except ValueError:
@@ -342,18 +402,47 @@ def _seed(text: str) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``ropeplan`` command; returns its exit status: 0, 1 (the task failed), 2 (bad input), 130 (Ctrl-C),
+    141 (the reader of its output went away, as ``| head -1``), or a command's own."""
+    try:
+        code = _dispatch(argv)
+        sys.stdout.flush()
+        return code
+    except KeyboardInterrupt:
+        print(file=sys.stderr)
+        return 128 + signal.SIGINT
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 128 + signal.SIGPIPE
+
+
+def _dispatch(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 2
     module, name = args.command_impl
-    command = getattr(importlib.import_module(f"ropeplan.commands.{module}"), name)
     try:
+        command = getattr(importlib.import_module(f"ropeplan.commands.{module}"), name)
         return int(command(args))
     except CommandError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return exc.code
+    except RuntimeError as exc:
+        if "MUJOCO_GL" not in str(exc):
+            raise
+        print(f"error: {exc} (expected egl, osmesa or glfw; unset it for ropeplan's default, egl)", file=sys.stderr)
+        return 2
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush does not fail on the closed pipe again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 __all__ = ["RECORD_NOT_WRITTEN_EXIT", "build_parser", "main"]

@@ -139,6 +139,15 @@ SEED_RANGE = f"[0, {MAX_SEED}] (OMPL's 64-bit seed is made from a seed)"
 """The seeds a trial accepts, as error messages name them."""
 
 
+MAX_SEEDS = 10_000
+"""The most seeds one command runs (``--seeds``, ``--trials``): a benchmark of more is several commands into one
+result directory."""
+MAX_ITERATIONS = 100_000
+"""The largest iteration limit a trial takes (``--iterations``; the paper's trials run 150-300)."""
+MAX_WORKERS = 64
+"""The most trials a benchmark runs at once on one machine (``--workers``)."""
+
+
 def as_seed(value: Any, name: str = "seed") -> int:
     """Return a seed in ``[0, MAX_SEED]`` as an int (only an integer is a seed: not a bool, a float or a string)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):

@@ -130,24 +130,23 @@ def test_a_killed_worker_is_recorded_and_an_interrupted_benchmark_resumes(tmp_pa
         bench.wait()
     killed = json.loads(spec[k].path(tmp_path).read_text())
     assert killed["success"] is False and killed["reason"].startswith("crashed (killed by signal 9)")
+    assert killed["infrastructure"] is True  # the harness's failure, not the method's
     assert all(json.loads(s.path(tmp_path).read_text())["reason"] == "iteration limit" for s in spec[:k])
     finished = spec[k + 1].path(tmp_path).read_text()
     assert json.loads(finished)["reason"] == "iteration limit"
     software = json.loads(finished)["config"]["software"]
     assert software["mujoco"] == version("mujoco") and software["ompl"] == version("ompl")
     assert not spec[k + 2].path(tmp_path).exists()
-    # the same command again runs only the missing trials
-    kept = sum(s.path(tmp_path).exists() for s in spec)
+    # the same command again runs the missing trials and the killed one (a harness failure is run again)
+    kept = sum(s.path(tmp_path).exists() for s in spec) - 1
     again = _bench(tmp_path, "0-3")
     output, _ = again.communicate(timeout=300)
     assert again.returncode == 0, output
     assert spec[k + 1].path(tmp_path).read_text() == finished
-    assert json.loads(spec[k].path(tmp_path).read_text())["reason"] == killed["reason"]  # a record is kept as is
-    assert all(json.loads(s.path(tmp_path).read_text())["reason"] == "iteration limit" for s in spec[k + 2 :])
+    assert all(json.loads(s.path(tmp_path).read_text())["reason"] == "iteration limit" for s in spec)
     assert "4/4 trials" in output and output.count("kept") == kept
     here = f"mujoco {version('mujoco')}, ompl {version('ompl')}"
-    killed_record = 1  # made by the benchmark, not by a trial: no software recorded
-    assert f"software of the records: {here}: 3 records; not recorded: {killed_record} record" in output
+    assert f"software of the records: {here}: 4 records" in output
 
 
 def _record(tmp_path, method: str, seed: int, success: bool, wall_s: float, sim_s: float, changes: int) -> None:

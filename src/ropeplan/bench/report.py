@@ -4,6 +4,8 @@ blocks of a document that ``ropeplan report --into`` fills."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import statistics
@@ -11,11 +13,19 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ropeplan.bench.stats import against_paper, paired_rows, paired_table, paper_table, wilson_interval
+from ropeplan.bench.stats import (
+    against_paper,
+    markdown_cell,
+    paired_rows,
+    paired_table,
+    paper_table,
+    wilson_interval,
+)
 from ropeplan.bench.store import (
     RecordError,
     load_records,
 )
+from ropeplan.files import atomic_path, write_atomic
 
 
 def software_summary(records: Iterable[dict[str, Any]]) -> str:
@@ -116,6 +126,13 @@ def invalid_seeds(out: str | Path) -> dict[str, list[int]]:
     for (task, _), recs in load_records(out, invalid=True).items():
         seeds.setdefault(task, set()).update(int(r["seed"]) for r in recs)
     return {task: sorted(v) for task, v in sorted(seeds.items())}
+
+
+def infrastructure_failures(out: str | Path) -> list[tuple[tuple[str, str], list[int]]]:
+    """Per (task, method), the seeds of records of trials the harness ended
+    (:func:`~ropeplan.tasks.record.is_infrastructure`), which the tables leave out."""
+    found = load_records(out, infrastructure=True)
+    return [(key, [int(r["seed"]) for r in recs]) for key, recs in sorted(found.items())]
 
 
 def _mean_std(values: Sequence[float]) -> tuple[float, float]:
@@ -244,7 +261,10 @@ def phase_table(rows: Sequence[dict[str, Any]]) -> str:
     ]
     for r in rows:
         cells = " | ".join(f"{r[n]:.1f}" if n in r else "-" for n in names)
-        lines.append(f"| {r['task']} | {r['method']} | {r['trials']}/{r['of']} | {r['wall']:.1f} | {cells} |")
+        lines.append(
+            f"| {markdown_cell(r['task'])} | {markdown_cell(r['method'])} | {r['trials']}/{r['of']} | "
+            f"{r['wall']:.1f} | {cells} |"
+        )
     return "\n".join(lines)
 
 
@@ -256,7 +276,8 @@ def stage_table(rows: Sequence[dict[str, Any]]) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['task']} | {r['method']} | {r['stage']} | {r['fixture']} | {r['reached']}/{r['trials']} | "
+            f"| {markdown_cell(r['task'])} | {markdown_cell(r['method'])} | {r['stage']} | "
+            f"{markdown_cell(r['fixture'])} | {r['reached']}/{r['trials']} | "
             f"{r['threaded']}/{r['reached']} |"
         )
     return "\n".join(lines)
@@ -271,10 +292,10 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
         "|---|---|---|---|---|---|---|---|---|" + ("---|" if by else ""),
     ]
     for r in rows:
-        group = f" {json.dumps(r.get('group'))} |" if by else ""
+        group = f" {markdown_cell(json.dumps(r.get('group')))} |" if by else ""
         cpu = "-" if math.isnan(r["cpu_mean"]) else f"{r['cpu_mean']:.1f} ({r['cpu_std']:.1f})"
         lines.append(
-            f"| {r['task']} | {r['method']} |{group} {r['success']}/{r['trials']} | "
+            f"| {markdown_cell(r['task'])} | {markdown_cell(r['method'])} |{group} {r['success']}/{r['trials']} | "
             f"{100 * r['rate_low']:.0f}-{100 * r['rate_high']:.0f} % | {r['wall_mean']:.1f} ({r['wall_std']:.1f}) | "
             f"{r['wall_median']:.1f} | {cpu} | {r['sim_mean']:.1f} ({r['sim_std']:.1f}) | "
             f"{r['grasps_mean']:.1f} ({r['grasps_std']:.1f}) |"
@@ -302,11 +323,13 @@ CSV_COLUMNS = (
 
 
 def csv_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The :func:`summarize` rows as CSV (times in minutes)."""
-    lines = [",".join(CSV_COLUMNS)]
+    """The :func:`summarize` rows as CSV (times in minutes; a name with a comma or a quote is quoted)."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
     for r in rows:
-        lines.append(",".join(str(r[c]) if isinstance(r[c], str | int) else f"{r[c]:.4f}" for c in CSV_COLUMNS))
-    return "\n".join(lines) + "\n"
+        writer.writerow([str(r[c]) if isinstance(r[c], str | int) else f"{r[c]:.4f}" for c in CSV_COLUMNS])
+    return out.getvalue()
 
 
 def plots(out: str | Path, dest: str | Path) -> list[Path]:
@@ -340,10 +363,7 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
         for i, r in enumerate(task_rows):
             ax.text(i, 0.02, f"{r['success']}/{r['trials']}", ha="center", color="white")
         fig.tight_layout()
-        path = dest / f"{task}_success.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
+        written.append(_save_figure(plt, fig, dest / f"{task}_success.png"))
         fig, ax = plt.subplots(figsize=(max(3.6, 1.2 + 1.1 * len(names)), 3.2))
         walls = [[r["wall_time_s"] / 60 for r in groups[(task, m)]] for m in names]
         ax.boxplot(walls, showmeans=True)
@@ -351,10 +371,7 @@ def plots(out: str | Path, dest: str | Path) -> list[Path]:
         ax.set_ylabel("wall time per trial (min)")
         ax.set_title(f"{task}: wall time per method")
         fig.tight_layout()
-        path = dest / f"{task}_wall_time.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
+        written.append(_save_figure(plt, fig, dest / f"{task}_wall_time.png"))
         pairs = [r for r in paired_rows(groups) if r["task"] == task]
         if pairs:
             written.append(_paired_plot(plt, task, pairs, dest / f"{task}_paired.png"))
@@ -373,8 +390,16 @@ def _paired_plot(plt: Any, task: str, pairs: Sequence[dict[str, Any]], path: Pat
     ax.set_title(f"{task}: {pairs[0]['reference']}, paired", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return _save_figure(plt, fig, path)
+
+
+def _save_figure(plt: Any, fig: Any, path: Path) -> Path:
+    """Save a figure as a PNG atomically (a link in its place is replaced, not written through) and close it."""
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120, format="png")
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -400,7 +425,7 @@ def update_table(
     """
     path = Path(path)
     text = filled_document(path.read_text(), rows, stage_rows, block=block, name=str(path), pair_rows=pair_rows)
-    path.write_text(text)
+    write_atomic(path, text, follow=True)
 
 
 def filled_document(
@@ -463,6 +488,12 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     wall_h = sum(float(r.get("wall_time_s") or 0.0) for r in made) / 3600
     cpu_h = sum(float(r.get("cpu_time_s") or 0.0) for r in made) / 3600
     text += f"\nWhat the {len(made)} trials cost: {wall_h:.2f} h of wall time, {cpu_h:.2f} h of CPU time.\n"
+    if harness := infrastructure_failures(out):
+        listed = "; ".join(f"{task} {method}: seeds {', '.join(map(str, seeds))}" for (task, method), seeds in harness)
+        text += (
+            f"\nTrials the harness ended (timed out, killed, or the method could not be made), left out of the table "
+            f"and run again by a resumed benchmark: {listed}.\n"
+        )
     skipped = invalid_seeds(out)
     if skipped:
         listed = "; ".join(f"{task}: {', '.join(map(str, seeds))}" for task, seeds in skipped.items())
@@ -503,10 +534,10 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
             "\n## Threading stages\n\nPer fixture: the trials whose method counted it as done (a milestone), and "
             "how many of those had the subgoal's signature at that moment.\n\n" + stage_table(stage_rows) + "\n"
         )
-    md.write_text(text)
-    csv = dest / "report.csv"
-    csv.write_text(csv_table(rows))
-    written = [md, csv]
+    write_atomic(md, text)
+    csv_file = dest / "report.csv"
+    write_atomic(csv_file, csv_table(rows))
+    written = [md, csv_file]
     if with_plots:
         written += plots(out, dest)
     return written
@@ -516,6 +547,7 @@ __all__ = [
     "CSV_COLUMNS",
     "csv_table",
     "filled_document",
+    "infrastructure_failures",
     "invalid_seeds",
     "phase_table",
     "phases",

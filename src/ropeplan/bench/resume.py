@@ -64,8 +64,12 @@ COMPARED_SOFTWARE = ("mujoco", "ompl", "mink")
 changes between their releases."""
 
 
-def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | None) -> str | None:
+def resume_conflict(
+    record: dict[str, Any], spec: TrialSpec, iterations: int | None, *, same_method: bool = True
+) -> str | None:
     """Why the kept ``record`` cannot stand beside new trials of ``spec`` run with ``iterations`` (None: it can).
+    ``same_method``: the record is of ``spec``'s method, so its method configuration is compared too (a record of
+    another method of the same task is compared on everything else).
 
     A record of an earlier layout, or made with other scene settings, another protocol (iteration cap included),
     another configuration of its method, or other versions of :data:`COMPARED_SOFTWARE` than this run would use
@@ -90,7 +94,7 @@ def resume_conflict(record: dict[str, Any], spec: TrialSpec, iterations: int | N
         if (changed := protocol_difference(made_protocol, now_protocol)) is not None:
             return f"another {spec.task} protocol (differing in {changed})"
     method = config.get("method")
-    if isinstance(method, dict) and (now := method_config(spec.task, spec.method)) is not None:
+    if same_method and isinstance(method, dict) and (now := method_config(spec.task, spec.method)) is not None:
         if changed_settings := config_differences(method, now):
             return f"another configuration of {spec.label} (differing in {', '.join(changed_settings)})"
     return software_conflict(record)

@@ -40,11 +40,14 @@ from ropeplan.bench.store import (
     RecordError,
     move_aside,
     read_record,
+    record_files,
     remove_stale,
     write_record,
 )
+from ropeplan.files import inside
 from ropeplan.process import CORES_ENV, NO_TRIAL_EXIT, PARENT_ENV, available_cores
-from ropeplan.tasks.record import SCHEMA_VERSION, TrialEnd
+from ropeplan.tasks.record import SCHEMA_VERSION, TrialEnd, is_infrastructure, keep_unsaved
+from ropeplan.validation import MAX_ITERATIONS, MAX_WORKERS
 
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
@@ -73,6 +76,7 @@ class TrialProcesses:
         self._lock = threading.Lock()
         self._running: set[subprocess.Popen[str]] = set()
         self.stopped = False
+        self.draining = False
 
     def start(self, cmd: list[str], env: dict[str, str]) -> subprocess.Popen[str] | None:
         """Start ``cmd`` in a new session (None once stopped)."""
@@ -144,7 +148,8 @@ def run_trial(
                 proc.communicate()
                 if processes.stopped:
                     return None
-                return failed_record(spec, TrialEnd.TIMED_OUT, f" after {timeout:.0f} s", time.perf_counter() - t0)
+                took = time.perf_counter() - t0
+                return failed_record(spec, TrialEnd.TIMED_OUT, f" after {timeout:.0f} s", took, infrastructure=True)
         finally:
             processes.end(proc)
         if out_file.exists():
@@ -155,7 +160,10 @@ def run_trial(
         if proc.returncode == NO_TRIAL_EXIT:
             return no_trial_record(spec, tail[0].removeprefix("error: "))
         how = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
-        return failed_record(spec, TrialEnd.CRASHED, f" ({how}): {tail[0]}", time.perf_counter() - t0)
+        # killed from outside, or the worker could not make the trial's method: the harness's failure, not the method's
+        harness = proc.returncode < 0 or proc.returncode == 2
+        took = time.perf_counter() - t0
+        return failed_record(spec, TrialEnd.CRASHED, f" ({how}): {tail[0]}", took, infrastructure=harness)
 
 
 class Interrupted(Exception):
@@ -169,6 +177,19 @@ class Interrupted(Exception):
         self.exit_code = 128 + signum
 
 
+class RecordsNotWritten(OSError):
+    """Finished trials whose records could not be written to the result directory (a full disk): each is kept in a
+    fallback file (``fallbacks``, None for one printed on stderr), and no new trial was started after the first."""
+
+    def __init__(self, unsaved: list[tuple[Path, Path | None]]) -> None:
+        kept = "; ".join(f"{path} in {fallback or 'stderr'}" for path, fallback in unsaved)
+        super().__init__(
+            f"{len(unsaved)} finished record(s) could not be written, so no new trial was started; they are kept: "
+            f"{kept}. Copy them into place (or free space) and the same command resumes"
+        )
+        self.unsaved = unsaved
+
+
 def run_trials(
     specs: Iterable[TrialSpec],
     out: str | Path,
@@ -180,39 +201,93 @@ def run_trials(
     on_result: ResultCallback | None = None,
     on_warning: Callable[[str], None] | None = None,
     handle_signals: bool = True,
+    rerun_infrastructure: bool = True,
 ) -> list[dict[str, Any]]:
     """Run each trial that has no record yet; return all records (old and new) in ``specs`` order.
 
     ``on_result(spec, record, reused)`` is called for each kept record first, then as each new trial ends
     (``reused`` is True for a record that was already there). A file in a trial's place that is not a valid record
-    is moved aside (``<name>.corrupt``) and its trial runs again; ``on_warning`` (default: stderr) hears of it.
-    Leftovers of killed runs (:func:`~ropeplan.bench.store.remove_stale`) are removed first.
+    is moved aside (``<name>.corrupt``) and its trial runs again; ``on_warning`` (default: stderr) hears of it. A
+    record of a trial the harness ended (:func:`~ropeplan.tasks.record.is_infrastructure`: a time-out, a killed
+    process) is run again too, unless ``rerun_infrastructure`` is False. Leftovers of killed runs
+    (:func:`~ropeplan.bench.store.remove_stale`) are removed first.
+
+    One directory holds one experiment: every record already under ``out`` of the tasks in ``specs`` must have
+    been made with the settings of this run (:func:`folder_conflict`), whichever seeds and methods this run covers.
 
     With ``handle_signals`` (when called from the main thread), SIGINT and SIGTERM stop the benchmark: no new trial
     starts, the running trials are ended (their process groups killed; they get no record), and
     :class:`Interrupted` is raised once every finished trial is recorded.
 
     Raises:
-        ValueError: for bad arguments, or a kept record made with other settings (:func:`resume_conflict`).
+        ValueError: for bad arguments, or a record under ``out`` made with other settings (:func:`folder_conflict`).
+        RecordsNotWritten: when a finished trial's record could not be written (it is kept in a fallback file; the
+            trials running then finish and are kept likewise, and no new one starts).
         Interrupted: on SIGINT or SIGTERM.
     """
     out = Path(out)
     specs = list(specs)
     warn = on_warning or (lambda message: print(f"warning: {message}", file=sys.stderr))
-    if workers < 1:
-        raise ValueError(f"workers: expected at least 1, got {workers}")
+    _check_arguments(workers, timeout, iterations)
+    remove_stale(out)
+    _check_places(specs, out)
+    if (conflict := folder_conflict(out, specs, iterations)) is not None:
+        raise ValueError(conflict)
+    kept, todo, corrupt = _kept(specs, out, warn, rerun_infrastructure)
+    for path in corrupt:  # only once every kept record is known to fit: a refused resume changes nothing
+        warn(f"moved {path} to {move_aside(path)}")
+    records: dict[TrialSpec, dict[str, Any]] = {}
+    for spec, record in kept:
+        records[spec] = record
+        if on_result is not None:
+            on_result(spec, record, True)
+    processes = TrialProcesses()
+    unsaved: list[tuple[Path, Path | None]] = []
+
+    def done(spec: TrialSpec, record: dict[str, Any] | None) -> None:
+        if record is None:
+            return
+        if (fallback := _store(spec.path(out), record, warn)) is not None:
+            unsaved.append(fallback)
+            processes.draining = True  # the disk is full or the directory gone: no new trial, the running ones end
+        records[spec] = record
+        if on_result is not None:
+            on_result(spec, record, False)
+
+    caught = _run_all(todo, out, iterations, timeout, workers, ray_address, done, processes, handle_signals)
+    if unsaved:
+        raise RecordsNotWritten(unsaved)
+    if caught:
+        recorded = sum(1 for s in todo if s in records)
+        raise Interrupted(caught[0], recorded)
+    return [records[s] for s in specs]
+
+
+def _check_arguments(workers: int, timeout: float, iterations: int | None) -> None:
+    if not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"workers: expected an integer in [1, {MAX_WORKERS}], got {workers!r}")
     if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
         raise ValueError(f"timeout: expected a positive number of seconds, got {timeout!r}")
-    if iterations is not None and (not isinstance(iterations, int) or iterations < 1):
-        raise ValueError(f"iterations: expected a positive integer or None, got {iterations!r}")
-    remove_stale(out)
-    records: dict[TrialSpec, dict[str, Any]] = {}
-    kept: list[tuple[TrialSpec, dict[str, Any]]] = []
-    corrupt: list[Path] = []
-    todo = []
+    if iterations is not None and (not isinstance(iterations, int) or not 1 <= iterations <= MAX_ITERATIONS):
+        raise ValueError(f"iterations: expected an integer in [1, {MAX_ITERATIONS}] or None, got {iterations!r}")
+
+
+def _check_places(specs: Sequence[TrialSpec], out: Path) -> None:
+    """Refuse a record's directory that a symbolic link leads out of the result directory: records are written only
+    where the user named."""
+    for parent in sorted({spec.path(out).parent for spec in specs}):
+        if parent.exists() and not inside(parent, out):
+            raise ValueError(f"{parent}: a symbolic link leads out of the result directory {out}; records stay in it")
+
+
+def _kept(
+    specs: Sequence[TrialSpec], out: Path, warn: Callable[[str], None], rerun_infrastructure: bool
+) -> tuple[list[tuple[TrialSpec, dict[str, Any]]], list[TrialSpec], list[Path]]:
+    """The records already there that are kept, the trials to run, and the files to move aside."""
+    kept, todo, corrupt = [], [], []
     for spec in specs:
         path = spec.path(out)
-        if not path.exists():
+        if not path.exists() and not path.is_symlink():
             todo.append(spec)
             continue
         try:
@@ -222,31 +297,70 @@ def run_trials(
             warn(f"{exc}; it is moved aside and its trial runs again")
             todo.append(spec)
             continue
-        if (why := resume_conflict(record, spec, iterations)) is not None:
-            advice = "give each experiment its own result directory"
-            if (pins := Path(out) / CONSTRAINTS).is_file() and software_conflict(record) is not None:
-                advice += f", or install the software these records were made with: pip install ... -c {pins}"
-            raise ValueError(f"{path}: this record was made with {why}; {advice}")
+        if rerun_infrastructure and is_infrastructure(record):
+            todo.append(spec)  # the harness ended it (time-out, killed): it says nothing of the method
+            continue
         kept.append((spec, record))
-    for path in corrupt:  # only once every kept record is known to fit: a refused resume changes nothing
-        warn(f"moved {path} to {move_aside(path)}")
-    for spec, record in kept:
-        records[spec] = record
-        if on_result is not None:
-            on_result(spec, record, True)
-    recorded = 0
+    return kept, todo, corrupt
 
-    def done(spec: TrialSpec, record: dict[str, Any] | None) -> None:
-        nonlocal recorded
-        if record is None:
-            return
-        write_record(spec.path(out), record)
-        records[spec] = record
-        recorded += 1
-        if on_result is not None:
-            on_result(spec, record, False)
 
-    processes = TrialProcesses()
+def folder_conflict(out: Path, specs: Sequence[TrialSpec], iterations: int | None) -> str | None:
+    """Why the records already under ``out`` cannot stand beside the trials of ``specs`` (None: they can): the first
+    record, in path order, of a task of ``specs`` made with other scene settings, robot, protocol (iteration cap
+    included), configuration of its method (for a method of ``specs``) or MuJoCo/OMPL/mink versions
+    (:func:`~ropeplan.bench.resume.resume_conflict`), naming the file and the first setting that differs. Files
+    that are not records are left to the resume (those in a trial's place) and to the tables."""
+    if not out.is_dir() or not specs:
+        return None
+    by_label: dict[tuple[str, str], TrialSpec] = {(s.task, s.label): s for s in specs}
+    first = {s.task: s for s in specs}
+    for task, method, files in record_files(out):
+        if task not in first:
+            continue
+        spec = by_label.get((task, method))
+        for f in files:
+            try:
+                record = read_record(f)
+            except RecordError:
+                continue
+            like = spec or first[task]
+            if (why := resume_conflict(record, like, iterations, same_method=spec is not None)) is not None:
+                return _refusal(f, why, record, out)
+    return None
+
+
+def _refusal(path: Path, why: str, record: dict[str, Any], out: Path) -> str:
+    advice = "give each experiment its own result directory"
+    if (pins := out / CONSTRAINTS).is_file() and software_conflict(record) is not None:
+        advice += f", or install the software these records were made with: pip install ... -c {pins}"
+    return f"{path}: this record was made with {why}; {advice}"
+
+
+def _store(path: Path, record: dict[str, Any], warn: Callable[[str], None]) -> tuple[Path, Path | None] | None:
+    """Write a finished record in its place; when that fails, keep it in a fallback file, say where, and return
+    (its place, the fallback)."""
+    try:
+        write_record(path, record)
+        return None
+    except OSError as exc:
+        stem = f"{record.get('task')}-{record.get('method')}-seed_{record.get('seed')}"
+        fallback = keep_unsaved(json.dumps(record, indent=2), stem)
+        warn(f"could not write {path} ({exc.strerror or exc}); the record is kept in {fallback or 'stderr, above'}")
+        return path, fallback
+
+
+def _run_all(
+    todo: Sequence[TrialSpec],
+    out: Path,
+    iterations: int | None,
+    timeout: float,
+    workers: int,
+    ray_address: str | None,
+    done: Callable[[TrialSpec, dict[str, Any] | None], None],
+    processes: TrialProcesses,
+    handle_signals: bool,
+) -> list[int]:
+    """Run ``todo`` locally or on Ray; returns the signals that stopped it (none: it ran to the end)."""
     caught: list[int] = []
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -265,9 +379,7 @@ def run_trials(
         processes.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    if caught:
-        raise Interrupted(caught[0], recorded)
-    return [records[s] for s in specs]
+    return caught
 
 
 def _run_locally(
@@ -283,7 +395,7 @@ def _run_locally(
         futures: dict[Future[dict[str, Any] | None], TrialSpec] = {}
         queue = list(todo)
         while queue or futures:
-            while queue and len(futures) < workers and not processes.stopped:
+            while queue and len(futures) < workers and not (processes.stopped or processes.draining):
                 spec = queue.pop(0)
                 job = pool.submit(
                     run_trial, spec, iterations=iterations, timeout=timeout, processes=processes, cores=cores
@@ -326,16 +438,21 @@ def _run_on_ray(
                 try:
                     record = ray.get(ref)
                 except ray.exceptions.RayError as exc:  # the worker died (twice) or the task could not run
-                    record = failed_record(spec, TrialEnd.CRASHED, f" (Ray worker lost): {type(exc).__name__}")
+                    lost = f" (Ray worker lost): {type(exc).__name__}"
+                    record = failed_record(spec, TrialEnd.CRASHED, lost, infrastructure=True)
                 done(spec, record)
     finally:
         for ref in pending:  # stopped: the remaining tasks are cancelled, their trials killed with their workers
             ray.cancel(ref, force=True)
 
 
-def failed_record(spec: TrialSpec, end: TrialEnd, detail: str = "", wall_time: float = 0.0) -> dict[str, Any]:
+def failed_record(
+    spec: TrialSpec, end: TrialEnd, detail: str = "", wall_time: float = 0.0, *, infrastructure: bool = False
+) -> dict[str, Any]:
     """The record of a trial that produced none of its own: it ended with ``end`` (``reason``: its words, then
-    ``detail``)."""
+    ``detail``). With ``infrastructure`` (a time-out, a killed process, a method the trial's process could not make)
+    the record says ``"infrastructure": true``: the harness ended the trial, not its method
+    (:func:`~ropeplan.tasks.record.is_infrastructure`)."""
     return {
         "task": spec.task,
         "method": spec.label,
@@ -349,6 +466,7 @@ def failed_record(spec: TrialSpec, end: TrialEnd, detail: str = "", wall_time: f
         "grasps": [],
         "config": {"scene_settings": spec.settings, **({} if spec.robot == "val" else {"robot": spec.robot})},
         "schema_version": SCHEMA_VERSION,
+        **({"infrastructure": True} if infrastructure else {}),
     }
 
 
@@ -394,9 +512,11 @@ def _minutes(seconds: float) -> str:
 __all__ = [
     "Interrupted",
     "Progress",
+    "RecordsNotWritten",
     "TrialProcesses",
     "TrialSpec",
     "failed_record",
+    "folder_conflict",
     "no_trial_record",
     "run_trial",
     "run_trials",

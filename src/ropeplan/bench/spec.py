@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ropeplan.validation import MAX_SEED, SEED_RANGE
+from ropeplan.validation import MAX_SEED, MAX_SEEDS, SEED_RANGE
 
 
 @dataclass(frozen=True)
@@ -54,24 +54,31 @@ class TrialSpec:
 
 
 def parse_seeds(text: str, option: str = "--seeds") -> range:
-    """The seeds ``"N-M"`` names (N to M, both included) or ``"N"`` (N alone). A seed reaches OMPL, whose seed is an
-    unsigned 64-bit integer, as seed + 1 in a trial's process and as seed * 1000 + k + 1 in candidate worker k,
-    hence the bound :data:`~ropeplan.validation.MAX_SEED`.
+    """The seeds ``"N-M"`` names (N to M, both included) or ``"N"`` (N alone), at most
+    :data:`~ropeplan.validation.MAX_SEEDS` of them. A seed reaches OMPL, whose seed is an unsigned 64-bit integer, as
+    seed + 1 in a trial's process and as seed * 1000 + k + 1 in candidate worker k, hence the bound
+    :data:`~ropeplan.validation.MAX_SEED`.
 
     Raises:
-        ValueError: naming ``option``, for text of another form, an empty range or a seed above
-            :data:`~ropeplan.validation.MAX_SEED`.
+        ValueError: naming ``option``, for text of another form (``"3-"`` included), an empty range, more than
+            :data:`~ropeplan.validation.MAX_SEEDS` seeds or a seed above :data:`~ropeplan.validation.MAX_SEED`.
     """
-    lo, _, hi = str(text).partition("-")
-    try:
-        seeds = range(int(lo), int(hi or lo) + 1)
-    except ValueError:
-        raise ValueError(f"{option}: expected N or N-M, got {text!r}") from None
-    if not seeds:
+    text = str(text)
+    lo, dash, hi = text.partition("-")
+    bounds = (lo, hi) if dash else (lo,)
+    if len(text) > 50 or not all(b.strip().isascii() and b.strip().isdigit() for b in bounds):
+        raise ValueError(f"{option}: expected N or N-M, got {text[:50]!r} (N and M whole numbers, N <= M)")
+    first, last = int(lo), int(hi if dash else lo)
+    if last < first:
         raise ValueError(f"{option}: {text!r} is an empty range (expected N-M with N <= M)")
-    if seeds[-1] > MAX_SEED:
-        raise ValueError(f"{option} {text}: expected seeds in {SEED_RANGE}, got up to {seeds[-1]}")
-    return seeds
+    if last > MAX_SEED:
+        raise ValueError(f"{option} {text}: expected seeds in {SEED_RANGE}, got up to {last}")
+    if last - first + 1 > MAX_SEEDS:
+        raise ValueError(
+            f"{option} {text}: {last - first + 1} seeds, more than the limit of {MAX_SEEDS} for one command; run "
+            "several ranges into the same result directory"
+        )
+    return range(first, last + 1)
 
 
 __all__ = ["TrialSpec", "parse_seeds"]

@@ -112,7 +112,8 @@ def paper_table(rows: Sequence[Mapping[str, Any]]) -> str:
         k, n = r["paper"]
         verdict = "different (p < 0.05)" if r["p_value"] < 0.05 else "not significantly different"
         lines.append(
-            f"| {r['task']} | {r['method']} | {r['success']}/{r['trials']} | {k}/{n} | {_p(r['p_value'])} | {verdict} |"
+            f"| {markdown_cell(r['task'])} | {markdown_cell(r['method'])} | {r['success']}/{r['trials']} | {k}/{n} | "
+            f"{_p(r['p_value'])} | {verdict} |"
         )
     return "\n".join(lines)
 
@@ -170,10 +171,21 @@ def paired_table(rows: Sequence[Mapping[str, Any]]) -> str:
         won = ", ".join(map(str, r["won_seeds"])) or "-"
         lost = ", ".join(map(str, r["lost_seeds"])) or "-"
         lines.append(
-            f"| {r['task']} | {r['reference']} | {r['method']} | {r['seeds']} | {r['wins']} | {r['losses']} | "
+            f"| {markdown_cell(r['task'])} | {markdown_cell(r['reference'])} | {markdown_cell(r['method'])} | "
+            f"{r['seeds']} | {r['wins']} | {r['losses']} | "
             f"{r['ties']} | {_p(r['p_value'])} | {won} | {lost} |"
         )
     return "\n".join(lines)
+
+
+def markdown_cell(value: Any) -> str:
+    """``value`` as the text of one Markdown table cell: ``|``, ``\\``, ``<``, ``>`` and backquotes escaped and line
+    breaks made spaces, so that a name from a record (a directory's name) can neither split the row nor open a
+    comment or a tag that ends a ``<!-- ropeplan ... -->`` block."""
+    text = " ".join(str(value).split()) if any(c in str(value) for c in "\r\n\t\v\f") else str(value)
+    for c in "\\|<>`":
+        text = text.replace(c, "\\" + c)
+    return text
 
 
 def _p(p: float) -> str:
@@ -184,6 +196,7 @@ __all__ = [
     "PAPER_COUNTS",
     "against_paper",
     "fisher_exact",
+    "markdown_cell",
     "mcnemar_exact",
     "paired",
     "paired_rows",

@@ -22,6 +22,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from ropeplan.files import MiB, read_bounded, write_atomic
+from ropeplan.validation import MAX_SEED
+
 TRIAL_DIR_PREFIX = "ropeplan-trial-"
 """The prefix of a trial's temporary directory (in the system's temporary directory): ``ropeplan-trial-<pid>-*``,
 the pid being the benchmark's."""
@@ -37,6 +40,42 @@ REQUIRED: dict[str, tuple[type, ...]] = {
 }
 """The keys every record has (what the tables read), with their JSON types."""
 
+MAX_RECORD_BYTES = 16 * MiB
+"""The largest file read as a record (a real one has tens of kilobytes)."""
+
+MAX_SECONDS = 1e9
+"""The largest time a record may state, in seconds (about 31 years): beyond it a sum of squares of times overflows
+long before it means anything."""
+
+MAX_DIGITS = 30
+"""The most digits an integer in a record may have (a seed, at most :data:`~ropeplan.validation.MAX_SEED`, has 17)."""
+
+OPTIONAL: dict[str, tuple[type, ...]] = {
+    "reason": (str,),
+    "end": (str,),
+    "iterations": (int,),
+    "cpu_time_s": (int, float),
+    "controller_time_s": (int, float),
+    "valid": (bool,),
+    "infrastructure": (bool,),
+    "schema_version": (int,),
+    "milestones": (list,),
+    "phase_times_s": (dict,),
+    "config": (dict,),
+}
+"""Keys a record may have that the tables and the resume check read, with their JSON types."""
+
+CONFIG_PARTS: dict[str, tuple[type, ...]] = {
+    "scene_settings": (dict,),
+    "scene": (dict,),
+    "protocol": (dict,),
+    "method": (dict,),
+    "software": (dict,),
+    "provenance": (dict,),
+    "robot": (str,),
+}
+"""The parts of a record's ``config`` that are read, with their JSON types."""
+
 
 class RecordError(ValueError):
     """A file in a result directory that is not a valid trial record; ``path`` names it, ``reason`` says why."""
@@ -47,41 +86,101 @@ class RecordError(ValueError):
 
 
 def read_record(path: str | Path, *, task: str | None = None, method: str | None = None) -> dict[str, Any]:
-    """The record in ``path``, checked: a JSON object with every :data:`REQUIRED` key of the right type, its seed the
-    one in the file name, and its task and method those of its directories (or ``task``/``method`` when given).
+    """The record in ``path``, checked: a JSON object of at most :data:`MAX_RECORD_BYTES` with every
+    :data:`REQUIRED` key of the right type (and each of :data:`OPTIONAL` and :data:`CONFIG_PARTS` it has), its times
+    in ``[0, MAX_SECONDS]``, its seed the one in the file name, and its task and method those of its directories
+    (or ``task``/``method`` when given).
 
     Raises:
-        RecordError: naming the file, for anything else (unreadable, not JSON, wrong shape, wrong place).
+        RecordError: naming the file, for anything else (unreadable, not a regular file, too large, not JSON, nested
+            too deeply, an integer of more than :data:`MAX_DIGITS` digits, wrong shape, wrong place).
     """
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordError(path, f"unreadable: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise RecordError(path, f"invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
-    if not isinstance(data, dict):
-        raise RecordError(path, f"expected a JSON object, got {type(data).__name__}")
-    for key, types in REQUIRED.items():
-        if key not in data:
-            raise RecordError(path, f"no {key!r}")
-        value = data[key]
-        if not isinstance(value, types) or (bool not in types and isinstance(value, bool)):
-            expected = "/".join(t.__name__ for t in types)
-            raise RecordError(path, f"{key!r} is {type(value).__name__}, expected {expected}")
-    for key in ("wall_time_s", "sim_time_s"):
-        if not (math.isfinite(data[key]) and data[key] >= 0):
-            raise RecordError(path, f"{key!r} is {data[key]!r}, expected a non-negative number")
-    if not isinstance(data.get("config", {}), dict):
-        raise RecordError(path, f"'config' is {type(data['config']).__name__}, expected an object")
+    data = _decoded(path)
+    _check_types(path, data)
+    for key in ("wall_time_s", "sim_time_s", "cpu_time_s", "controller_time_s"):
+        if key in data and not (math.isfinite(data[key]) and 0 <= data[key] <= MAX_SECONDS):
+            raise RecordError(path, f"{key!r} is {data[key]!r}, expected a number of seconds in [0, {MAX_SECONDS:g}]")
+    if not 0 <= data["seed"] <= MAX_SEED:
+        raise RecordError(path, f"'seed' is {data['seed']}, expected a seed in [0, {MAX_SEED}]")
+    if data.get("end", "") not in _ENDS:
+        raise RecordError(path, f"'end' is {_short(data['end'])}, expected one of {sorted(_ENDS - {''})}")
     match = re.fullmatch(r"seed_(\d+)\.json", path.name)
     if match is None or int(match.group(1)) != data["seed"]:
         raise RecordError(path, f"holds seed {data['seed']}, which is not the one its name says")
     places = {"task": task or path.parent.parent.name, "method": method or path.parent.name}
     for key, want in places.items():
         if data[key] != want:
-            raise RecordError(path, f"{key} {data[key]!r} in the directory of {key} {want!r}")
+            raise RecordError(path, f"{key} {_short(data[key])} in the directory of {key} {want!r}")
     return data
+
+
+def _ends() -> frozenset[str]:
+    from ropeplan.tasks.record import TrialEnd
+
+    return frozenset({"", *(e.value for e in TrialEnd)})
+
+
+_ENDS = _ends()
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_DIGITS:
+        raise ValueError(f"an integer of {len(text)} digits (at most {MAX_DIGITS})")
+    return int(text)
+
+
+def _decoded(path: Path) -> Any:
+    """The JSON value in ``path``, read within the limits (see :func:`read_record`)."""
+    try:
+        text = read_bounded(path, limit=MAX_RECORD_BYTES, what="a trial record", regular=True).decode("utf-8")
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise RecordError(path, f"unreadable: {exc}") from None
+    try:
+        return json.loads(text, parse_int=_bounded_int)
+    except json.JSONDecodeError as exc:
+        raise RecordError(path, f"invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise RecordError(path, "JSON nested too deeply") from None
+    except ValueError as exc:
+        raise RecordError(path, f"invalid JSON: {exc}") from None
+
+
+def _type_error(data: dict[str, Any], key: str, types: tuple[type, ...], where: str = "") -> str | None:
+    value = data[key]
+    if isinstance(value, types) and (bool in types or not isinstance(value, bool)):
+        return None
+    expected = "/".join(t.__name__ for t in types)
+    return f"{where}{key!r} is {type(value).__name__}, expected {expected}"
+
+
+def _check_types(path: Path, data: Any) -> None:
+    if not isinstance(data, dict):
+        raise RecordError(path, f"expected a JSON object, got {type(data).__name__}")
+    for key, types in REQUIRED.items():
+        if key not in data:
+            raise RecordError(path, f"no {key!r}")
+        if (why := _type_error(data, key, types)) is not None:
+            raise RecordError(path, why)
+    for key, types in OPTIONAL.items():
+        if key in data and (why := _type_error(data, key, types)) is not None:
+            raise RecordError(path, why)
+    config = data.get("config", {})
+    for key, types in CONFIG_PARTS.items():
+        if key in config and config[key] is not None and (why := _type_error(config, key, types, "config ")):
+            raise RecordError(path, why)
+    if not all(isinstance(g, dict) for g in data["grasps"]):
+        raise RecordError(path, "'grasps' holds an item that is not an object")
+    if not all(isinstance(m, dict) for m in data.get("milestones", [])):
+        raise RecordError(path, "'milestones' holds an item that is not an object")
+    phase_times = data.get("phase_times_s", {}).values()
+    if not all(isinstance(t, (int, float)) and not isinstance(t, bool) and abs(t) <= MAX_SECONDS for t in phase_times):
+        raise RecordError(path, f"'phase_times_s' holds a value that is not a number of seconds up to {MAX_SECONDS:g}")
 
 
 def record_files(out: str | Path) -> Iterator[tuple[str, str, list[Path]]]:
@@ -94,18 +193,27 @@ def record_files(out: str | Path) -> Iterator[tuple[str, str, list[Path]]]:
 
 
 def load_records(
-    out: str | Path, *, invalid: bool = False, skipped: list[RecordError] | None = None
+    out: str | Path,
+    *,
+    invalid: bool = False,
+    infrastructure: bool = False,
+    skipped: list[RecordError] | None = None,
 ) -> dict[tuple[str, str], list[dict[str, Any]]]:
-    """(task, method) -> the records under ``out``, in seed order: those of real trials, or with ``invalid`` those of
-    seeds that gave no valid trial (``"valid": False``). A file that is not a valid record is left out and, when
-    ``skipped`` is given, appended to it as a :class:`RecordError`.
+    """(task, method) -> the records under ``out``, in seed order: those of real trials; with ``invalid`` those of
+    seeds that gave no valid trial (``"valid": False``); with ``infrastructure`` those of trials the harness ended
+    (:func:`~ropeplan.tasks.record.is_infrastructure`: timed out, killed), which say nothing of their method. A
+    file that is not a valid record is left out and, when ``skipped`` is given, appended to it as a
+    :class:`RecordError`.
 
     Raises:
         ValueError: if ``out`` is not a directory.
     """
+    from ropeplan.tasks.record import is_infrastructure
+
     root = Path(out)
     if not root.is_dir():
         raise ValueError(f"{out}: not a directory of results")
+    wanted = "infrastructure" if infrastructure else "invalid" if invalid else "trial"
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for task, method, files in record_files(root):
         recs = []
@@ -116,7 +224,8 @@ def load_records(
                 if skipped is not None:
                     skipped.append(exc)
                 continue
-            if (r.get("valid") is False) == invalid:
+            kind = "infrastructure" if is_infrastructure(r) else "invalid" if r.get("valid") is False else "trial"
+            if kind == wanted:
                 recs.append(r)
         if recs:
             groups[(task, method)] = recs
@@ -124,18 +233,14 @@ def load_records(
 
 
 def write_record(path: Path, record: dict[str, Any]) -> None:
-    """Write a record atomically: a reader (or a resumed run) sees the whole record or none."""
+    """Write a record atomically (:func:`ropeplan.files.write_atomic`): a reader (or a resumed run) sees the whole
+    record or none, and a symbolic link in its place is replaced, never written through.
+
+    Raises:
+        OSError: when it cannot be written (the previous file, if any, is unchanged).
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.{os.getpid()}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(record, f, indent=2)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, json.dumps(record, indent=2))
 
 
 def move_aside(path: Path) -> Path:
@@ -181,6 +286,11 @@ def remove_stale(out: str | Path) -> list[Path]:
 
 
 __all__ = [
+    "CONFIG_PARTS",
+    "MAX_DIGITS",
+    "MAX_RECORD_BYTES",
+    "MAX_SECONDS",
+    "OPTIONAL",
     "REQUIRED",
     "TRIAL_DIR_PREFIX",
     "RecordError",

@@ -5,7 +5,8 @@
 is written to the file ``OUT``. The benchmark runner (:func:`ropeplan.bench.runner.run_trial`) starts one worker per
 trial, since OMPL's random generator can only be seeded once per process.
 
-Exit status: 0 when the record was written (whatever the trial's outcome), 2 for a bad spec, 3
+Exit status: 0 when the record was written (whatever the trial's outcome), 2 for a bad spec (a method that cannot
+be made included: the benchmark records that as the harness's failure, not the method's), 3
 (:data:`NO_TRIAL_EXIT`) when the seed gives no valid trial; the reason is the last line on stderr. When the
 environment names the benchmark's pid (``ROPEPLAN_PARENT_PID``), the worker dies with the benchmark.
 """
@@ -18,6 +19,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ropeplan.files import write_atomic
 from ropeplan.process import NO_TRIAL_EXIT, PARENT_ENV, die_with_parent
 
 
@@ -41,7 +43,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     record = run_experiment(spec, trial=trial)
-    Path(args[1]).write_text(json.dumps(record.to_dict(), indent=2, default=str))
+    write_atomic(Path(args[1]), json.dumps(record.to_dict(), indent=2, default=str))
     return 0
 
 

@@ -4,6 +4,7 @@ and output paths checked before any long work."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -78,28 +79,60 @@ def trial_or_exit(
 
 class Video:
     """A captioned video of a trial (:class:`ropeplan.sim.render.EpisodeVideo`), or nothing when ``path`` is None;
-    a machine without offscreen rendering is exit status 1."""
+    a machine without offscreen rendering is exit status 1, before the trial. A video that fails while the trial runs
+    (a full disk, FFmpeg gone) is named in a warning and dropped: it never costs the trial or its record, and no
+    part of it is left at ``path``."""
 
     def __init__(self, world: Any, path: str | None, *, fps: float = 5.0) -> None:
         self.path = path
-        self.recorder: Any = None
+        self._video: Any = None
+        self.failed: str | None = None
         if path is None:
             return
         from ropeplan.sim.render import EpisodeVideo, RenderingUnavailable
 
         try:
-            self.recorder = EpisodeVideo(world, path, fps=fps)
+            self._video = EpisodeVideo(world, path, fps=fps)
         except RenderingUnavailable as exc:
             raise CommandError(1, str(exc)) from exc
+        except (OSError, RuntimeError, ValueError) as exc:
+            raise CommandError(1, f"--video: cannot write {path} ({exc})") from exc
+
+    @property
+    def recorder(self) -> Video | None:
+        """What the episode loops record to (None without a video)."""
+        return None if self.path is None else self
 
     def frame(self, world: Any, caption: str) -> None:
-        if self.recorder is not None:
-            self.recorder.frame(world, caption)
+        if self._video is None:
+            return
+        try:
+            self._video.frame(world, caption)
+        except Exception as exc:  # the video's fault, whatever it is, must not end the trial
+            self._drop(exc)
+
+    def _drop(self, exc: BaseException) -> None:
+        self.failed = str(exc) or type(exc).__name__
+        print(f"warning: --video: could not write {self.path} ({self.failed}); no video is kept", file=sys.stderr)
+        video, self._video = self._video, None
+        try:
+            video.close()
+        except Exception:  # already failed: what is left of it is removed by the close
+            pass
 
     def close(self) -> None:
-        if self.recorder is not None:
-            self.recorder.close()
-            print(f"wrote {self.path}")
+        """Finish the video and say where it is (or, after a failure, nothing: the warning said it)."""
+        if self._video is None:
+            return
+        try:
+            self._video.close()
+        except Exception as exc:
+            self._video = None
+            self.failed = str(exc)
+            print(f"warning: --video: could not write {self.path} ({exc}); no video is kept", file=sys.stderr)
+            return
+        self._video = None
+        print(f"wrote {self.path}")
 
 
 RECORD_NOT_WRITTEN_EXIT = 4

@@ -15,8 +15,9 @@ from ropeplan.commands.common import CommandError, check_dir, check_file, scene_
 def bench(args: argparse.Namespace) -> int:
     from ropeplan.bench import Progress, TrialSpec, run_trials
     from ropeplan.bench.report import records_software
-    from ropeplan.bench.runner import Interrupted
+    from ropeplan.bench.runner import Interrupted, RecordsNotWritten
     from ropeplan.bench.spec import parse_seeds
+    from ropeplan.commands.common import RECORD_NOT_WRITTEN_EXIT
     from ropeplan.tasks.registry import check_method
 
     try:
@@ -32,8 +33,6 @@ def bench(args: argparse.Namespace) -> int:
             check_method(args.task, m)
         except ValueError as exc:
             raise CommandError(2, str(exc)) from None
-    if args.workers < 1:
-        raise CommandError(2, f"--workers: expected at least 1, got {args.workers}")
     settings = dict(args.scene_setting)
     if settings:
         scene_or_exit(args.task, args.scene_setting)  # checked here, before any trial runs
@@ -63,9 +62,12 @@ def bench(args: argparse.Namespace) -> int:
             workers=args.workers,
             ray_address=args.ray,
             on_result=on_result,
+            rerun_infrastructure=not args.keep_infrastructure_failures,
         )
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
+    except RecordsNotWritten as exc:
+        raise CommandError(RECORD_NOT_WRITTEN_EXIT, str(exc)) from None
     except Interrupted as exc:
         raise CommandError(exc.exit_code, str(exc)) from None
     print(table_of(args.out))
@@ -77,14 +79,20 @@ def bench(args: argparse.Namespace) -> int:
 def table_of(results: str, by: str | None = None) -> str:
     """The table of a result directory; each file in it that is not a valid record is named on stderr."""
     from ropeplan.bench import summarize, table
+    from ropeplan.bench.report import infrastructure_failures
     from ropeplan.bench.store import RecordError
 
     skipped: list[RecordError] = []
     try:
         text = table(summarize(results, by=by, skipped=skipped))
+        harness = sum(len(seeds) for _, seeds in infrastructure_failures(results))
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
     warn_skipped(skipped)
+    if harness:
+        text += (
+            f"\n\n{harness} trial(s) ended by the harness (timed out, killed) are left out; a resumed bench runs them"
+        )
     return text
 
 
@@ -100,6 +108,10 @@ def table(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_DOCUMENT_BYTES = 16 << 20
+"""The largest ``--into`` document read."""
+
+
 def report(args: argparse.Namespace) -> int:
     from ropeplan.bench.report import filled_document, protocol_summary, report, stages, summarize, table
     from ropeplan.bench.stats import against_paper, paired_rows
@@ -112,35 +124,55 @@ def report(args: argparse.Namespace) -> int:
     skipped: list[RecordError] = []
     try:
         rows = summarize(args.results, skipped=skipped)
-        stage_rows = stages(args.results)
         records = load_records(args.results)
-        pair_rows = paired_rows(records)
-        paper_rows, protocols = against_paper(records), protocol_summary(records)
-        # every document is checked (markers, block name) before anything is written
-        docs = {
-            Path(d): filled_document(
-                Path(d).read_text(),
-                rows,
-                stage_rows,
-                block=args.block,
-                name=d,
-                pair_rows=pair_rows,
-                paper_rows=paper_rows,
-                protocols=protocols,
-            )
-            for d in args.into
+        filled: dict[str, Any] = {
+            "stage_rows": stages(args.results),
+            "pair_rows": paired_rows(records),
+            "paper_rows": against_paper(records),
+            "protocols": protocol_summary(records),
         }
-        written = report(args.results, args.out, with_plots=not args.no_plots)
-        for doc, text in docs.items():
-            doc.write_text(text)
-            written.append(doc)
-    except (ValueError, OSError) as exc:
+        # every document is checked (markers, block name) before anything is written
+        docs = {Path(d): filled_document(_document(d), rows, block=args.block, name=d, **filled) for d in args.into}
+    except ValueError as exc:
         raise CommandError(2, str(exc)) from None
+    try:
+        written = report(args.results, args.out, with_plots=not args.no_plots)
+    except ValueError as exc:
+        raise CommandError(2, str(exc)) from None
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        raise CommandError(1, f"could not write the report{where} ({exc.strerror or exc})") from None
+    for doc, text in docs.items():
+        written.append(_write_document(doc, text))
     warn_skipped(skipped)
     print(table(rows))
     for path in written:
         print(f"wrote {path}")
     return 0
+
+
+def _document(name: str) -> str:
+    """The text of an ``--into`` document, read within :data:`MAX_DOCUMENT_BYTES`."""
+    from ropeplan.files import read_bounded
+
+    try:
+        return read_bounded(name, limit=MAX_DOCUMENT_BYTES, what="--into").decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"--into: {name} is not UTF-8 text") from None
+    except OSError as exc:
+        raise ValueError(f"--into: cannot read {name} ({exc.strerror or exc})") from None
+
+
+def _write_document(doc: Path, text: str) -> Path:
+    """Replace ``doc`` with ``text`` whole (a link there, the user's own name, is followed), or exit 1 leaving it as
+    it was."""
+    from ropeplan.files import write_atomic
+
+    try:
+        write_atomic(doc, text, follow=True)
+    except OSError as exc:
+        raise CommandError(1, f"--into: could not write {doc} ({exc.strerror or exc}); it is unchanged") from None
+    return doc
 
 
 __all__ = ["bench", "report", "table", "table_of", "warn_skipped"]

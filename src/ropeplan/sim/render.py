@@ -186,8 +186,10 @@ class EpisodeVideo:
             self._video.add(captioned(self._renderer.render(), caption))
 
     def close(self) -> None:
-        self._video.close()
-        self._renderer.close()
+        try:
+            self._video.close()
+        finally:
+            self._renderer.close()
 
     def __enter__(self) -> EpisodeVideo:
         return self
@@ -197,9 +199,13 @@ class EpisodeVideo:
 
 
 def save_png(image: NDArray[np.uint8], path: str | Path) -> None:
+    """Write ``image`` as a PNG to ``path``, whole or not at all (a link there, the user's own name, is followed)."""
     from PIL import Image
 
-    Image.fromarray(image).save(path)
+    from ropeplan.files import atomic_path
+
+    with atomic_path(path, follow=True) as tmp:
+        Image.fromarray(image).save(tmp, format="PNG")
 
 
 class VideoRecorder:
@@ -215,16 +221,36 @@ class VideoRecorder:
     def __init__(self, path: str | Path, *, fps: float = 25.0) -> None:
         import imageio.v2 as imageio
 
+        from ropeplan.files import atomic_path
+
         self.path = Path(path)
         self.frames = 0
-        self._writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=7, macro_block_size=8)
+        # FFmpeg writes a temporary file beside the video, renamed onto it by a good close: a failed video never
+        # leaves a part of itself, nor replaces an older one
+        self._place = atomic_path(self.path, follow=True)
+        self._tmp = self._place.__enter__()
+        try:
+            self._writer = imageio.get_writer(str(self._tmp), fps=fps, codec="libx264", quality=7, macro_block_size=8)
+        except BaseException as exc:
+            self._place.__exit__(type(exc), exc, exc.__traceback__)
+            raise
 
     def add(self, frame: NDArray[np.uint8]) -> None:
         self._writer.append_data(frame)
         self.frames += 1
 
     def close(self) -> None:
-        self._writer.close()
+        """Finish the video and put it in place.
+
+        Raises:
+            OSError: when FFmpeg failed or the file could not be put in place (nothing is left at the path then).
+        """
+        try:
+            self._writer.close()
+        except BaseException as exc:
+            self._place.__exit__(type(exc), exc, exc.__traceback__)
+            raise OSError(f"could not write the video {self.path} ({exc})") from exc
+        self._place.__exit__(None, None, None)
 
     def __enter__(self) -> VideoRecorder:
         return self

@@ -23,7 +23,7 @@ from ropeplan.provenance import SOFTWARE, cpu_seconds, machine, revision, softwa
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import FILE_TASKS, ROBOTS, TASKS, check_method, robot_model, run_task
 from ropeplan.timing import CLOCK, phase
-from ropeplan.validation import as_seed
+from ropeplan.validation import MAX_ITERATIONS, as_seed
 
 
 @dataclass(frozen=True)
@@ -50,9 +50,13 @@ class ExperimentSpec:
         check_method(self.task, self.method)
         as_seed(self.seed)
         if self.iterations is not None and (
-            isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1
+            isinstance(self.iterations, bool)
+            or not isinstance(self.iterations, int)
+            or not 1 <= self.iterations <= MAX_ITERATIONS
         ):
-            raise ValueError(f"iterations: expected a positive integer or None, got {self.iterations!r}")
+            raise ValueError(
+                f"iterations: expected an integer in [1, {MAX_ITERATIONS}] or None, got {self.iterations!r}"
+            )
         if self.robot not in ROBOTS:
             raise ValueError(f"robot: expected one of {list(ROBOTS)}, got {self.robot!r}")
         if not isinstance(self.scene_settings, Mapping):

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tempfile
 from dataclasses import asdict, dataclass, field, fields
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ropeplan.files import write_atomic
 from ropeplan.topology import GLSignature
 
 if TYPE_CHECKING:
@@ -50,6 +52,13 @@ class TrialEnd(StrEnum):
             return cls(stored)
         reason = str(record.get("reason", ""))
         return next((e for e in cls if reason.startswith(e.value)), None)
+
+
+def is_infrastructure(record: dict[str, Any]) -> bool:
+    """Whether a record (a JSON object) is of a trial the harness ended, not its method: it timed out, its process
+    was killed or could not run the method (``"infrastructure": true``). Such a record says nothing about the
+    method: the tables leave it out and count it apart, and a resumed benchmark runs its trial again."""
+    return record.get("infrastructure") is True or record.get("end") == TrialEnd.TIMED_OUT.value
 
 
 SCHEMA_VERSION = 2
@@ -151,27 +160,54 @@ class TrialRecord:
 
 
 class RecordNotWritten(OSError):
-    """A finished trial's record could not be written where asked; it is in ``fallback`` instead."""
+    """A finished trial's record could not be written where asked; it is in ``fallback`` instead (None: no file could
+    be written anywhere, and the record was printed on stderr)."""
 
-    def __init__(self, path: Path, fallback: Path, cause: OSError) -> None:
-        super().__init__(f"could not write {path} ({cause.strerror or cause}); the record is in {fallback}")
+    def __init__(self, path: Path, fallback: Path | None, cause: OSError) -> None:
+        where = f"the record is in {fallback}" if fallback is not None else "the record is printed above, on stderr"
+        super().__init__(f"could not write {path} ({cause.strerror or cause}); {where}")
         self.path, self.fallback = path, fallback
 
 
+def file_safe(name: str, *, limit: int = 60) -> str:
+    """``name`` as a piece of a file name: letters, digits, ``-``, ``_`` and ``.`` kept, anything else (a plug-in
+    spec's ``/`` and ``:``) as ``_``, at most ``limit`` characters."""
+    safe = "".join(c if c.isascii() and (c.isalnum() or c in "-_.") else "_" for c in name)
+    return safe.lstrip(".")[:limit] or "trial"
+
+
+def keep_unsaved(text: str, stem: str) -> Path | None:
+    """Write ``text`` to a new file ``ropeplan-unsaved-<stem>-*.json`` in the system's temporary directory (the stem
+    made :func:`file_safe`) and return it; when even that fails, print ``text`` on stderr and return None."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=f"ropeplan-unsaved-{file_safe(stem)}-", suffix=".json")
+    except OSError:
+        fd, name = -1, ""
+    if fd >= 0:
+        try:
+            with os.fdopen(fd, "w") as fallback:
+                fallback.write(text)
+                fallback.flush()
+                os.fsync(fallback.fileno())
+            return Path(name)
+        except OSError:
+            Path(name).unlink(missing_ok=True)
+    print(text, file=sys.stderr, flush=True)
+    return None
+
+
 def save_record(record: TrialRecord | dict[str, Any], path: str | os.PathLike[str], stem: str = "trial") -> Path:
-    """Write a finished trial's record (as JSON) to ``path`` and return it; when that fails (the directory went
-    away, the disk is full), write it to a new file ``ropeplan-unsaved-<stem>-*.json`` in the system's temporary
-    directory and raise :class:`RecordNotWritten` naming it: a finished record is never lost."""
+    """Write a finished trial's record (as JSON) to ``path`` atomically (a symbolic link there, the user's own name
+    for the file, is followed) and return it; when that fails (the directory went away, the disk is full), keep it
+    with :func:`keep_unsaved` and raise :class:`RecordNotWritten` naming where: a finished record is never lost, and
+    the file at ``path`` is left as it was."""
     data = record.to_dict() if isinstance(record, TrialRecord) else record
     text = json.dumps(data, indent=2, default=str)
     target = Path(path)
     try:
-        target.write_text(text)
+        write_atomic(target, text, follow=True)
     except OSError as exc:
-        fd, name = tempfile.mkstemp(prefix=f"ropeplan-unsaved-{stem}-", suffix=".json")
-        with os.fdopen(fd, "w") as fallback:
-            fallback.write(text)
-        raise RecordNotWritten(target, Path(name), exc) from None
+        raise RecordNotWritten(target, keep_unsaved(text, stem), exc) from None
     return target
 
 
@@ -198,7 +234,10 @@ __all__ = [
     "TrialRecord",
     "budget_spent",
     "elements_of",
+    "file_safe",
+    "is_infrastructure",
     "iteration_limit",
+    "keep_unsaved",
     "regrasp_summary",
     "save_record",
 ]

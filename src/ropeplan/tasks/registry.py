@@ -57,7 +57,7 @@ def check_method(task: str, method: str) -> None:
     if is_plugin_spec(method):
         if task not in POLICY_TASKS:
             raise ValueError(f"method: {method!r}: plug-in methods run on {list(POLICY_TASKS)}, not {task}")
-        cls = load_policy(method)
+        cls = type(make_policy(method))  # made once here: a class that cannot be made is refused before any trial
         base = ThreadingPolicy if task == "threading" else RegraspPolicy
         if not issubclass(cls, base):
             raise ValueError(

@@ -98,7 +98,10 @@ class Skeleton(Mapping[str, NDArray[np.float64]]):
         return cls(data["loops"])
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(self.to_json())
+        """Write the skeleton as JSON to ``path``, whole or not at all (:func:`ropeplan.files.write_atomic`)."""
+        from ropeplan.files import write_atomic
+
+        write_atomic(path, self.to_json(), follow=True)
 
     @classmethod
     def load(cls, path: str | Path) -> Skeleton:

@@ -25,7 +25,10 @@ from pathlib import Path
 from ropeplan.tasks.policies.base import RegraspPolicy
 from ropeplan.tasks.policies.threading_base import ThreadingPolicy
 
-NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
+"""A plug-in's ``name``: what its records' directory is called, so a short file name."""
+MAX_SPEC = 1000
+"""The longest plug-in spec taken."""
 
 
 def is_plugin_spec(method: str) -> bool:
@@ -48,14 +51,21 @@ def _module(target: str, spec: str):
         sys.modules[name] = module
         try:
             loader_spec.loader.exec_module(module)
-        except Exception:
+        except Exception as exc:
             del sys.modules[name]
-            raise
+            raise ValueError(f"method: {spec!r}: {target!r} cannot be imported ({_failure(exc)})") from None
         return module
     try:
         return importlib.import_module(target)
-    except ImportError as exc:
-        raise ValueError(f"method: {spec!r}: cannot import {target!r} ({exc})") from None
+    except Exception as exc:  # a plug-in's module may fail in any way as it is imported
+        raise ValueError(f"method: {spec!r}: cannot import {target!r} ({_failure(exc)})") from None
+
+
+def _failure(exc: BaseException) -> str:
+    """An import's failure in one line: the exception's type and message, with the line of a syntax error."""
+    if isinstance(exc, SyntaxError):
+        return f"SyntaxError at {exc.filename}:{exc.lineno}: {exc.msg}"
+    return f"{type(exc).__name__}: {exc}"
 
 
 def load_policy(spec: str) -> type[RegraspPolicy] | type[ThreadingPolicy]:
@@ -66,6 +76,8 @@ def load_policy(spec: str) -> type[RegraspPolicy] | type[ThreadingPolicy]:
             class, a class that is neither a :class:`RegraspPolicy` nor a :class:`ThreadingPolicy`, or one without
             a valid ``name``.
     """
+    if len(spec) > MAX_SPEC:
+        raise ValueError(f"method: a spec of {len(spec)} characters, more than the limit of {MAX_SPEC}")
     target, sep, cls_name = spec.rpartition(":")
     if not sep or not target or not cls_name.isidentifier():
         raise ValueError(f"method: {spec!r}: expected 'module:Class' or 'path/to/file.py:Class'")
@@ -80,7 +92,8 @@ def load_policy(spec: str) -> type[RegraspPolicy] | type[ThreadingPolicy]:
     name = getattr(cls, "name", "")
     if not isinstance(name, str) or not NAME.fullmatch(name):
         raise ValueError(
-            f"method: {spec!r}: {cls_name}.name must be a name of letters, digits, '-' and '_', got {name!r}"
+            f"method: {spec!r}: {cls_name}.name must be a name of at most 64 letters, digits, '-' and '_' (not "
+            f"starting with '-' or '_'), got {name[:80]!r}"
         )
     return cls
 
@@ -94,9 +107,10 @@ def make_policy(spec: str) -> RegraspPolicy | ThreadingPolicy:
     cls = load_policy(spec)
     try:
         return cls()
-    except TypeError as exc:
+    except Exception as exc:  # a plug-in's constructor may fail in any way
         raise ValueError(
-            f"method: {spec!r}: {cls.__name__}() failed ({exc}); a plug-in is made without arguments"
+            f"method: {spec!r}: {cls.__name__}() failed ({type(exc).__name__}: {exc}); a plug-in is made without "
+            "arguments"
         ) from None
 
 
