@@ -21,6 +21,19 @@ from numpy.typing import NDArray
 from ropeplan.sim.robot import CONTACT
 from ropeplan.validation import as_loc
 
+MAX_SEGMENTS = 500
+"""The most capsule bodies a rope may have."""
+ROPE_RANGES: dict[str, tuple[float, float, str]] = {
+    "length": (0.0, 100.0, "m"),
+    "radius": (0.0, 1.0, "m"),
+    "mass": (0.0, 1000.0, "kg"),
+    "stiffness": (0.0, 1e6, "N m / rad"),
+    "damping": (0.0, 1e6, "N m s / rad"),
+    "friction": (0.0, 100.0, ""),
+    "armature": (0.0, 1e3, "kg m^2"),
+}
+"""The range of each number of a :class:`RopeConfig` (beyond them MuJoCo's model is no rope, or cannot be built)."""
+
 
 @dataclass(frozen=True)
 class RopeConfig:
@@ -52,9 +65,14 @@ class RopeConfig:
     def __post_init__(self) -> None:
         if int(self.n_segments) < 2:
             raise ValueError(f"n_segments: a rope needs at least 2 segments, got {self.n_segments}")
-        for name in ("length", "radius", "mass"):
-            if not float(getattr(self, name)) > 0:
-                raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
+        if int(self.n_segments) > MAX_SEGMENTS:
+            raise ValueError(f"n_segments: a rope has at most {MAX_SEGMENTS} segments, got {self.n_segments}")
+        for name, (low, high, unit) in ROPE_RANGES.items():
+            value = float(getattr(self, name))
+            positive = name in ("length", "radius", "mass")
+            if not (low <= value <= high and (value > 0 or not positive)):
+                kind = "a positive number" if positive else "a number"
+                raise ValueError(f"{name}: expected {kind} in [{low:g}, {high:g}] {unit}, got {getattr(self, name)!r}")
         if self.radius * 2 >= self.segment_length:
             raise ValueError(
                 f"radius: {self.radius} m is too thick for segments of {self.segment_length:.4f} m (need 2r < segment)"

@@ -43,7 +43,9 @@ the file and the field (``hose_gate.toml: start.tool: expected 3 numbers, got ..
 
 from __future__ import annotations
 
+import os
 import tomllib
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 from pathlib import Path
@@ -52,6 +54,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ropeplan.files import FileTooLarge, read_bounded
 from ropeplan.sim.rope import RopeConfig
 from ropeplan.sim.scenes import Scene, _floor, _in_world
 from ropeplan.topology import GLSignature, Skeleton
@@ -118,9 +121,7 @@ class FileScene(Scene):
 
     def obstacles_spec(self) -> mujoco.MjSpec:
         """The obstacles' MJCF as a spec, with this trial's body offsets applied."""
-        spec = mujoco.MjSpec.from_string(self.obstacles_xml)
-        if self.obstacles_dir:
-            spec.meshdir = str(Path(self.obstacles_dir) / (spec.meshdir or ""))
+        spec = _obstacles_spec(self.obstacles_xml, self.obstacles_dir)
         for body, offset in self.body_offsets:
             b = spec.body(body)
             b.pos = np.asarray(b.pos) + np.asarray(offset)
@@ -226,6 +227,7 @@ def _computed_skeleton(xml: str, where: str, offsets: tuple[tuple[str, Vec3], ..
 
 _TOP = (
     "name",
+    "search_path",
     "task",
     "obstacles",
     "max_iterations",
@@ -258,11 +260,15 @@ def load_scene_file(path: str | Path) -> FileScene:
     p = Path(path)
     where = p.name
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(read_bounded(p, limit=MAX_SCENE_BYTES, what="scene file").decode("utf-8"))
+    except FileTooLarge as exc:
+        raise SceneFileError(str(exc)) from None
     except OSError as exc:
         raise SceneFileError(f"{path}: cannot read the scene file ({exc.strerror or exc})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise SceneFileError(f"{where}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise SceneFileError(f"{where}: not valid TOML (nested too deeply)") from None
     try:
         return _scene_from(data, p)
     except SceneFileError:
@@ -292,15 +298,11 @@ def _scene_from(data: dict[str, Any], path: Path) -> FileScene:
     obstacles = data["obstacles"]
     if not isinstance(obstacles, str):
         raise ValueError(f"obstacles: expected the path of an MJCF file, got {obstacles!r}")
-    xml_path = (path.parent / obstacles).resolve()
+    allowed = _search_path(data, path)
+    xml_path = _inside(path.parent / obstacles, allowed, "obstacles")
+    xml = obstacles_text(xml_path, allowed)
     try:
-        xml = xml_path.read_text()
-    except OSError as exc:
-        raise ValueError(f"obstacles: cannot read {xml_path} ({exc.strerror or exc})") from None
-    try:
-        obstacle_spec = mujoco.MjSpec.from_string(xml)
-        obstacle_spec.meshdir = str(xml_path.parent / (obstacle_spec.meshdir or ""))
-        model = obstacle_spec.compile()
+        model = _obstacles_spec(xml, str(xml_path.parent)).compile()
     except ValueError as exc:
         raise ValueError(f"obstacles: MuJoCo cannot load {obstacles} ({exc})") from None
     bodies = {model.body(b).name for b in range(1, model.nbody)}
@@ -388,6 +390,123 @@ def _scene_from(data: dict[str, Any], path: Path) -> FileScene:
     elif "through" in goal:
         raise ValueError(f"goal.through: only a threading scene threads loops; this file's task is {task!r}")
     return scene
+
+
+MAX_SCENE_BYTES = 1 << 20
+"""The largest scene file (TOML) read."""
+MAX_MJCF_BYTES = 16 << 20
+"""The largest MJCF file (the obstacles and each file they include) read."""
+MAX_INCLUDES = 100
+"""The most ``<include>`` elements the obstacles may have, all files together (an include may include)."""
+
+_ASSET_DIRS = {"mesh": "meshdir", "hfield": "meshdir", "skin": "meshdir", "texture": "texturedir"}
+_FILE_ATTRIBUTES = ("file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback")
+
+
+def _obstacles_spec(xml: str, where: str) -> mujoco.MjSpec:
+    """The obstacles' MJCF text as a spec whose relative mesh and texture files start at ``where``."""
+    spec = mujoco.MjSpec.from_string(xml)
+    if where:
+        spec.meshdir = str(Path(where) / (spec.meshdir or ""))
+        spec.texturedir = str(Path(where) / (spec.texturedir or ""))
+    return spec
+
+
+def _search_path(data: dict[str, Any], path: Path) -> tuple[Path, ...]:
+    """The folders a scene file's references may lead into: its own, and those of its ``search_path`` (relative to
+    it), their links resolved."""
+    extra = _list(data.get("search_path", []), "search_path")
+    dirs = [path.parent, *(path.parent / _string(d, f"search_path[{i}]") for i, d in enumerate(extra))]
+    return tuple(Path(os.path.realpath(d)) for d in dirs)
+
+
+def _inside(target: Path, allowed: tuple[Path, ...], where: str) -> Path:
+    """``target`` with its links resolved, when it lies in one of the ``allowed`` folders."""
+    real = Path(os.path.realpath(target))
+    if not any(real == d or d in real.parents for d in allowed):
+        raise ValueError(
+            f"{where}: {target} is outside the scene's folder {allowed[0]} (a scene file reads only files beside it; "
+            "list other folders in its search_path)"
+        )
+    return real
+
+
+def obstacles_text(xml_path: Path, allowed: tuple[Path, ...]) -> str:
+    """The obstacles' MJCF, self-contained: each ``<include>`` replaced by the included file's elements, and every
+    mesh and texture folder made absolute, all resolved from the MJCF's own folder (never the working directory)
+    and checked to lie in the ``allowed`` folders. A file with no references is returned as it is.
+
+    Raises:
+        ValueError: naming ``obstacles`` and the file, for one that cannot be read, is too large, is not XML, or a
+            reference that leaves the allowed folders.
+    """
+    text = _read_mjcf(xml_path)
+    if "file" not in text and "dir" not in text:
+        return text
+    root = _parse_mjcf(text, xml_path)
+    changed = _inline_includes(root, xml_path.parent, allowed, [0])
+    changed |= _absolute_asset_dirs(root, xml_path.parent, allowed)
+    return ET.tostring(root, encoding="unicode") if changed else text
+
+
+def _read_mjcf(path: Path) -> str:
+    try:
+        return read_bounded(path, limit=MAX_MJCF_BYTES, what="obstacles").decode("utf-8")
+    except FileTooLarge as exc:
+        raise ValueError(str(exc)) from None
+    except UnicodeDecodeError:
+        raise ValueError(f"obstacles: {path} is not UTF-8 text") from None
+    except OSError as exc:
+        raise ValueError(f"obstacles: cannot read {path} ({exc.strerror or exc})") from None
+
+
+def _parse_mjcf(text: str, path: Path) -> ET.Element:
+    try:
+        return ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ValueError(f"obstacles: {path.name} is not valid XML ({exc})") from None
+
+
+def _inline_includes(root: ET.Element, base: Path, allowed: tuple[Path, ...], count: list[int]) -> bool:
+    """Replace each ``<include file=...>`` under ``root`` by the included file's elements (files relative to
+    ``base``, the main MJCF's folder, as MuJoCo reads them); returns whether there was one."""
+    found = False
+    for parent in list(root.iter()):
+        for i, child in enumerate(list(parent)):
+            if child.tag != "include":
+                continue
+            count[0] += 1
+            if count[0] > MAX_INCLUDES:
+                raise ValueError(f"obstacles: more than {MAX_INCLUDES} <include> elements")
+            name = child.get("file", "")
+            included = _parse_mjcf(
+                _read_mjcf(_inside(base / name, allowed, f"obstacles: <include file={name!r}>")), base / name
+            )
+            _inline_includes(included, base, allowed, count)
+            parent.remove(child)
+            for k, element in enumerate(list(included)):
+                parent.insert(i + k, element)
+            found = True
+    return found
+
+
+def _absolute_asset_dirs(root: ET.Element, base: Path, allowed: tuple[Path, ...]) -> bool:
+    """Make the compiler's mesh and texture folders absolute (from ``base``), and check that every asset file they
+    lead to lies in the ``allowed`` folders; returns whether the MJCF has asset files or folders."""
+    compiler = root.find("compiler")
+    settings = {} if compiler is None else dict(compiler.attrib)
+    dirs = {kind: base / settings.get(kind, settings.get("assetdir", "")) for kind in ("meshdir", "texturedir")}
+    for element in root.iter():
+        for attribute in _FILE_ATTRIBUTES if element.tag in _ASSET_DIRS else ():
+            if name := element.get(attribute):
+                where = f"obstacles: <{element.tag} {attribute}={name!r}>"
+                _inside(dirs[_ASSET_DIRS[element.tag]] / name, allowed, where)
+    if compiler is None or not any(k in settings for k in ("meshdir", "texturedir", "assetdir")):
+        return False
+    compiler.attrib.pop("assetdir", None)
+    for kind, folder in dirs.items():
+        compiler.set(kind, str(_inside(folder, allowed, f"obstacles: compiler {kind}")))
+    return True
 
 
 def _loop_names(scene: FileScene, value: Any, where: str) -> tuple[str, ...]:

@@ -36,13 +36,14 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ropeplan.files import read_bounded, write_atomic
 from ropeplan.provenance import software_versions
 from ropeplan.sim import Trial, World, make_trial
 from ropeplan.sim.trial import Acceptance
@@ -141,14 +142,14 @@ def trap_test(scene: Any, seed: int, *, robot: Any = None) -> Acceptance:
     def accept(world: World, attempt: int) -> str | None:
         if (beyond := out_of_reach(world)) is not None:
             return beyond
-        verdicts = _read(path)
+        verdicts = _read(path, key)
         if str(attempt) not in verdicts:
             record = mppi_alone(world, seed=int(seed), iterations=int(scene.trap_budget))
             verdict = (
                 f"not a trap: MPPI alone reached the goal at iteration {record.iterations}" if record.success else None
             )
             verdicts[str(attempt)] = verdict
-            _write(path, {"key": key, "verdicts": verdicts})
+            _write(path, {"key": key, "verdicts": verdicts, "check": _check(key, verdicts)})
         return verdicts[str(attempt)]
 
     return accept
@@ -190,28 +191,56 @@ def make_task_trial(scene: Any, seed: int, *, robot: Any = None, bank: bool = Tr
     return make_trial(scene, seed, robot=robot, accept=accept, max_attempts=TRAP_ATTEMPTS if accept else 8)
 
 
-def _read(path: Path) -> dict[str, str | None]:
+MAX_CACHE_BYTES = 1 << 20
+"""The largest verdict file read (a real one has a few kilobytes)."""
+
+_NOT_A_TRAP = re.compile(r"not a trap: MPPI alone reached the goal at iteration \d{1,6}")
+
+
+def _check(key: dict[str, Any], verdicts: dict[str, str | None]) -> str:
+    """The digest a verdict file carries of its key and verdicts: a file edited by hand (or damaged) no longer
+    matches it, and its verdicts are not used."""
+    return hashlib.sha256(json.dumps([key, verdicts], sort_keys=True).encode()).hexdigest()
+
+
+def _read(path: Path, key: dict[str, Any]) -> dict[str, str | None]:
+    """The cached verdicts of ``key`` in ``path`` (attempt -> None for a trap, else the reason it is not); ``{}``
+    when there are none. A file that is not a whole, unedited verdict file of this key is named in a warning and
+    not used: the test runs again and rewrites it."""
     try:
-        data = json.loads(path.read_text())
-        verdicts = data.get("verdicts")
-        return dict(verdicts) if isinstance(verdicts, dict) else {}
-    except (OSError, ValueError):
-        return {}  # none yet, or a damaged file: the test runs again and rewrites it
+        raw = read_bounded(path, limit=MAX_CACHE_BYTES, what="a verdict cache", regular=True)
+    except FileNotFoundError:
+        return {}
+    except OSError as exc:
+        return _unusable(path, str(exc))
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (ValueError, RecursionError) as exc:
+        return _unusable(path, f"not JSON: {type(exc).__name__}")
+    if not isinstance(data, dict) or not isinstance(data.get("verdicts"), dict):
+        return _unusable(path, 'expected an object {"key", "verdicts", "check"}')
+    verdicts = data["verdicts"]
+    if data.get("key") != key or data.get("check") != _check(key, verdicts):
+        return _unusable(path, "its key or its verdicts do not match its check (edited or damaged)")
+    if not all(
+        k.isdigit() and (v is None or (isinstance(v, str) and _NOT_A_TRAP.fullmatch(v))) for k, v in verdicts.items()
+    ):
+        return _unusable(path, "a verdict is neither null nor a reason")
+    return dict(verdicts)
+
+
+def _unusable(path: Path, why: str) -> dict[str, str | None]:
+    print(f"warning: {path}: verdict cache not used ({why}); the trap test runs again and rewrites it", file=sys.stderr)
+    return {}
 
 
 def _write(path: Path, data: dict[str, Any]) -> None:
     """Atomically (a temporary file renamed into place); a cache that cannot be written only costs time."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+        write_atomic(path, json.dumps(data, indent=1))
     except OSError:
-        return
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1)
-        os.replace(tmp, path)
-    except OSError:
-        Path(tmp).unlink(missing_ok=True)
+        pass
 
 
 __all__ = ["CACHE_ENV", "cache_dir", "make_task_trial", "mppi_alone", "retest", "trap_loop", "trap_test"]

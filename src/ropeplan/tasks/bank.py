@@ -20,14 +20,13 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ropeplan.files import read_bounded, write_atomic
 from ropeplan.provenance import machine, software_versions
 from ropeplan.sim import Trial, make_trial
 from ropeplan.sim.scenes import Scene
@@ -56,11 +55,15 @@ def bank_path(scene: Scene, directory: Path | None = None) -> Path:
     return (directory or BANK_DIR) / f"{scene.name}.json"
 
 
+MAX_BANK_BYTES = 64 << 20
+"""The largest bank file read."""
+
+
 def read_bank(path: Path) -> dict[str, Any]:
     """A bank file's contents (``{}`` when there is none or it cannot be read: the test then runs as before)."""
     try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
+        data = json.loads(read_bounded(path, limit=MAX_BANK_BYTES, what="a trial bank", regular=True).decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
         return {}
     return data if isinstance(data, dict) else {}
 
@@ -165,11 +168,7 @@ def verify(
 
 def _write(path: Path, data: dict[str, Any]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=1, sort_keys=True)
-        f.write("\n")
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(data, indent=1, sort_keys=True) + "\n")
 
 
 __all__ = ["BANK_DIR", "Retest", "bank_key", "bank_path", "banked_trial", "build", "lookup", "read_bank", "verify"]

@@ -182,8 +182,15 @@ def grasp_loop_signature(
                 f"arm_paths: grasping gripper {name!r} has no arm path; paths given for {sorted(arm_paths)}"
             )
         vertices.append(GraspVertex(name, "gripper", as_loc(grasps[name], f"grasps[{name!r}]")))
-    for name, loc in zip(attach_names, attachments, strict=True):
-        vertices.append(GraspVertex(name, "attach", as_loc(loc, f"attachments[{name[len(ATTACH_PREFIX) :]}]")))
+    attach_locs = [as_loc(loc, f"attachments[{i}]") for i, loc in enumerate(attachments)]
+    for i, loc in enumerate(attach_locs):
+        if loc in attach_locs[:i]:
+            raise ValueError(
+                f"attachments[{i}]: loc {loc} is already attachments[{attach_locs.index(loc)}]; an attachment point "
+                "is given once"
+            )
+    for name, loc in zip(attach_names, attach_locs, strict=True):
+        vertices.append(GraspVertex(name, "attach", loc))
     depth = as_positive(attach_depth, "attach_depth")
     grippers = [v for v in vertices if v.kind == "gripper"]
     arms = {v.name: as_points(arm_paths[v.name], f"arm_paths[{v.name!r}]") for v in grippers}

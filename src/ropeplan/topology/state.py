@@ -26,6 +26,8 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from ropeplan.topology.tracking import MAX_POINTS
+
 REQUIRED_KEYS = ("rope", "grasps", "arm_paths", "skeletons")
 OPTIONAL_KEYS = ("attachments", "base", "tracked")
 TRACKED_KEYS = ("locs", "smoothing", "n", "fill", "length")
@@ -67,6 +69,8 @@ def state_from_dict(data: Any) -> dict[str, Any]:
         if key not in data:
             raise ValueError(f"has no key {key!r} (a state needs {_listing(REQUIRED_KEYS)})")
     tracked = data.get("tracked")
+    if isinstance(data["rope"], list) and len(data["rope"]) > MAX_POINTS:
+        raise ValueError(f"rope: {len(data['rope'])} points, more than the limit of {MAX_POINTS}")
     state: dict[str, Any] = {
         "rope": _points(data["rope"], "rope") if tracked is None else _tracked_rope(data["rope"], tracked),
         "grasps": _named(data["grasps"], "grasps", _number, "gripper name -> loc"),

@@ -55,6 +55,11 @@ from ropeplan.validation import as_loc, as_loop, as_point
 _MODES = ("even", "arclength")
 _FILLS = ("curve", "chord")
 _ARC_SAMPLES = 129  # points on a filling curve when measuring its arc length (relative error below 1e-4)
+MAX_POINTS = 100_000
+"""The most points :func:`rope_from_tracked` returns (``n``): a rope of more says nothing finer to a signature and
+costs memory in proportion."""
+MAX_SMOOTHING = 0.25
+"""The largest ``smoothing`` (a standard deviation in loc): wider averages the whole rope into one place."""
 
 
 def rope_from_tracked(
@@ -100,8 +105,8 @@ def rope_from_tracked(
         raise ValueError(f"fill: expected one of {list(_FILLS)}, got {fill!r}")
     seen = _seen(points, locs=locs, smoothing=smoothing, length=length, known=known)
     count = seen.tracked if n is None else n
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
-        raise ValueError(f"n: expected an integer >= 2, got {n!r}")
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 2 <= count <= MAX_POINTS:
+        raise ValueError(f"n: expected an integer in [2, {MAX_POINTS}], got {n!r}")
     out = np.linspace(0.0, 1.0, int(count))
     rope = np.stack([np.interp(out, seen.locs, seen.points[:, i]) for i in range(3)], axis=1)
     if fill == "chord":
@@ -210,6 +215,18 @@ class _Seen:
     per_loc: float
 
 
+def _smoothed(locs: NDArray[np.float64], points: NDArray[np.float64], sigma: float) -> NDArray[np.float64]:
+    """Gaussian-kernel averages of ``points: (K, 3)`` at ``locs: (K,)``, ``sum_j w_ij p_j / sum_j w_ij`` with
+    ``w_ij = exp(-(loc_i - loc_j)^2 / (2 sigma^2))``, a block of rows at a time (memory O(K) whatever K)."""
+    out = np.empty_like(points)
+    step = max(1, 2_000_000 // max(len(locs), 1))
+    for start in range(0, len(locs), step):
+        rows = slice(start, start + step)
+        weights = np.exp(-0.5 * ((locs[rows, None] - locs[None, :]) / sigma) ** 2)
+        out[rows] = weights @ points / weights.sum(axis=1, keepdims=True)
+    return out
+
+
 def _seen(
     points: ArrayLike,
     *,
@@ -220,8 +237,11 @@ def _seen(
 ) -> _Seen:
     pts = _tracked_points(points)
     visible = ~np.isnan(pts[:, 0])
-    if isinstance(smoothing, bool) or not isinstance(smoothing, (int, float)) or not 0.0 <= smoothing < np.inf:
-        raise ValueError(f"smoothing: expected a finite number >= 0 (a standard deviation in loc), got {smoothing!r}")
+    if isinstance(smoothing, bool) or not isinstance(smoothing, (int, float)) or not 0.0 <= smoothing <= MAX_SMOOTHING:
+        raise ValueError(
+            f"smoothing: expected a number in [0, {MAX_SMOOTHING}] (a standard deviation in loc; more averages the "
+            f"whole rope into one place), got {smoothing!r}"
+        )
     if length is not None and (
         isinstance(length, bool) or not isinstance(length, (int, float)) or not 0.0 < length < np.inf
     ):
@@ -232,8 +252,7 @@ def _seen(
     vis_locs = _locs(locs, pts, visible)
     vis_pts = pts[visible]
     if smoothing > 0.0 and len(vis_pts):
-        weights = np.exp(-0.5 * ((vis_locs[:, None] - vis_locs[None, :]) / smoothing) ** 2)
-        vis_pts = weights @ vis_pts / weights.sum(axis=1, keepdims=True)
+        vis_pts = _smoothed(vis_locs, vis_pts, smoothing)
     hidden = _occluded_spans(vis_locs, np.flatnonzero(visible), len(pts))
     if fixed:
         keep = ~np.isin(vis_locs, list(fixed))
@@ -449,4 +468,4 @@ def _segment_distances(
     return np.sqrt((diff * diff).sum(-1))
 
 
-__all__ = ["clearance", "gap_curve", "hidden_clearance", "rope_from_tracked"]
+__all__ = ["MAX_POINTS", "MAX_SMOOTHING", "clearance", "gap_curve", "hidden_clearance", "rope_from_tracked"]
