@@ -118,12 +118,16 @@ def read_bounded(path: str | os.PathLike[str], *, limit: int, what: str, regular
     """
     flags = os.O_RDONLY | (os.O_NONBLOCK if regular else 0)
     fd = os.open(path, flags)
-    with os.fdopen(fd, "rb") as f:
-        st = os.fstat(f.fileno())
-        if regular and not stat.S_ISREG(st.st_mode):
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode) or (regular and not stat.S_ISREG(st.st_mode)):
             raise OSError(f"{path} is not a regular file")
         if stat.S_ISREG(st.st_mode) and st.st_size > limit:
             raise FileTooLarge(f"{what}: {path} has {st.st_size} bytes, more than the limit of {_size(limit)}")
+    except BaseException:
+        os.close(fd)
+        raise
+    with os.fdopen(fd, "rb") as f:
         data = f.read(limit + 1)
     if len(data) > limit:
         raise FileTooLarge(f"{what}: {path} holds more than the limit of {_size(limit)}")
