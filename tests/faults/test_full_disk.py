@@ -115,3 +115,32 @@ def test_report_into_a_document_on_a_full_disk_leaves_it_unchanged_or_complete(s
     assert text.startswith(body) and text.endswith("<!-- /ropeplan report -->\nClosing words.\n")
     assert "| untangle | signature | 1/2 |" in text
     assert sorted(p.name for p in small_disk.iterdir()) == ["README.md"]
+
+
+def test_a_video_that_fails_mid_trial_costs_neither_the_trial_nor_the_record(monkeypatch, capsys):
+    pytest.importorskip("mujoco")
+    from ropeplan.commands.common import Video
+    from ropeplan.sim import render
+
+    closed = []
+
+    class FailingVideo:
+        def __init__(self, world, path, *, fps):
+            self.frames = 0
+
+        def frame(self, world, caption):
+            self.frames += 1
+            if self.frames == 3:
+                raise OSError(errno.ENOSPC, "No space left on device")
+
+        def close(self):
+            closed.append(True)
+
+    monkeypatch.setattr(render, "EpisodeVideo", FailingVideo)
+    video = Video(None, "v.mp4")
+    for k in range(10):  # the episode loop goes on whatever the video does
+        video.recorder.frame(None, f"step {k}")
+    video.close()
+    captured = capsys.readouterr()
+    assert "warning: --video: could not write v.mp4 ([Errno 28] No space left on device)" in captured.err
+    assert "wrote v.mp4" not in captured.out and closed == [True] and video.failed

@@ -18,14 +18,14 @@ def signature(args: argparse.Namespace) -> int:
     from ropeplan.topology.linking import current_kernel
 
     if args.input is not None:
-        from ropeplan.files import read_bounded
+        from ropeplan.files import FileTooLarge, read_bounded
         from ropeplan.topology.state import state_from_json
 
         try:
             text = read_bounded(args.input, limit=MAX_STATE_BYTES, what="--input").decode("utf-8")
-        except ValueError as exc:  # too large, or not UTF-8
-            raise CommandError(2, str(exc) if "--input" in str(exc) else f"--input: {args.input}: {exc}") from None
-        except OSError as exc:
+        except FileTooLarge as exc:
+            raise CommandError(2, str(exc)) from None
+        except (OSError, UnicodeDecodeError) as exc:
             raise CommandError(2, f"cannot read {args.input}: {exc}") from None
         try:
             given = state_from_json(text)
