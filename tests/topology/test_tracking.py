@@ -165,7 +165,7 @@ def test_bad_tracked_points_are_refused_naming_the_argument():
         rope_from_tracked(pts, locs=[0.0, 1.0])
     with pytest.raises(ValueError, match="locs: expected an array of locs or one of"):
         rope_from_tracked(pts, locs="uniform")
-    with pytest.raises(ValueError, match="n: expected an integer >= 2"):
+    with pytest.raises(ValueError, match=r"n: expected an integer in \[2, 100000\]"):
         rope_from_tracked(pts, n=1)
     with pytest.raises(ValueError, match="smoothing"):
         rope_from_tracked(pts, smoothing=-1.0)
