@@ -22,8 +22,6 @@ MIN_PIXELS, MAX_PIXELS = 16, 4096
 """The sizes of a picture ``show`` draws (MuJoCo's offscreen buffer grows to it)."""
 MAX_SAMPLES = 100_000
 """The most MPPI samples per step ``reach`` takes."""
-MIN_MESH_PITCH = 0.002
-"""The finest grid, in metres, of ``skeleton --meshes solid`` (its cells grow with the cube of 1/pitch)."""
 
 
 class _VersionAction(argparse.Action):
@@ -96,9 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=6,
         help="with --check: locs sampled per grasp strategy (default 6, about 18 grasp changes; PlanGrasp's is 17)",
     )
-    skel.add_argument(
-        "--gap", type=_metres(0.0, 1.0), default=0.001, help="metres: geoms closer than this touch (default 0.001)"
-    )
+    skel.add_argument("--gap", type=float, default=0.001, help="metres: geoms closer than this touch (default 0.001)")
     skel.add_argument(
         "--meshes",
         choices=("hull", "solid"),
@@ -107,10 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
         "included (the skeleton of the real object)",
     )
     skel.add_argument(
-        "--mesh-pitch",
-        type=_metres(MIN_MESH_PITCH, 1.0),
-        default=0.01,
-        help=f"metres: the grid of --meshes solid (default 0.01, at least {MIN_MESH_PITCH})",
+        "--mesh-pitch", type=float, default=0.01, help="metres: the grid of --meshes solid (default 0.01)"
     )
     _add_scene_option(skel)
     skel.set_defaults(command_impl=("scenes", "skeleton"))
@@ -312,22 +305,6 @@ def _bounded(low: int, high: int) -> Callable[[str], int]:
 
 _iterations = _bounded(1, MAX_ITERATIONS)
 _pixels = _bounded(MIN_PIXELS, MAX_PIXELS)
-
-
-def _metres(low: float, high: float) -> Callable[[str], float]:
-    """An argument type: a length in metres in [low, high]."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number of metres, got {text!r}") from None
-        if not (math.isfinite(value) and low <= value <= high):
-            raise argparse.ArgumentTypeError(f"expected metres in [{low:g}, {high:g}], got {text!r}")
-        return value
-
-    parse.__name__ = "metres"
-    return parse
 
 
 def _positive_seconds(text: str) -> float:

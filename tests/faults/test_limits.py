@@ -31,7 +31,6 @@ EXAMPLE = ROOT / "examples" / "scenes" / "hose_gate.toml"
         (["bench", "pulling", "--workers", "1000"], "--workers: expected an integer in [1, 64], got 1000"),
         (["bench", "pulling", "--trials", "20000"], "--trials: expected an integer in [1, 10000]"),
         (["show", "pulling", "--width", "0"], "--width: expected an integer in [16, 4096], got 0"),
-        (["skeleton", "pulling", "--mesh-pitch", "0.0005"], "--mesh-pitch: expected metres in [0.002, 1]"),
         (["reach", "pulling", "--samples", "10000000"], "--samples: expected an integer in [1, 100000]"),
     ],
 )
@@ -49,6 +48,25 @@ def test_a_seed_range_beyond_the_limit_is_refused_before_anything_is_made(capsys
     assert main(["bench", "pulling", "--seeds", "0-100000000", "--out", str(tmp_path / "R")]) == 2
     assert time.perf_counter() - t0 < 5 and not (tmp_path / "R").exists()
     assert "--seeds 0-100000000: 100000001 seeds" in capsys.readouterr().err
+
+
+def test_a_mesh_grid_too_fine_is_an_error_naming_the_flag(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    import numpy as np
+
+    from tests.sim.test_mesh_boxes import _circle, _tube
+
+    verts, faces = _tube(_circle(0.08, 0.0, 2.0 * np.pi, 24, endpoint=False), 0.02, 10, closed=True)
+    ring = (
+        f'<asset><mesh name="ring" vertex="{" ".join(map(str, verts.ravel().round(6)))}" '
+        f'face="{" ".join(map(str, faces.ravel()))}"/></asset>\n  <worldbody>\n'
+        '    <body name="ring" pos="0.7 1.0 0.3"><geom type="mesh" mesh="ring"/></body>'
+    )
+    (tmp_path / "hose_gate.xml").write_text(EXAMPLE.with_suffix(".xml").read_text().replace("<worldbody>", ring, 1))
+    (tmp_path / "scene.toml").write_text(EXAMPLE.read_text())
+    args = ["skeleton", "--scene-file", str(tmp_path / "scene.toml"), "--meshes", "solid", "--mesh-pitch", "0.0005"]
+    assert main(args) == 2
+    assert "error: --mesh-pitch: pitch: 0.0005 m gives a grid of" in capsys.readouterr().err
 
 
 def _state(tmp_path, **extra):

@@ -47,7 +47,10 @@ def skeleton(args: argparse.Namespace) -> int:
         config = ObstacleLoopConfig(gap=args.gap, meshes=args.meshes, mesh_pitch=args.mesh_pitch)
     except ValueError as exc:
         raise CommandError(2, f"--{str(exc).split(':')[0].replace('_', '-')}: {exc}") from None
-    computed = world_skeleton(trial.world, config)
+    try:
+        computed = world_skeleton(trial.world, config)
+    except ValueError as exc:  # a grid too fine for a solid mesh
+        raise CommandError(2, f"--mesh-pitch: {exc}" if str(exc).startswith("pitch:") else str(exc)) from None
     check = None
     if args.check:
         from ropeplan.planning import seed_ompl
