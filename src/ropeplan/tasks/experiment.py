@@ -50,13 +50,11 @@ class ExperimentSpec:
         check_method(self.task, self.method)
         as_seed(self.seed)
         if self.iterations is not None and (
-            isinstance(self.iterations, bool)
-            or not isinstance(self.iterations, int)
-            or not 1 <= self.iterations <= MAX_ITERATIONS
+            isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1
         ):
-            raise ValueError(
-                f"iterations: expected an integer in [1, {MAX_ITERATIONS}] or None, got {self.iterations!r}"
-            )
+            raise ValueError(f"iterations: expected a positive integer or None, got {self.iterations!r}")
+        if self.iterations is not None and self.iterations > MAX_ITERATIONS:
+            raise ValueError(f"iterations: expected at most {MAX_ITERATIONS}, got {self.iterations!r}")
         if self.robot not in ROBOTS:
             raise ValueError(f"robot: expected one of {list(ROBOTS)}, got {self.robot!r}")
         if not isinstance(self.scene_settings, Mapping):
