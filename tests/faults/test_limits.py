@@ -169,7 +169,7 @@ PLUGINS = {
     "a 300-character name": (
         "from ropeplan.tasks.policies import RegraspPolicy\n"
         "class P(RegraspPolicy):\n    name = 'a' * 300\n    def choose(self, *a):\n        return None\n",
-        "name must be a name of at most 64",
+        "(at most 64 characters",
     ),
     "a constructor with arguments": (
         "from ropeplan.tasks.policies import RegraspPolicy\n"
@@ -243,9 +243,11 @@ def test_a_closed_pipe_ends_quietly():
 
 
 @pytest.mark.parametrize("delay", [0.6, 1.2])
-def test_ctrl_c_in_the_first_second_ends_quietly(delay):
-    # (earlier than the interpreter's own start-up, before any of ropeplan runs, Python itself reports the signal)
-    proc = _command("signature", "--demo", stdout=subprocess.DEVNULL)
+def test_ctrl_c_in_the_first_second_ends_quietly(tmp_path, delay):
+    # earlier than the interpreter's own start-up, before any of ropeplan runs, Python itself reports the signal;
+    # and a signal that lands inside numba's compiler callbacks is reported by the interpreter as "ignored" (the
+    # command still ends), so the command here is one that compiles nothing in its first second
+    proc = _command("show", "pulling", "--out", str(tmp_path / "x.png"), stdout=subprocess.DEVNULL)
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)

@@ -92,8 +92,8 @@ def load_policy(spec: str) -> type[RegraspPolicy] | type[ThreadingPolicy]:
     name = getattr(cls, "name", "")
     if not isinstance(name, str) or not NAME.fullmatch(name):
         raise ValueError(
-            f"method: {spec!r}: {cls_name}.name must be a name of at most 64 letters, digits, '-' and '_' (not "
-            f"starting with '-' or '_'), got {name[:80]!r}"
+            f"method: {spec!r}: {cls_name}.name must be a name of letters, digits, '-' and '_', got {name[:80]!r} "
+            "(at most 64 characters, the first a letter or digit)"
         )
     return cls
 
