@@ -10,10 +10,12 @@ import sys
 import time
 from contextlib import closing
 from itertools import chain
-from pathlib import Path
 from typing import Any
 
 from ropeplan.commands.common import CommandError
+
+MAX_STATE_BYTES = 64 << 20
+"""The largest state file ``--input`` reads."""
 
 
 def signature(args: argparse.Namespace) -> int:
@@ -27,10 +29,13 @@ def signature(args: argparse.Namespace) -> int:
     if args.scene is not None or args.scene_file is not None or options:
         raise CommandError(2, f"{', '.join(options) or 'a scene'}: only with --bag (a tracker's recording)")
     if args.input is not None:
+        from ropeplan.files import FileTooLarge, read_bounded
         from ropeplan.topology.state import state_from_json
 
         try:
-            text = Path(args.input).read_bytes().decode("utf-8")
+            text = read_bounded(args.input, limit=MAX_STATE_BYTES, what="--input").decode("utf-8")
+        except FileTooLarge as exc:
+            raise CommandError(2, str(exc)) from None
         except (OSError, UnicodeDecodeError) as exc:
             raise CommandError(2, f"cannot read {args.input}: {exc}") from None
         try:

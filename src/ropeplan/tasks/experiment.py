@@ -24,7 +24,7 @@ from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import FILE_TASKS, TASKS, check_method, robot_model, run_task
 from ropeplan.tasks.robots import DEFAULT_ROBOT, robot_entry
 from ropeplan.timing import CLOCK, phase
-from ropeplan.validation import as_seed
+from ropeplan.validation import MAX_ITERATIONS, as_seed
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,8 @@ class ExperimentSpec:
             isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1
         ):
             raise ValueError(f"iterations: expected a positive integer or None, got {self.iterations!r}")
+        if self.iterations is not None and self.iterations > MAX_ITERATIONS:
+            raise ValueError(f"iterations: expected at most {MAX_ITERATIONS}, got {self.iterations!r}")
         robot_entry(self.robot)  # a registered robot or a spec
         if not isinstance(self.scene_settings, Mapping):
             raise ValueError(f"scene_settings: expected a mapping name -> value, got {self.scene_settings!r}")
