@@ -146,6 +146,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--iterations", type=_positive, default=None, help="iteration limit (default: the paper's)")
     run.add_argument("--out", metavar="TRIAL.json", help="write the trial record here")
     run.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
+    run.add_argument(
+        "--trajectory",
+        metavar="TRIAL.npz",
+        help="keep the trial's states (a frame per control step and along each grasp change, as a video's) in this "
+        "file, named in the record, for ropeplan replay",
+    )
     _add_robot_option(run)
     _add_scene_option(run)
     run.set_defaults(command_impl=("trials", "run"))

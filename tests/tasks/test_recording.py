@@ -16,8 +16,8 @@ class Frames:
         self.captions: list[str] = []
         self.times: list[float] = []
 
-    def frame(self, world, caption: str) -> None:
-        self.captions.append(caption)
+    def frame(self, world, caption) -> None:
+        self.captions.append(str(caption))
         self.times.append(float(world.data.time))
 
 

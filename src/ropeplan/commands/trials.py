@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ropeplan.commands.common import (
@@ -95,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
-    for option, path in (("--out", args.out), ("--video", args.video)):
+    for option, path in (("--out", args.out), ("--video", args.video), ("--trajectory", args.trajectory)):
         if path:
             check_file(path, option)  # before the trial: a finished trial is never lost to a bad path
     scene_or_exit(args.task, args.scene_setting, args.scene_file)  # a bad setting stops here, before OMPL's seeding
@@ -105,16 +106,28 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(NO_TRIAL_EXIT, str(exc)) from exc
     world = trial.world
     video = Video(world, args.video)
+    states = None
+    if args.trajectory:
+        from ropeplan.tasks.trajectory import TrajectoryRecorder
+
+        states = TrajectoryRecorder(world, task=task, method=args.method, seed=args.seed)
     title = args.task or f"{trial.scene.name} ({args.scene_file}, {task})"
     print(f"{title} trial {args.seed}, method {args.method}: start signature {trial.signature}")
     target = "the current fixture or the goal" if task == "threading" else "the goal"
     print(f"  (keypoint: the tip's distance to {target})")
     printer = TrialPrinter(limit=spec.iterations or trial.scene.max_iterations)
+    from ropeplan.tasks.recording import recorders
+
     try:
-        record = run_experiment(spec, trial=trial, on_iteration=printer, recorder=video.recorder)
+        record = run_experiment(spec, trial=trial, on_iteration=printer, recorder=recorders(video.recorder, states))
     finally:
         printer.close()
         video.close()
+        if states is not None:  # what was kept of a trial that failed is kept too
+            states.save(args.trajectory)
+            print(f"wrote {args.trajectory} ({len(states.trajectory().frames)} frames)")
+    if args.trajectory:
+        record.trajectory = trajectory_reference(args.trajectory, args.out)
     print(summary(record))
     if args.out:
         try:
@@ -125,4 +138,12 @@ def run(args: argparse.Namespace) -> int:
     return 0 if record.success else 1
 
 
-__all__ = ["reach", "run"]
+def trajectory_reference(trajectory: str, record: str | None) -> str:
+    """How a record names its trajectory file: relative to the record's directory (the two move together), or as
+    given when there is no record file."""
+    if record is None:
+        return trajectory
+    return os.path.relpath(os.path.abspath(trajectory), os.path.dirname(os.path.abspath(record)))
+
+
+__all__ = ["reach", "run", "trajectory_reference"]

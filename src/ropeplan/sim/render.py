@@ -178,12 +178,13 @@ class EpisodeVideo:
     def frames(self) -> int:
         return self._video.frames
 
-    def frame(self, world: World, caption: str) -> None:
+    def frame(self, world: World, caption: object) -> None:
+        """Add a frame of ``world``'s current state with ``caption`` (its ``str``) drawn on it."""
         from ropeplan.timing import phase
 
         with phase("rendering"):
             self._renderer.world = world
-            self._video.add(captioned(self._renderer.render(), caption))
+            self._video.add(captioned(self._renderer.render(), str(caption)))
 
     def close(self) -> None:
         self._video.close()

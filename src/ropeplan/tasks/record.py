@@ -88,7 +88,8 @@ class TrialRecord:
     candidate workers' seconds included); ``controller_time_s`` the simulated seconds the protocol's budget counts
     (:mod:`ropeplan.tasks.protocol`); ``cpu_time_s`` the CPU seconds of the trial's process and all its workers
     (filled by :func:`~ropeplan.tasks.experiment.run_experiment`); ``end`` how it ended (a :class:`TrialEnd` value,
-    set with :meth:`finish`) and ``reason`` the same in words.
+    set with :meth:`finish`) and ``reason`` the same in words; ``trajectory`` the file of the trial's states
+    (:mod:`ropeplan.tasks.trajectory`), relative to the record's directory, or "" when none was kept.
     """
 
     task: str
@@ -114,6 +115,7 @@ class TrialRecord:
     events: list[dict[str, Any]] = field(default_factory=list)
     phase_times_s: dict[str, float] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
+    trajectory: str = ""
     schema_version: int = SCHEMA_VERSION
 
     def to_dict(self) -> dict[str, Any]:
@@ -176,7 +178,9 @@ def save_record(record: TrialRecord | dict[str, Any], path: str | os.PathLike[st
 
 
 def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
-    """What a PlanGrasp call did, for the trial record: candidates, their outcomes by kind, the best cost."""
+    """What a PlanGrasp call did, for the trial record: candidates, their outcomes by kind, the best cost, and each
+    candidate (``results``: the strategy and locs of each gripper, its status, reason, cost and cost terms, its
+    signature when simulated, and whether it was chosen)."""
     reasons: dict[str, int] = {}
     for r in plan.results:
         reasons[r.outcome] = reasons.get(r.outcome, 0) + 1
@@ -188,6 +192,20 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> dict[str, Any]:
         "best_signature": None
         if plan.best is None or plan.best.signature is None
         else elements_of(plan.best.signature),
+        "results": [
+            {
+                "strategy": {g: s.value for g, s in r.candidate.strategy.items()},
+                "locs": dict(r.candidate.locs),
+                "handover": r.candidate.handover,
+                "status": r.status.value,
+                "reason": r.outcome,
+                "cost": r.cost,
+                "terms": {str(k): float(v) for k, v in r.terms.items()},
+                "signature": None if r.signature is None else elements_of(r.signature),
+                "chosen": r is plan.best,
+            }
+            for r in plan.results
+        ],
     }
 
 
