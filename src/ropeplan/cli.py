@@ -199,6 +199,21 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_option(bench)
     bench.set_defaults(command_impl=("results", "bench"))
 
+    rpl = sub.add_parser(
+        "replay",
+        help="write a trial's replay: one HTML page that shows it in 3D with its topology",
+        description="Write one self-contained HTML page (no network needed to view it) from a trial record and the "
+        "trajectory it names (ropeplan run ... --trajectory): the robot, the rope and the obstacles in 3D, the "
+        "obstacle and grasp loops, the live G_L-signature, a timeline with the grasp changes, PlanGrasp calls and "
+        "milestones, and each PlanGrasp call's candidates with their costs.",
+    )
+    rpl.add_argument("record", metavar="RECORD", help="a trial record (ropeplan run --out)")
+    rpl.add_argument("--out", default="trial.html", help="HTML file to write (default trial.html)")
+    rpl.add_argument(
+        "--trajectory", metavar="TRIAL.npz", default=None, help="the trajectory, instead of the one the record names"
+    )
+    rpl.set_defaults(command_impl=("replay", "replay"))
+
     tab = sub.add_parser("table", help="print the table of a result directory")
     tab.add_argument("results")
     tab.add_argument(

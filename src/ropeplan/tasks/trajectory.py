@@ -16,28 +16,23 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ropeplan.sim.world import World
-from ropeplan.tasks.recording import Caption
+if TYPE_CHECKING:  # a trajectory is read without the simulator (ropeplan replay)
+    import mujoco
+
+    from ropeplan.sim.world import World
+    from ropeplan.tasks.recording import Caption
 
 FORMAT = "ropeplan-trajectory"
 VERSION = 1
 
-GEOM_TYPES = {
-    mujoco.mjtGeom.mjGEOM_PLANE: "plane",
-    mujoco.mjtGeom.mjGEOM_SPHERE: "sphere",
-    mujoco.mjtGeom.mjGEOM_CAPSULE: "capsule",
-    mujoco.mjtGeom.mjGEOM_ELLIPSOID: "ellipsoid",
-    mujoco.mjtGeom.mjGEOM_CYLINDER: "cylinder",
-    mujoco.mjtGeom.mjGEOM_BOX: "box",
-    mujoco.mjtGeom.mjGEOM_MESH: "mesh",
-}
-"""The geom types a trajectory keeps (height fields and signed-distance geoms are not drawn)."""
+GEOM_TYPES = {0: "plane", 2: "sphere", 3: "capsule", 4: "ellipsoid", 5: "cylinder", 6: "box", 7: "mesh"}
+"""The geom types a trajectory keeps, by ``mujoco.mjtGeom`` value (height fields and signed-distance geoms are not
+drawn)."""
 
 VISIBLE_GROUPS = 3
 """Geoms of groups 0 to 2 are drawn (MuJoCo's viewer shows these by default)."""
@@ -52,7 +47,8 @@ class Trajectory:
             ``body``, ``type``, ``size``, ``pos``, ``quat`` (w, x, y, z), ``rgba``, ``mesh`` (an index into
             ``meshes`` or None)), ``skeleton`` (obstacle loop name -> (K, 3) points as lists), ``skeleton_names``
             (the obstacle loops an h-signature's entries refer to, in order), ``grippers``, ``goal`` (``point``,
-            ``radius``) and ``frames`` (each a dict: ``iteration``, ``phase``, ``time`` (simulated s), ``signature``
+            ``radius``), ``view`` (the camera of the scene's pictures, :class:`ropeplan.sim.render.CameraView`'s
+            fields) and ``frames`` (each a dict: ``iteration``, ``phase``, ``time`` (simulated s), ``signature``
             (elements), ``loop_h`` (each grasp loop's h-signature), ``grasps`` (gripper -> loc or None)).
         qpos: (F, nq) float32 joint positions.
         xpos: (F, B, 3) float32 body positions, m.
@@ -159,7 +155,7 @@ class TrajectoryRecorder:
         mesh_index: dict[int, int] = {}
         geoms = []
         for g in range(model.ngeom):
-            kind = GEOM_TYPES.get(mujoco.mjtGeom(int(model.geom_type[g])))
+            kind = GEOM_TYPES.get(int(model.geom_type[g]))
             if kind is None or model.geom_group[g] >= VISIBLE_GROUPS or model.geom_rgba[g, 3] == 0:
                 continue
             mesh = None
@@ -180,7 +176,10 @@ class TrajectoryRecorder:
                     "mesh": mesh,
                 }
             )
+        from ropeplan.sim.render import VIEWS, CameraView
+
         scene = world.scene
+        view = VIEWS.get(scene.name, CameraView())
         self._meta: dict[str, Any] = {
             "format": FORMAT,
             "version": VERSION,
@@ -195,6 +194,12 @@ class TrajectoryRecorder:
             "skeleton_names": list(world.skeleton),
             "grippers": list(world.robot.gripper_names),
             "goal": {"point": _floats(scene.goal_point), "radius": float(scene.goal_radius)},
+            "view": {
+                "lookat": _floats(view.lookat),
+                "distance": view.distance,
+                "azimuth": view.azimuth,
+                "elevation": view.elevation,
+            },
         }
         self._frames: list[dict[str, Any]] = []
         self._qpos: list[NDArray[np.float32]] = []
