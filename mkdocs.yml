@@ -15,6 +15,7 @@ nav:
   - Tasks: tasks.md
   - Methods: methods.md
   - Scenes: scenes.md
+  - Replays: replay.md
   - Environments: envs.md
   - Benchmarks: bench.md
   - Performance: performance.md

@@ -129,13 +129,17 @@
   const tip = new T.Mesh(new T.SphereGeometry(0.02, 16, 12), new T.MeshBasicMaterial({ color: 0xe60d0d }));
   scene.add(tip);
   const graspLoops = new T.Group();
+  graspLoops.renderOrder = 10;
   scene.add(graspLoops);
 
   const PALETTE = ["#e61a1a", "#1a73f2", "#f29900", "#991acc", "#00a68c"];
   const UNLINKED = "#404040";
+  // grasp loops run inside the arms and under the floor: drawn over everything, so that the topology shows
   const loopMaterials = {};
   function loopMaterial(colour) {
-    if (!(colour in loopMaterials)) loopMaterials[colour] = new T.MeshBasicMaterial({ color: colour });
+    if (!(colour in loopMaterials)) {
+      loopMaterials[colour] = new T.MeshBasicMaterial({ color: colour, depthTest: false, transparent: true, opacity: 0.8 });
+    }
     return loopMaterials[colour];
   }
 
@@ -269,7 +273,7 @@
     const colours = loopColours(current);
     for (let k = frameLoops[current]; k < frameLoops[current + 1]; k++) {
       const points = loopPoints.subarray(3 * loopStarts[k], 3 * loopStarts[k + 1]);
-      polyline(graspLoops, points, true, 0.007, loopMaterial(colours[k - frameLoops[current]]));
+      polyline(graspLoops, points, true, 0.008, loopMaterial(colours[k - frameLoops[current]]));
     }
     const grasps = Object.keys(f.grasps)
       .map((g) => g + " " + (f.grasps[g] === null ? "free" : f.grasps[g].toFixed(2)))
@@ -281,7 +285,7 @@
       "<b id='caption-line'>iteration " + f.iteration + " | " + f.phase + " | G_L " + text(f.signature) + "</b>" +
       "<br>t = " + f.time.toFixed(1) + " s simulated; grasps: " + grasps + (loops ? "<br>grasp loops: " + loops : "");
     const call = data.regrasps.find((r) => r.iteration === f.iteration);
-    candidates.innerHTML = call ? candidateTable(call) : "";
+    candidates.innerHTML = call ? candidateTable(call) : "<p>No PlanGrasp call at this iteration.</p>";
     draw();
   }
 
