@@ -90,7 +90,8 @@ def check_in_browser(page_path: Path, record: dict[str, Any], screenshot: Path |
             for marker in changes:
                 page.locator(f"#markers .grasp-change[data-frame='{marker['frame']}']").first.click()
                 shown.append((marker, page.input_value("#timeline"), page.inner_text("#caption-line")))
-            if screenshot is not None:
+            if screenshot is not None:  # at the first PlanGrasp call: the loops before the change, the candidates
+                page.locator("#markers .plan-grasp").first.click()
                 page.screenshot(path=str(screenshot))
         finally:
             browser.close()

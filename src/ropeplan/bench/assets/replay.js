@@ -243,7 +243,7 @@
         .map((g) => g + " " + r.strategy[g] + (r.locs[g] === null ? "" : " @" + r.locs[g].toFixed(2)))
         .join(", ");
       const cost = r.cost === null ? "∞" : r.cost.toFixed(2);
-      const sig = r.signature === null ? "" : text(r.signature);
+      const sig = r.signature === null ? "" : JSON.stringify(r.signature);
       return (
         "<tr class='" + (r.chosen ? "chosen" : r.status.replace(/ /g, "-")) + "'><td>" + (r.chosen ? "★" : "") +
         "</td><td>" + what + "</td><td>" + r.status + "</td><td>" + (r.status === "ok" ? "" : r.reason) +
