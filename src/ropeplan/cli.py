@@ -192,6 +192,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the trials as Ray tasks: 'auto' (a running cluster), 'local' (start one here) or an address; "
         "needs ropeplan[ray]",
     )
+    bench.add_argument(
+        "--trajectories",
+        action="store_true",
+        help="keep each new trial's states beside its record (seed_<S>.npz, for ropeplan replay); not with --ray",
+    )
     bench.add_argument("--iterations", type=_positive, default=None)
     bench.add_argument(
         "--timeout", type=_positive_seconds, default=3600.0, help="seconds per trial before it is killed"

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 from importlib.metadata import version
+from pathlib import Path
 
 import pytest
 
@@ -414,3 +415,25 @@ def test_a_trial_gets_its_share_of_the_cores_for_its_candidate_workers(tmp_path,
     for workers in (1, 4):
         runner._run_locally(specs[:workers], workers, None, 60.0, lambda s, r: None, runner.TrialProcesses())
     assert shares == [None, 4, 4, 4, 4]
+
+
+def test_a_trials_trajectory_is_kept_beside_its_record(tmp_path):
+    from ropeplan.bench import runner
+
+    class Pretending(runner.TrialProcesses):
+        """A worker that writes a record and a trajectory where the command says, and exits."""
+
+        def start(self, cmd, env):
+            record, states = Path(cmd[-2]), Path(cmd[-1])
+            record.write_text(json.dumps({"task": "pulling", "method": "signature", "seed": 0, "trajectory": ""}))
+            states.write_bytes(b"the states")
+            return super().start([sys.executable, "-c", "pass"], env)
+
+    spec = TrialSpec("pulling", "signature", 0)
+    kept = spec.path(tmp_path).with_suffix(".npz")
+    record = runner.run_trial(spec, processes=Pretending(), trajectory=kept)
+    assert record is not None and record["trajectory"] == "seed_0.npz"  # named as beside the record
+    assert kept.read_bytes() == b"the states"
+    assert runner.trial_command(spec, "t.json")[-1] == "t.json"  # no trajectory asked, none made
+    with pytest.raises(ValueError, match="trajectories: not kept for trials on Ray"):
+        run_trials([spec], tmp_path, trajectories=True, ray_address="auto")

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -50,8 +51,11 @@ from ropeplan.tasks.record import SCHEMA_VERSION, TrialEnd
 ResultCallback = Callable[["TrialSpec", dict[str, Any], bool], None]
 
 
-def trial_command(spec: TrialSpec, out_file: str | Path, iterations: int | None = None) -> list[str]:
-    """The command line that runs one trial (:mod:`ropeplan.bench.worker`) and writes its record to ``out_file``."""
+def trial_command(
+    spec: TrialSpec, out_file: str | Path, iterations: int | None = None, trajectory: str | Path | None = None
+) -> list[str]:
+    """The command line that runs one trial (:mod:`ropeplan.bench.worker`) and writes its record to ``out_file``
+    (and its trajectory to ``trajectory``, when given)."""
     trial = {
         "task": spec.task,
         "method": spec.method,
@@ -60,7 +64,8 @@ def trial_command(spec: TrialSpec, out_file: str | Path, iterations: int | None 
         "iterations": iterations,
         "robot": spec.robot,
     }
-    return [sys.executable, "-m", "ropeplan.bench.worker", json.dumps(trial), str(out_file)]
+    command = [sys.executable, "-m", "ropeplan.bench.worker", json.dumps(trial), str(out_file)]
+    return command if trajectory is None else [*command, str(trajectory)]
 
 
 class TrialProcesses:
@@ -115,10 +120,13 @@ def run_trial(
     timeout: float = 3600.0,
     processes: TrialProcesses | None = None,
     cores: int | None = None,
+    trajectory: Path | None = None,
 ) -> dict[str, Any] | None:
     """Run one trial in its own process group and return its record (a failure record if it crashed or timed out).
     ``cores``: the cores its candidate workers may use where its plans are seeded (None: every core of the
     machine; :func:`~ropeplan.planning.candidate_pool.planning_worker_count`), passed as ``ROPEPLAN_CORES``.
+    ``trajectory``: where to keep the trial's states (:mod:`ropeplan.tasks.trajectory`), moved there when the
+    trial ends with its record, which then names the file (as beside it: give a path in the record's directory).
 
     The trial's temporary files (its record before it is stored, and those of its worker processes, through
     ``TMPDIR``) live in one directory, ``ropeplan-trial-<pid>-*``, removed when the trial ends; when the trial ends,
@@ -128,13 +136,14 @@ def run_trial(
     processes = processes or TrialProcesses()
     with tempfile.TemporaryDirectory(prefix=f"{TRIAL_DIR_PREFIX}{os.getpid()}-") as tmpdir:
         out_file = Path(tmpdir) / "trial.json"
+        states = None if trajectory is None else Path(tmpdir) / "trial.npz"
         scratch = Path(tmpdir) / "tmp"
         scratch.mkdir()
         env = {**os.environ, "TMPDIR": str(scratch), PARENT_ENV: str(os.getpid())}
         if cores is not None:
             env[CORES_ENV] = str(cores)
         t0 = time.perf_counter()
-        proc = processes.start(trial_command(spec, out_file, iterations), env)
+        proc = processes.start(trial_command(spec, out_file, iterations, states), env)
         if proc is None:
             return None
         try:
@@ -149,7 +158,12 @@ def run_trial(
         finally:
             processes.end(proc)
         if out_file.exists():
-            return json.loads(out_file.read_text())
+            record: dict[str, Any] = json.loads(out_file.read_text())
+            if trajectory is not None and states is not None and states.exists():
+                trajectory.parent.mkdir(parents=True, exist_ok=True)
+                shutil.move(states, trajectory)
+                record["trajectory"] = trajectory.name
+            return record
         if processes.stopped:
             return None
         tail = (stderr or stdout).strip().splitlines()[-1:] or [""]
@@ -181,8 +195,11 @@ def run_trials(
     on_result: ResultCallback | None = None,
     on_warning: Callable[[str], None] | None = None,
     handle_signals: bool = True,
+    trajectories: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run each trial that has no record yet; return all records (old and new) in ``specs`` order.
+    """Run each trial that has no record yet; return all records (old and new) in ``specs`` order. With
+    ``trajectories``, each new trial's states are kept beside its record (``seed_<S>.npz``, named in the record;
+    not on Ray).
 
     ``on_result(spec, record, reused)`` is called for each kept record first, then as each new trial ends
     (``reused`` is True for a record that was already there). A file in a trial's place that is not a valid record
@@ -206,6 +223,8 @@ def run_trials(
         raise ValueError(f"timeout: expected a positive number of seconds, got {timeout!r}")
     if iterations is not None and (not isinstance(iterations, int) or iterations < 1):
         raise ValueError(f"iterations: expected a positive integer or None, got {iterations!r}")
+    if trajectories and ray_address is not None:
+        raise ValueError("trajectories: not kept for trials on Ray (run the benchmark without --ray)")
     remove_stale(out)
     records: dict[TrialSpec, dict[str, Any]] = {}
     kept: list[tuple[TrialSpec, dict[str, Any]]] = []
@@ -261,7 +280,7 @@ def run_trials(
         if ray_address is not None:
             _run_on_ray(todo, ray_address, iterations, timeout, done, processes)
         else:
-            _run_locally(todo, workers, iterations, timeout, done, processes)
+            _run_locally(todo, workers, iterations, timeout, done, processes, out if trajectories else None)
     finally:
         processes.stop()
         for sig, handler in previous.items():
@@ -278,7 +297,10 @@ def _run_locally(
     timeout: float,
     done: Callable[[TrialSpec, dict[str, Any] | None], None],
     processes: TrialProcesses,
+    trajectories: Path | None = None,
 ) -> None:
+    """Run ``todo`` on ``workers`` concurrent trial processes; with ``trajectories`` (the result directory), each
+    trial's states beside its record."""
     cores = max(1, available_cores() // workers) if workers > 1 else None  # concurrent trials share the cores
     with ThreadPoolExecutor(workers) as pool:  # threads that each wait on one trial process
         futures: dict[Future[dict[str, Any] | None], TrialSpec] = {}
@@ -287,7 +309,13 @@ def _run_locally(
             while queue and len(futures) < workers and not processes.stopped:
                 spec = queue.pop(0)
                 job = pool.submit(
-                    run_trial, spec, iterations=iterations, timeout=timeout, processes=processes, cores=cores
+                    run_trial,
+                    spec,
+                    iterations=iterations,
+                    timeout=timeout,
+                    processes=processes,
+                    cores=cores,
+                    trajectory=None if trajectories is None else spec.path(trajectories).with_suffix(".npz"),
                 )
                 futures[job] = spec
             if not futures:

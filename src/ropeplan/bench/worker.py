@@ -1,8 +1,9 @@
-"""One benchmark trial in its own process: ``python -m ropeplan.bench.worker SPEC OUT``.
+"""One benchmark trial in its own process: ``python -m ropeplan.bench.worker SPEC OUT [TRAJECTORY]``.
 
 ``SPEC`` is the trial as JSON (``{"task", "method", "seed", "scene_settings", "iterations"}``,
 :class:`ropeplan.tasks.experiment.ExperimentSpec`); the record of :func:`ropeplan.tasks.experiment.run_experiment`
-is written to the file ``OUT``. The benchmark runner (:func:`ropeplan.bench.runner.run_trial`) starts one worker per
+is written to the file ``OUT``, and with ``TRAJECTORY`` its states to that file (:mod:`ropeplan.tasks.trajectory`;
+the record names it). The benchmark runner (:func:`ropeplan.bench.runner.run_trial`) starts one worker per
 trial, since OMPL's random generator can only be seeded once per process.
 
 Exit status: 0 when the record was written (whatever the trial's outcome), 2 for a bad spec, 3
@@ -23,8 +24,8 @@ from ropeplan.process import NO_TRIAL_EXIT, PARENT_ENV, die_with_parent
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) != 2:
-        print("usage: python -m ropeplan.bench.worker SPEC_JSON OUT_FILE", file=sys.stderr)
+    if len(args) not in (2, 3):
+        print("usage: python -m ropeplan.bench.worker SPEC_JSON OUT_FILE [TRAJECTORY_FILE]", file=sys.stderr)
         return 2
     if parent := os.environ.get(PARENT_ENV):
         die_with_parent(int(parent))
@@ -40,7 +41,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, TypeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    record = run_experiment(spec, trial=trial)
+    if len(args) == 3:
+        from ropeplan.tasks.trajectory import TrajectoryRecorder
+
+        states = TrajectoryRecorder(trial.world, task=spec.task, method=spec.method, seed=spec.seed)
+        record = run_experiment(spec, trial=trial, recorder=states)
+        states.save(args[2])
+        record.trajectory = args[2]
+    else:
+        record = run_experiment(spec, trial=trial)
     Path(args[1]).write_text(json.dumps(record.to_dict(), indent=2, default=str))
     return 0
 

@@ -63,6 +63,7 @@ def bench(args: argparse.Namespace) -> int:
             workers=args.workers,
             ray_address=args.ray,
             on_result=on_result,
+            trajectories=args.trajectories,
         )
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
