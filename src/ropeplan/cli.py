@@ -237,6 +237,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default=None, help="where to write (default: the result directory)")
     rep.add_argument("--no-plots", action="store_true", help="skip the PNG plots (no matplotlib needed)")
     rep.add_argument(
+        "--html",
+        action="store_true",
+        help="also write report.html: the table, the plots and a row per trial linking its replay (written under "
+        "replays/ for each record with a trajectory: ropeplan bench --trajectories)",
+    )
+    rep.add_argument(
         "--into",
         action="append",
         default=[],

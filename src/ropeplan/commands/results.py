@@ -132,6 +132,10 @@ def report(args: argparse.Namespace) -> int:
             for d in args.into
         }
         written = report(args.results, args.out, with_plots=not args.no_plots)
+        if args.html:
+            from ropeplan.bench.results_page import results_page
+
+            written = results_page(args.results, args.out or args.results, plots=written) + written
         for doc, text in docs.items():
             doc.write_text(text)
             written.append(doc)
