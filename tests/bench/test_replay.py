@@ -54,7 +54,8 @@ def test_the_markers_follow_the_record():
     assert changes[0]["label"] == "iteration 1: grasp change 1 to left 0.30, right 0.90, G_L [[0, 0]]"
     assert changes[1]["label"].startswith("iteration 3: hand-over 2 to left 0.30, right free")
     calls = [m for m in found if m["kind"] == "plan-grasp"]
-    assert [m["frame"] for m in calls] == [2, 6] and "none feasible" in calls[1]["label"]
+    # on the state each call planned from: the frame before its iteration's
+    assert [m["frame"] for m in calls] == [1, 5] and "none feasible" in calls[1]["label"]
     assert [m["frame"] for m in found if m["kind"] == "milestone"] == [6]
     assert [m["frame"] for m in found if m["kind"] == "event"] == [5]
     assert [m["frame"] for m in found] == sorted(m["frame"] for m in found)

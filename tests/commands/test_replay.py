@@ -1,6 +1,7 @@
 """``ropeplan replay`` in a real browser: Debian's Chromium, headless, driven by Playwright, over the replay of a
 short trial. The page loads with no console error and no request but its own file, its WebGL canvas is not blank,
-and a click on a grasp change's marker shows the record's signature of that change in the caption."""
+the play button moves the timeline, and a click on a grasp change's marker shows the record's signature of that
+change in the caption."""
 
 from __future__ import annotations
 
@@ -84,6 +85,13 @@ def check_in_browser(page_path: Path, record: dict[str, Any], screenshot: Path |
             page.goto(page_path.as_uri())
             page.wait_for_selector("body[data-ready=true]", timeout=60_000)
             start_caption = page.inner_text("#caption-line")
+            page.click("#play")  # playing moves the timeline on; a second click pauses
+            for _ in range(100):  # polled from here: the page's security policy refuses evaluated strings
+                if int(page.input_value("#timeline")) >= 2:
+                    break
+                page.wait_for_timeout(100)
+            page.click("#play")
+            played = int(page.input_value("#timeline"))
             canvas = np.asarray(_png(page.locator("canvas").screenshot()))
             changes = [m for m in page.evaluate("window.replay.markers") if m["kind"] == "grasp-change"]
             shown = []
@@ -99,6 +107,7 @@ def check_in_browser(page_path: Path, record: dict[str, Any], screenshot: Path |
     assert requests == [page_path.as_uri()]
     # not blank: the scene's many shades, not one clear colour
     assert canvas.shape[0] > 100 and canvas.std() > 10 and len(np.unique(canvas.reshape(-1, 3), axis=0)) > 100
+    assert played >= 2
     assert start_caption.startswith("iteration 0 | start | G_L ")
     assert start_caption.endswith(f"G_L {json.dumps(record['signatures'][0])}")
     assert len(changes) == len(record["grasps"]) - 1, "a marker per executed grasp change"

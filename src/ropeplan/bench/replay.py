@@ -45,18 +45,26 @@ def grasp_change_runs(frames: list[dict[str, Any]]) -> list[tuple[int, int]]:
     return runs
 
 
+def planned_from(frames: list[dict[str, Any]], iteration: int) -> int:
+    """The frame of the state a PlanGrasp call at ``iteration`` planned from: the last one before that iteration's
+    frames (its grasp change's motion, or its control step), the first frame for a call at the start."""
+    return max(_first_of(frames, iteration) - 1, 0)
+
+
+def _first_of(frames: list[dict[str, Any]], iteration: int) -> int:
+    return next((i for i, f in enumerate(frames) if f["iteration"] >= iteration), len(frames) - 1)
+
+
 def markers(record: dict[str, Any], frames: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The timeline's markers, in frame order: ``frame``, ``kind`` (``grasp-change``, ``plan-grasp``,
     ``milestone``, ``event``) and ``label``.
 
     A grasp change's marker is on the first frame after its motion (the state whose signature the record keeps);
-    a PlanGrasp call's, a milestone's and an event's on the first frame of their iteration.
+    a PlanGrasp call's on the state it planned from (:func:`planned_from`); a milestone's and an event's on the first
+    frame of their iteration.
     """
     if not frames:
         return []
-
-    def first_of(iteration: int) -> int:
-        return next((i for i, f in enumerate(frames) if f["iteration"] >= iteration), len(frames) - 1)
 
     out: list[dict[str, Any]] = []
     for call in record.get("regrasps", []):
@@ -64,7 +72,7 @@ def markers(record: dict[str, Any], frames: list[dict[str, Any]]) -> list[dict[s
         cost = "none feasible" if best is None else f"best cost {best:.2f}"
         out.append(
             {
-                "frame": first_of(call["iteration"]),
+                "frame": planned_from(frames, call["iteration"]),
                 "kind": "plan-grasp",
                 "label": f"iteration {call['iteration']}: PlanGrasp, {call['candidates']} candidates, {cost}",
             }
@@ -85,7 +93,7 @@ def markers(record: dict[str, Any], frames: list[dict[str, Any]]) -> list[dict[s
         what = ", ".join(f"{key} {value}" for key, value in milestone.items() if key != "iteration")
         out.append(
             {
-                "frame": first_of(milestone["iteration"]),
+                "frame": _first_of(frames, milestone["iteration"]),
                 "kind": "milestone",
                 "label": f"iteration {milestone['iteration']}: {what}",
             }
@@ -93,7 +101,7 @@ def markers(record: dict[str, Any], frames: list[dict[str, Any]]) -> list[dict[s
     for event in record.get("events", []):
         out.append(
             {
-                "frame": first_of(event["iteration"]),
+                "frame": _first_of(frames, event["iteration"]),
                 "kind": "event",
                 "label": f"iteration {event['iteration']}: {event.get('what', 'event')}",
             }
@@ -131,7 +139,7 @@ def replay_data(record: dict[str, Any], trajectory: Trajectory) -> dict[str, Any
                 "frame_loops": _b64(trajectory.frame_loops),
             },
             "markers": markers(record, meta["frames"]),
-            "regrasps": [_call(r) for r in record.get("regrasps", [])],
+            "regrasps": [_call(r, meta["frames"]) for r in record.get("regrasps", [])],
             "fps": FPS,
         }
     )
@@ -176,10 +184,11 @@ def _same_step(a: dict[str, Any], b: dict[str, Any]) -> bool:
     return bool(a["iteration"] == b["iteration"] and a["phase"] == b["phase"])
 
 
-def _call(call: dict[str, Any]) -> dict[str, Any]:
+def _call(call: dict[str, Any], frames: list[dict[str, Any]]) -> dict[str, Any]:
     """A PlanGrasp call as the page lists it (a record from before the candidates were kept shows none)."""
     return {
         "iteration": call["iteration"],
+        "frame": planned_from(frames, call["iteration"]) if frames else 0,
         "best_cost": call.get("best_cost"),
         "results": call.get("results", []),
     }
@@ -209,4 +218,13 @@ def _asset(name: str) -> str:
     return resources.files("ropeplan.bench").joinpath("assets", name).read_text(encoding="utf-8")
 
 
-__all__ = ["CHANGE_PHASES", "FPS", "grasp_change_runs", "markers", "replay_data", "replay_html", "write_replay"]
+__all__ = [
+    "CHANGE_PHASES",
+    "FPS",
+    "grasp_change_runs",
+    "markers",
+    "planned_from",
+    "replay_data",
+    "replay_html",
+    "write_replay",
+]

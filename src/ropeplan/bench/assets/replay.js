@@ -246,14 +246,14 @@
       const sig = r.signature === null ? "" : JSON.stringify(r.signature);
       return (
         "<tr class='" + (r.chosen ? "chosen" : r.status.replace(/ /g, "-")) + "'><td>" + (r.chosen ? "★" : "") +
-        "</td><td>" + what + "</td><td>" + r.status + "</td><td>" + (r.status === "ok" ? "" : r.reason) +
+        "</td><td>" + what + "</td><td>" + (r.status === "ok" ? "ok" : r.reason) +
         "</td><td>" + cost + "</td><td>" + sig + "</td></tr>"
       );
     });
     return (
       "<p>PlanGrasp at iteration " + call.iteration + ": " + call.results.length + " candidates" +
       (call.best_cost === null ? ", none feasible" : ", best cost " + call.best_cost.toFixed(2)) + "</p>" +
-      "<table><tr><th></th><th>candidate</th><th>status</th><th>why rejected</th><th>cost</th><th>G_L</th></tr>" +
+      "<table><tr><th></th><th>candidate</th><th>outcome (why rejected)</th><th>cost</th><th>G_L</th></tr>" +
       rows.join("") + "</table>"
     );
   }
@@ -284,8 +284,11 @@
     caption.innerHTML =
       "<b id='caption-line'>iteration " + f.iteration + " | " + f.phase + " | G_L " + text(f.signature) + "</b>" +
       "<br>t = " + f.time.toFixed(1) + " s simulated; grasps: " + grasps + (loops ? "<br>grasp loops: " + loops : "");
-    const call = data.regrasps.find((r) => r.iteration === f.iteration);
+    // a call is shown from the state it planned from (its marker) through the frames of its iteration
+    const planning = data.regrasps.find((r) => r.frame === current);
+    const call = planning || data.regrasps.find((r) => r.iteration === f.iteration);
     candidates.innerHTML = call ? candidateTable(call) : "<p>No PlanGrasp call at this iteration.</p>";
+    if (planning) caption.innerHTML += "<br>PlanGrasp plans from this state (iteration " + planning.iteration + ")";
     draw();
   }
 
