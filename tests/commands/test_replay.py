@@ -85,13 +85,16 @@ def check_in_browser(page_path: Path, record: dict[str, Any], screenshot: Path |
             page.goto(page_path.as_uri())
             page.wait_for_selector("body[data-ready=true]", timeout=60_000)
             start_caption = page.inner_text("#caption-line")
-            page.click("#play")  # playing moves the timeline on; a second click pauses
+            # playing moves the timeline on (to the end at most, where it stops); a second click pauses
+            target = min(2, page.evaluate("window.replay.frames") - 1)
+            page.click("#play")
             for _ in range(100):  # polled from here: the page's security policy refuses evaluated strings
-                if int(page.input_value("#timeline")) >= 2:
+                played = int(page.input_value("#timeline"))
+                if played >= target:
                     break
                 page.wait_for_timeout(100)
-            page.click("#play")
-            played = int(page.input_value("#timeline"))
+            if "pause" in page.inner_text("#play"):
+                page.click("#play")
             canvas = np.asarray(_png(page.locator("canvas").screenshot()))
             changes = [m for m in page.evaluate("window.replay.markers") if m["kind"] == "grasp-change"]
             shown = []
@@ -107,7 +110,7 @@ def check_in_browser(page_path: Path, record: dict[str, Any], screenshot: Path |
     assert requests == [page_path.as_uri()]
     # not blank: the scene's many shades, not one clear colour
     assert canvas.shape[0] > 100 and canvas.std() > 10 and len(np.unique(canvas.reshape(-1, 3), axis=0)) > 100
-    assert played >= 2
+    assert played >= target > 0
     assert start_caption.startswith("iteration 0 | start | G_L ")
     assert start_caption.endswith(f"G_L {json.dumps(record['signatures'][0])}")
     assert len(changes) == len(record["grasps"]) - 1, "a marker per executed grasp change"
@@ -147,6 +150,25 @@ def test_the_replay_of_untangle_seed_7_in_chromium(tmp_path):
     assert record["signatures"][0] != record["signatures"][-1]
     if os.environ.get("ROPEPLAN_UPDATE_SCREENSHOTS") == "1":
         shutil.copyfile(shot, README_SCREENSHOT)
+
+
+@needs_browser
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["threading", "--seed", "0", "--iterations", "3"],
+        ["--scene-file", str(ROOT / "examples" / "scenes" / "hose_gate.toml"), "--seed", "0", "--iterations", "2"],
+        ["pulling", "--method", f"{ROOT / 'examples' / 'random_regrasp.py'}:RandomRegrasp", "--iterations", "2"],
+        ["untangle", "--robot", "openarm", "--scene", "acceptance=any", "--seed", "0", "--iterations", "2"],
+    ],
+    ids=["threading", "scene-file", "plug-in", "openarm-meshes"],
+)
+def test_every_kind_of_record_replays(tmp_path, argv):
+    # a few iterations of each: what differs between them is what the page draws (fixtures, a scene's own
+    # obstacles, a plug-in's candidates, a robot of meshes), not how the trial ends
+    record, page = run_and_replay(tmp_path, argv)
+    check_in_browser(page, record)
 
 
 def test_a_record_without_a_trajectory_names_the_option(tmp_path, capsys):
