@@ -187,6 +187,23 @@ def test_the_output_path_is_checked_before_the_record_is_read(tmp_path, capsys):
     assert "RECORD: no such file" in capsys.readouterr().err
 
 
+def test_the_trajectory_of_another_trial_is_refused(tmp_path, capsys):
+    from ropeplan.sim import make_trial
+    from ropeplan.tasks.recording import caption
+    from ropeplan.tasks.trajectory import TrajectoryRecorder
+
+    world = make_trial("threading", 0).world  # made in a tenth of a second
+    states = TrajectoryRecorder(world, task="threading", seed=0)
+    states.frame(world, caption(0, "start", world))
+    states.save(tmp_path / "trial.npz")
+    record = tmp_path / "trial.json"
+    record.write_text(json.dumps({"task": "threading", "method": "signature", "seed": 3, "trajectory": "trial.npz"}))
+    assert main(["replay", str(record), "--out", str(tmp_path / "trial.html")]) == 2
+    assert "the record's trajectory: " in capsys.readouterr().err and not (tmp_path / "trial.html").exists()
+    record.write_text(json.dumps({"task": "threading", "method": "signature", "seed": 0, "trajectory": "trial.npz"}))
+    assert main(["replay", str(record), "--out", str(tmp_path / "trial.html")]) == 0
+
+
 def test_a_file_that_is_not_a_trajectory_is_named(tmp_path, capsys):
     record, other = tmp_path / "trial.json", tmp_path / "other.npz"
     record.write_text(json.dumps({"task": "pulling", "method": "signature", "seed": 0}))

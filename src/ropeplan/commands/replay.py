@@ -20,6 +20,16 @@ def replay(args: argparse.Namespace) -> int:
     option = "--trajectory" if args.trajectory else "the record's trajectory"
     try:
         trajectory = Trajectory.load(trajectory_path, option)
+    except ValueError as exc:
+        raise CommandError(2, str(exc)) from None
+    made = (trajectory.meta.get("scene"), trajectory.meta.get("seed"))
+    if made != (record["task"], record["seed"]):
+        raise CommandError(
+            2,
+            f"{option}: {trajectory_path} is of {made[0]} trial {made[1]}, the record of {record['task']} trial "
+            f"{record['seed']}",
+        )
+    try:
         path = write_replay(record, trajectory, args.out)
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
