@@ -106,7 +106,7 @@ def test_table_and_report_warn_and_say_how_many_were_left_out(tmp_path, capsys):
 def _fake_trials(monkeypatch, ran):
     """Trials that finish at once with a record (the store's logic is what is tested, not the planner)."""
 
-    def fake(spec, *, iterations=None, timeout=0.0, processes=None, cores=None):
+    def fake(spec, *, iterations=None, timeout=0.0, processes=None, cores=None, trajectory=None):
         ran.append(spec.seed)
         return {**_record(spec.task, spec.method, spec.seed), "config": {"scene_settings": spec.settings}}
 
