@@ -73,7 +73,7 @@ def fake_trials(monkeypatch, tmp_path):
     pids = tmp_path / "pids"
     pids.mkdir()
 
-    def command(spec, out_file, iterations=None):
+    def command(spec, out_file, iterations=None, trajectory=None):
         return [sys.executable, "-c", FAKE_TRIAL, str(out_file), str(spec.seed), str(pids)]
 
     monkeypatch.setattr(runner_module, "trial_command", command)
@@ -143,7 +143,7 @@ BENCH = textwrap.dedent(
     from ropeplan.bench import runner
     from ropeplan.cli import main
     fake, pids = sys.argv[1], sys.argv[2]
-    runner.trial_command = lambda spec, out_file, iterations=None: [
+    runner.trial_command = lambda spec, out_file, iterations=None, trajectory=None: [
         sys.executable, "-c", fake, str(out_file), str(spec.seed), pids]
     sys.exit(main(["bench", "untangle", "--seeds", "0-2", "--out", sys.argv[3]]))
     """
