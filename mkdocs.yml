@@ -16,6 +16,7 @@ nav:
   - Methods: methods.md
   - Robots: robots.md
   - Scenes: scenes.md
+  - Replays: replay.md
   - Environments: envs.md
   - Benchmarks: bench.md
   - Performance: performance.md

@@ -33,13 +33,33 @@ TIMINGS = ("wall_time_s", "cpu_time_s", "planning_times_s", "mpc_times_s", "phas
 """The fields that measure the machine, not the trial."""
 
 
+ADDED = ("trajectory",)
+"""Fields a record of the code as it stands may have beyond an older record's: compared only when the old one has
+them."""
+
+
+def _as_old(old: object, new: object) -> object:
+    """``new`` cut to what ``old`` holds: the entries of a list of dicts (a grasp change's record) keep only the
+    keys of the old entries (newer code records more of each, e.g. every candidate of a PlanGrasp call)."""
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        return [_as_old(a, b) for a, b in zip(old, new, strict=True)]
+    if isinstance(old, dict) and isinstance(new, dict):
+        return {k: _as_old(old[k], new[k]) if k in old else new[k] for k in new if k in old}
+    return new
+
+
 def differences(old: dict, new: dict) -> list[str]:
     """The top-level fields (and config keys) in which two records differ, timings and provenance (the revision and
-    machine that made them) left out; a record made before the ``end`` field existed has the end its reason names
-    (:meth:`ropeplan.tasks.record.TrialEnd.of`)."""
+    machine that made them) left out, and fields newer code adds (:data:`ADDED`; within a grasp change's record, the
+    keys the old one lacks) compared only as far as the old record has them; a record made before the ``end`` field
+    existed has the end its reason names (:meth:`ropeplan.tasks.record.TrialEnd.of`)."""
     out = []
     for key in sorted(set(old) | set(new)):
-        if key in TIMINGS:
+        if key in TIMINGS or (key in ADDED and old.get(key) is None):
+            continue
+        if key == "regrasps":
+            if old.get(key) != _as_old(old.get(key), new.get(key)):
+                out.append(key)
             continue
         if key == "config":
             a, b = old.get("config") or {}, new.get("config") or {}

@@ -197,6 +197,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--iterations", type=_iterations, default=None, help="iteration limit (default: the paper's)")
     run.add_argument("--out", metavar="TRIAL.json", help="write the trial record here")
     run.add_argument("--video", metavar="OUT.mp4", help="write a video of the run")
+    run.add_argument(
+        "--trajectory",
+        metavar="TRIAL.npz",
+        help="keep the trial's states (a frame per control step and along each grasp change, as a video's) in this "
+        "file, named in the record, for ropeplan replay",
+    )
     _add_robot_option(run)
     _add_scene_option(run)
     run.set_defaults(command_impl=("trials", "run"))
@@ -239,6 +245,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the trials as Ray tasks: 'auto' (a running cluster), 'local' (start one here) or an address; "
         "needs ropeplan[ray]",
     )
+    bench.add_argument(
+        "--trajectories",
+        action="store_true",
+        help="keep each new trial's states beside its record (seed_<S>.npz, for ropeplan replay); not with --ray",
+    )
     bench.add_argument("--iterations", type=_iterations, default=None)
     bench.add_argument(
         "--timeout",
@@ -254,6 +265,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_scene_option(bench)
     bench.set_defaults(command_impl=("results", "bench"))
+
+    rpl = sub.add_parser(
+        "replay",
+        help="write a trial's replay: one HTML page that shows it in 3D with its topology",
+        description="Write one self-contained HTML page (no network needed to view it) from a trial record and the "
+        "trajectory it names (ropeplan run ... --trajectory): the robot, the rope and the obstacles in 3D, the "
+        "obstacle and grasp loops, the live G_L-signature, a timeline with the grasp changes, PlanGrasp calls and "
+        "milestones, and each PlanGrasp call's candidates with their costs.",
+    )
+    rpl.add_argument("record", metavar="RECORD", help="a trial record (ropeplan run --out)")
+    rpl.add_argument("--out", default="trial.html", help="HTML file to write (default trial.html)")
+    rpl.add_argument(
+        "--trajectory", metavar="TRIAL.npz", default=None, help="the trajectory, instead of the one the record names"
+    )
+    rpl.set_defaults(command_impl=("replay", "replay"))
 
     tab = sub.add_parser("table", help="print the table of a result directory")
     tab.add_argument("results")
@@ -272,6 +298,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("results")
     rep.add_argument("--out", default=None, help="where to write (default: the result directory)")
     rep.add_argument("--no-plots", action="store_true", help="skip the PNG plots (no matplotlib needed)")
+    rep.add_argument(
+        "--html",
+        action="store_true",
+        help="also write report.html: the table, the plots and a row per trial linking its replay (written under "
+        "replays/ for each record with a trajectory: ropeplan bench --trajectories)",
+    )
     rep.add_argument(
         "--into",
         action="append",
@@ -433,9 +465,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(file=sys.stderr)
         return 128 + signal.SIGINT
+    except ImportError as exc:
+        if not _interrupted(exc):
+            raise
+        print(file=sys.stderr)  # Ctrl-C inside an extension module's initialisation (MuJoCo's, say)
+        return 128 + signal.SIGINT
     except BrokenPipeError:
         _quiet_stdout()
         return 128 + signal.SIGPIPE
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among the causes of ``exc`` (an import that Ctrl-C cut short)."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
 
 
 def _dispatch(argv: Sequence[str] | None) -> int:

@@ -36,7 +36,7 @@ def fake_trials(monkeypatch, ran, *, make=None):
     """Replace the trial process by one that returns ``make(spec, iterations)`` (default: a success made with the
     run's iteration cap) at once; ``ran`` collects the seeds run."""
 
-    def fake(spec, *, iterations=None, timeout=0.0, processes=None, cores=None):
+    def fake(spec, *, iterations=None, timeout=0.0, processes=None, cores=None, trajectory=None):
         ran.append(spec.seed)
         if make is not None:
             return make(spec, iterations)

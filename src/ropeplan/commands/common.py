@@ -103,7 +103,7 @@ class Video:
         """What the episode loops record to (None without a video)."""
         return None if self.path is None else self
 
-    def frame(self, world: Any, caption: str) -> None:
+    def frame(self, world: Any, caption: object) -> None:
         if self._video is None:
             return
         try:

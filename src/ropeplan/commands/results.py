@@ -65,6 +65,7 @@ def bench(args: argparse.Namespace) -> int:
             ray_address=args.ray,
             on_result=on_result,
             rerun_infrastructure=not args.keep_infrastructure_failures,
+            trajectories=args.trajectories,
         )
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
@@ -139,6 +140,10 @@ def report(args: argparse.Namespace) -> int:
         raise CommandError(2, str(exc)) from None
     try:
         written = report(args.results, args.out, with_plots=not args.no_plots)
+        if args.html:
+            from ropeplan.bench.results_page import results_page
+
+            written = results_page(args.results, args.out or args.results, plots=written) + written
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
     except OSError as exc:
