@@ -9,6 +9,7 @@ from ropeplan.tasks.methods import Algorithm, MethodEntry, builtin_names, method
 from ropeplan.tasks.point_reaching import METHODS, builtin_policy
 from ropeplan.tasks.policies import SignaturePolicy
 from ropeplan.tasks.registry import method_config, methods_for
+from ropeplan.tasks.robots import robot_names
 from ropeplan.tasks.threading import THREADING_METHODS, THREADING_NOISE
 
 
@@ -76,5 +77,7 @@ def test_the_command_line_offers_the_registered_tasks_and_robots(capsys):
 
     with pytest.raises(SystemExit):
         main(["bench", "--help"])
-    usage = capsys.readouterr().out
-    assert "{" + ",".join(names.TASKS) + "}" in usage and "{" + ",".join(names.ROBOTS) + "}" in usage
+    usage = " ".join(capsys.readouterr().out.split())  # argparse wraps the help text
+    assert "{" + ",".join(names.TASKS) + "}" in usage
+    # --robot takes a registered robot or a spec of one's own, so its help lists the registered ones
+    assert "--robot ROBOT" in usage and f"one of {', '.join(robot_names())} (default val" in usage
