@@ -48,8 +48,8 @@ def test_every_table_of_the_committed_results_has_one_protocol_and_one_revision(
 
 def test_the_table_check_names_the_protocol_setting_or_the_revision_that_differs():
     records = load_records(RESULTS)
-    (task, method), recs = next(iter(sorted(records.items())))
-    one = recs[0]
+    task, method = "untangle", "signature"
+    one = records[(task, method)][0]
     other = json.loads(json.dumps(one))
     other["seed"] = 99
     other["config"]["protocol"]["loop"]["budget_s"] = 60.0  # the records have the protocol's 90 s
