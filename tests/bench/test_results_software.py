@@ -48,7 +48,8 @@ def test_every_table_of_the_committed_results_has_one_protocol_and_one_revision(
 
 def test_the_table_check_names_the_protocol_setting_or_the_revision_that_differs():
     records = load_records(RESULTS)
-    task, method = "untangle", "signature"
+    # Untangle's first row by name ("always-blocklist" sorts before "other", so the message names it first)
+    task, method = "untangle", "always-blocklist"
     one = records[(task, method)][0]
     other = json.loads(json.dumps(one))
     other["seed"] = 99
