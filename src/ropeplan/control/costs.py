@@ -107,11 +107,36 @@ def _finger_targets(
     return np.array(targets)
 
 
+def _grasp_pos(r: RolloutResult, grippers: Sequence[GripperDescription], goal: GraspGoal | None) -> NDArray[np.float64]:
+    """Per sample: the tools' distances to the rope points their grippers should grasp, summed over the states."""
+    total = np.zeros(r.rope.shape[0])
+    if goal is None:
+        return total
+    for i, g in enumerate(grippers):
+        want = goal.locs.get(g.name)
+        if want is not None:
+            total += np.linalg.norm(r.tools[:, :, i] - rope_point(r.rope, want), axis=-1).sum(axis=1)
+    return total
+
+
+def _idle_rope_distance(
+    r: RolloutResult, grippers: Sequence[GripperDescription], goal: GraspGoal | None, squared_distance: float
+) -> NDArray[np.float64]:
+    """Per sample: each idle gripper's ``|min_i |r_i - tool|^2 - squared_distance|``, summed over the states."""
+    total = np.zeros(r.rope.shape[0])
+    for i, g in enumerate(grippers):
+        idle = (goal.locs.get(g.name) is None) if goal is not None else not r.grasping[i]
+        if idle:
+            d2 = ((r.rope - r.tools[:, :, i : i + 1]) ** 2).sum(-1).min(axis=-1)  # (K, T)
+            total += np.abs(d2 - squared_distance).sum(axis=1)
+    return total
+
+
 def point_reaching_cost(
     *,
     goal_point: ArrayLike,
     keypoint_loc: float,
-    grippers: Sequence,
+    grippers: Sequence[GripperDescription],
     grasp_goal: GraspGoal | None = None,
     weights: PointReachingWeights | None = None,
 ) -> Cost:
@@ -164,23 +189,10 @@ def point_reaching_cost(
         return np.abs(r.fingers - targets).sum(axis=(1, 2))
 
     def grasp_pos(r: RolloutResult) -> NDArray[np.float64]:
-        total = np.zeros(r.rope.shape[0])
-        if grasp_goal is None:
-            return total
-        for i, g in enumerate(grippers):
-            want = grasp_goal.locs.get(g.name)
-            if want is not None:
-                total += np.linalg.norm(r.tools[:, :, i] - rope_point(r.rope, want), axis=-1).sum(axis=1)
-        return total
+        return _grasp_pos(r, grippers, grasp_goal)
 
     def idle_rope_distance(r: RolloutResult) -> NDArray[np.float64]:
-        total = np.zeros(r.rope.shape[0])
-        for i, g in enumerate(grippers):
-            idle = (grasp_goal.locs.get(g.name) is None) if grasp_goal is not None else not r.grasping[i]
-            if idle:
-                d2 = ((r.rope - r.tools[:, :, i : i + 1]) ** 2).sum(-1).min(axis=-1)  # (K, T)
-                total += np.abs(d2 - w.idle_squared_distance).sum(axis=1)
-        return total
+        return _idle_rope_distance(r, grippers, grasp_goal, w.idle_squared_distance)
 
     return Cost(
         (

@@ -201,21 +201,36 @@ def _subtree(model: mujoco.MjModel, roots: set[int]) -> set[int]:
     return inside
 
 
+def _chosen_bodies(model: mujoco.MjModel, bodies: Sequence[str] | None) -> set[int]:
+    """The bodies whose geoms are obstacles: all, or the subtrees of ``bodies`` and the world body (a floor)."""
+    if bodies is None:
+        return set(range(model.nbody))
+    roots = set()
+    for name in bodies:
+        try:
+            roots.add(model.body(name).id)
+        except KeyError:
+            known = [model.body(b).name for b in range(model.nbody)]
+            raise ValueError(f"bodies: no body named {name!r}; the model's bodies are {known}") from None
+    return _subtree(model, roots) | {0}  # the world body's own geoms (a floor) stay obstacles
+
+
+def _not_an_obstacle(model: mujoco.MjModel, g: int, kind: int, cfg: ObstacleLoopConfig) -> str | None:
+    """Why geom ``g`` (of type ``kind``) is left out of the obstacles, or None when it is one."""
+    if model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
+        return "does not collide (contype = conaffinity = 0)"
+    if kind not in _KINDS:
+        return f"geom type {kind} is not supported (box, sphere, capsule, cylinder, ellipsoid, mesh, plane)"
+    if kind == mujoco.mjtGeom.mjGEOM_PLANE and not cfg.planes:
+        return "a plane (planes=False)"
+    return None
+
+
 def _shapes(
     model: mujoco.MjModel, data: mujoco.MjData, bodies: Sequence[str] | None, cfg: ObstacleLoopConfig
 ) -> tuple[list[_Shape], list[str]]:
     """The obstacle geoms as polytopes, and the geoms skipped with why."""
-    if bodies is None:
-        chosen = set(range(model.nbody))
-    else:
-        roots = set()
-        for name in bodies:
-            try:
-                roots.add(model.body(name).id)
-            except KeyError:
-                known = [model.body(b).name for b in range(model.nbody)]
-                raise ValueError(f"bodies: no body named {name!r}; the model's bodies are {known}") from None
-        chosen = _subtree(model, roots) | {0}  # the world body's own geoms (a floor) stay obstacles
+    chosen = _chosen_bodies(model, bodies)
     local = _directions(cfg.directions)
     shapes, skipped = [], []
     for g in range(model.ngeom):
@@ -224,16 +239,8 @@ def _shapes(
         kind = int(model.geom_type[g])
         if body not in chosen:
             continue
-        if model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
-            skipped.append(f"{name}: does not collide (contype = conaffinity = 0)")
-            continue
-        if kind not in _KINDS:
-            skipped.append(
-                f"{name}: geom type {kind} is not supported (box, sphere, capsule, cylinder, ellipsoid, mesh, plane)"
-            )
-            continue
-        if kind == mujoco.mjtGeom.mjGEOM_PLANE and not cfg.planes:
-            skipped.append(f"{name}: a plane (planes=False)")
+        if (why := _not_an_obstacle(model, g, kind, cfg)) is not None:
+            skipped.append(f"{name}: {why}")
             continue
         rot = data.geom_xmat[g].reshape(3, 3)
         center = data.geom_xpos[g].copy()

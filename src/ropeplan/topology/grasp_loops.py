@@ -169,28 +169,7 @@ def grasp_loop_signature(
         raise ValueError(f"grasps: expected a mapping gripper name -> loc, got {type(grasps).__name__}")
     if not isinstance(arm_paths, Mapping):
         raise ValueError(f"arm_paths: expected a mapping gripper name -> (K, 3) path, got {type(arm_paths).__name__}")
-    attachments = as_sequence(attachments, "attachments", "a sequence of locs in [0, 1]")
-    attach_names = [f"{ATTACH_PREFIX}{i}" for i in range(len(attachments))]
-    vertices: list[GraspVertex] = []
-    for name in sorted(grasps):
-        if not isinstance(name, str) or not name:
-            raise ValueError(f"grasps: gripper names must be non-empty strings, got {name!r}")
-        if name == BASE or name in attach_names:
-            raise ValueError(f"grasps: gripper name {name!r} collides with a vertex name ({BASE!r} or attach points)")
-        if name not in arm_paths:
-            raise ValueError(
-                f"arm_paths: grasping gripper {name!r} has no arm path; paths given for {sorted(arm_paths)}"
-            )
-        vertices.append(GraspVertex(name, "gripper", as_loc(grasps[name], f"grasps[{name!r}]")))
-    attach_locs = [as_loc(loc, f"attachments[{i}]") for i, loc in enumerate(attachments)]
-    for i, loc in enumerate(attach_locs):
-        if loc in attach_locs[:i]:
-            raise ValueError(
-                f"attachments[{i}]: loc {loc} is already attachments[{attach_locs.index(loc)}]; an attachment point "
-                "is given once"
-            )
-    for name, loc in zip(attach_names, attach_locs, strict=True):
-        vertices.append(GraspVertex(name, "attach", loc))
+    vertices = _vertices(grasps, arm_paths, as_sequence(attachments, "attachments", "a sequence of locs in [0, 1]"))
     depth = as_positive(attach_depth, "attach_depth")
     grippers = [v for v in vertices if v.kind == "gripper"]
     arms = {v.name: as_points(arm_paths[v.name], f"arm_paths[{v.name!r}]") for v in grippers}
@@ -217,6 +196,35 @@ def grasp_loop_signature(
     }
     state = _State(rope=rope_pts, base=base_pt, arm_paths=arm_to_grasp, attach_paths=attach_paths)
     return _signature(state, vertices, skeleton, collapse=collapse)
+
+
+def _vertices(
+    grasps: Mapping[str, float], arm_paths: Mapping[str, ArrayLike], attachments: Sequence[float]
+) -> list[GraspVertex]:
+    """The graph's gripper vertices (in sorted name order) and attach vertices (``attach0``, ... in the given
+    order), each checked."""
+    attach_names = [f"{ATTACH_PREFIX}{i}" for i in range(len(attachments))]
+    vertices: list[GraspVertex] = []
+    for name in sorted(grasps):
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"grasps: gripper names must be non-empty strings, got {name!r}")
+        if name == BASE or name in attach_names:
+            raise ValueError(f"grasps: gripper name {name!r} collides with a vertex name ({BASE!r} or attach points)")
+        if name not in arm_paths:
+            raise ValueError(
+                f"arm_paths: grasping gripper {name!r} has no arm path; paths given for {sorted(arm_paths)}"
+            )
+        vertices.append(GraspVertex(name, "gripper", as_loc(grasps[name], f"grasps[{name!r}]")))
+    attach_locs = [as_loc(loc, f"attachments[{i}]") for i, loc in enumerate(attachments)]
+    for i, loc in enumerate(attach_locs):
+        if loc in attach_locs[:i]:
+            raise ValueError(
+                f"attachments[{i}]: loc {loc} is already attachments[{attach_locs.index(loc)}]; an attachment point "
+                "is given once"
+            )
+    for name, loc in zip(attach_names, attach_locs, strict=True):
+        vertices.append(GraspVertex(name, "attach", loc))
+    return vertices
 
 
 def _signature(state: _State, vertices: list[GraspVertex], skeleton: Skeleton, *, collapse: bool) -> GLSignature:
