@@ -48,6 +48,19 @@ def _as_old(old: object, new: object) -> object:
     return new
 
 
+def _config_differences(a: dict, b: dict) -> list[str]:
+    """The config keys (one level into dicts) in which two records differ, the version and provenance left out."""
+    out = []
+    for k in sorted(set(a) | set(b)):
+        if k in ("version", "provenance"):
+            continue
+        if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
+            out += [f"config.{k}.{name}" for name in config_differences(a[k], b[k])]
+        elif a.get(k) != b.get(k):
+            out.append(f"config.{k}")
+    return out
+
+
 def differences(old: dict, new: dict) -> list[str]:
     """The top-level fields (and config keys) in which two records differ, timings and provenance (the revision and
     machine that made them) left out, and fields newer code adds (:data:`ADDED`; within a grasp change's record, the
@@ -62,14 +75,7 @@ def differences(old: dict, new: dict) -> list[str]:
                 out.append(key)
             continue
         if key == "config":
-            a, b = old.get("config") or {}, new.get("config") or {}
-            for k in sorted(set(a) | set(b)):
-                if k in ("version", "provenance"):
-                    continue
-                if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
-                    out += [f"config.{k}.{name}" for name in config_differences(a[k], b[k])]
-                elif a.get(k) != b.get(k):
-                    out.append(f"config.{k}")
+            out += _config_differences(old.get("config") or {}, new.get("config") or {})
         elif key == "end":  # a record made before ``end`` existed has the end its reason names
             if TrialEnd.of(old) != TrialEnd.of(new):
                 out.append(key)

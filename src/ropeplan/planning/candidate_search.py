@@ -79,7 +79,7 @@ class CandidateSearch:
             self.candidates[key], False, SKIPPED, None, None, 0.0, {GraspTerm.NOT_SIMULATED: math.inf}
         )
 
-    def complete(
+    def complete(  # noqa: C901 - the lazy search's bookkeeping, to become a class of its own
         self, results: Sequence[CandidateResult]
     ) -> tuple[CandidateResult | None, tuple[CandidateResult, ...]]:
         """Simulate the candidates shown as not simulated in ``results`` that could be cheaper than its best (the

@@ -161,7 +161,7 @@ class MotionPlan:
 
 
 @phase("motion_planning")
-def plan_motion(
+def plan_motion(  # noqa: C901 - one OMPL set-up for plain and constrained plans, to split by kind
     world: World,
     joints: tuple[str, ...],
     goal: ArrayLike,

@@ -127,7 +127,7 @@ class GraspPlan:
         return self.revised(updated)
 
 
-def plan_grasp(
+def plan_grasp(  # noqa: C901 - lazy and look-ahead paths, to become one candidate simulator
     world: World,
     *,
     keypoint_loc: float,

@@ -277,7 +277,7 @@ def load_scene_file(path: str | Path) -> FileScene:
         raise SceneFileError(f"{where}: {exc}") from None
 
 
-def _scene_from(data: dict[str, Any], path: Path) -> FileScene:
+def _scene_from(data: dict[str, Any], path: Path) -> FileScene:  # noqa: C901 - the scene file's sections, to be read one function each
     unknown = [k for k in data if k not in _TOP]
     if unknown:
         raise ValueError(f"{unknown[0]}: unknown field; a scene file has {', '.join(_TOP)}")

@@ -81,7 +81,7 @@ class PointReachingConfig:
             check_fields(self, counts=("planning_workers",))
 
 
-def point_reaching(
+def point_reaching(  # noqa: C901 - Alg. 1's episode loop, to become hooks of one episode loop
     world: World,
     *,
     method: PointReachingMethod | RegraspPolicy,

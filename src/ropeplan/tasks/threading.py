@@ -390,7 +390,7 @@ class Episode:
         self.key_loc = float(self.world.scene.keypoint_loc)
 
 
-def threading(
+def threading(  # noqa: C901 - Alg. 2's episode loop, to become hooks of one episode loop
     world: World,
     *,
     method: ThreadingMethod | ThreadingPolicy,

@@ -108,7 +108,7 @@ def _fan(
 
 
 @numba.njit(cache=True, nogil=True)
-def path_sums_numba(
+def path_sums_numba(  # noqa: C901 - a compiled kernel: its loops are the point
     points: NDArray[np.float64],
     row_starts: NDArray[np.intp],
     row_ends: NDArray[np.intp],
