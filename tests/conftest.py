@@ -29,7 +29,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         type=int,
         default=None,
         metavar="N",
-        help="run only N of the tests marked slow (all by default), chosen by --slow-seed",
+        help="run only N of the tests marked slow (all by default), chosen by --slow-seed, and in any case one of each "
+        "group of slow tests (a whole trial of each task, a benchmark run: @pytest.mark.slow(group=...))",
     )
     group.addoption(
         "--slow-seed",
@@ -51,10 +52,26 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     def rank(item: pytest.Item) -> str:
         return hashlib.sha256(f"{seed}:{item.nodeid}".encode()).hexdigest()
 
-    keep = {item.nodeid for item in sorted(slow, key=rank)[: max(n, 0)]}
+    keep = _sample(sorted(slow, key=rank), max(n, 0))
     skipped = [item for item in slow if item.nodeid not in keep]
     for item in skipped:
         item.add_marker(pytest.mark.skip(reason=f"not in this commit's sample of slow tests (--slow-seed {seed})"))
+
+
+def _sample(ranked: list[pytest.Item], n: int) -> set[str]:
+    """The node ids of the first test of each slow group in ``ranked`` (the order of the seed), then of the first
+    others, ``n`` in all at least."""
+    keep: dict[str, str] = {}  # group -> the node id that stands for it
+    for item in ranked:
+        group = item.get_closest_marker("slow").kwargs.get("group")  # type: ignore[union-attr]
+        if group is not None and group not in keep:
+            keep[group] = item.nodeid
+    chosen = set(keep.values())
+    for item in ranked:
+        if len(chosen) >= max(n, len(keep)):
+            break
+        chosen.add(item.nodeid)
+    return chosen
 
 
 def pytest_report_header(config: pytest.Config) -> str | None:

@@ -166,7 +166,7 @@ def test_the_example_threading_plugin_hands_over_between_the_held_loc_and_the_ti
     assert policy.at_trap(Episode(executes=True)) is False  # nothing when trapped
 
 
-@pytest.mark.slow
+@pytest.mark.slow(group="benchmark")
 def test_the_example_threading_plugin_runs_in_the_benchmark(tmp_path):
     out = tmp_path / "results"
     cmd = [sys.executable, "-m", "ropeplan", "bench", "threading", "--methods", THREADING_EXAMPLE, "--seeds", "0"]

@@ -28,14 +28,14 @@ def _run(tmp_path: Path, task: str, seed: int, method: str = "signature", scene:
     return record
 
 
-@pytest.mark.slow
+@pytest.mark.slow(group="untangle trial")
 def test_untangle_trial_3_succeeds_with_the_signature_method(tmp_path):
     record = _run(tmp_path, "untangle", 3, scene="acceptance=any")  # the old distribution's seed 3
     assert record["success"], record["reason"]
     assert record["distances"][-1] < record["config"]["scene"]["goal_radius"]
 
 
-@pytest.mark.slow
+@pytest.mark.slow(group="pulling trial")
 def test_pulling_trial_0_succeeds_with_the_signature_method(tmp_path):
     # the head starts out of reach: grasp as far down as possible, pull, regrasp nearer the head (the paper's story)
     record = _run(tmp_path, "pulling", 0)
@@ -44,7 +44,7 @@ def test_pulling_trial_0_succeeds_with_the_signature_method(tmp_path):
     assert any(loc is not None for loc in record["grasps"][-1].values())
 
 
-@pytest.mark.slow
+@pytest.mark.slow(group="threading trial")
 def test_threading_trial_10_succeeds_with_whole_body_handovers(tmp_path):
     # the paper's one-arm planner never hands over on this trial (its free arm misses every hand-over point by
     # 9-21 cm, docs/results-mujoco41); with the torso and both arms, three fixtures are threaded by hand-overs,
@@ -62,7 +62,7 @@ def test_threading_trial_10_succeeds_with_whole_body_handovers(tmp_path):
     assert record["distances"][-1] < record["config"]["scene"]["goal_radius"]
 
 
-@pytest.mark.slow
+@pytest.mark.slow(group="threading trial")
 def test_threading_trial_2_succeeds_with_the_papers_planner(tmp_path):
     # three fixtures threaded by one-arm hand-overs, each accepted only with its subgoal's signature
     record = _run(tmp_path, "threading", 2, method="signature-paper")
