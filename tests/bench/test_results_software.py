@@ -67,3 +67,15 @@ def test_the_table_check_names_the_protocol_setting_or_the_revision_that_differs
     # another task's table may have its own protocol
     elsewhere = {**other, "task": "elsewhere"}
     assert table_conflict({(task, method): [one], ("elsewhere", method): [elsewhere]}) is None
+
+
+def test_every_committed_record_holds_its_methods_configuration_in_this_layout():
+    pytest.importorskip("mujoco")
+    from ropeplan.bench.resume import method_config
+
+    # records of an earlier layout (the grid's are of layout 2) are migrated as they are read: what they ran with
+    # is what this installation's registry configures for their method, setting for setting
+    made = [r for recs in load_records(RESULTS).values() for r in recs]
+    assert made
+    for record in made:
+        assert record["config"]["method"] == method_config(record["task"], record["method"]), record["seed"]

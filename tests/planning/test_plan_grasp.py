@@ -154,7 +154,7 @@ def test_relink_cost_reaches_plangrasp_through_the_method():
     assert builtin_policy(METHODS["signature"]).plan_config(context).weights.relink == 100.0  # ropeplan's
     method = dataclasses.replace(METHODS["signature"], relink_cost=0.0)
     assert builtin_policy(method).plan_config(context).weights == GraspCostWeights()  # the paper's cost
-    with pytest.raises(ValueError, match=r"PointReachingMethod\.relink_cost"):
+    with pytest.raises(ValueError, match=r"SignatureMethod\.relink_cost"):
         dataclasses.replace(METHODS["signature"], relink_cost=-1.0)
 
 

@@ -73,12 +73,11 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "tamp5": TampPolicy,
         "tamp50": TampPolicy,
     }
-    # the record keeps the method's settings, as before the policies existed: the configuration is the method's
+    # the record keeps what the method decides: a signature method's settings, a TAMP method's horizon, and for
+    # no-signature only its name and arm planner
     assert builtin_policy(METHODS["signature-paper"]).config() == {
         "name": "signature-paper",
-        "use_signature": True,
         "always_blocklist": False,
-        "tamp_horizon": 0,
         "whole_body": False,
         "blocklist_rule": "paper",
         "near_goal": 3.0,
@@ -91,6 +90,10 @@ def test_each_method_of_the_table_runs_as_its_own_policy():
         "reach_cost": 0.0,
         "relink_cost": 0.0,
     }
+    assert builtin_policy(METHODS["tamp50"]).config() == {"name": "tamp50", "whole_body": True, "horizon": 50}
+    assert builtin_policy(METHODS["no-signature"]).config() == {"name": "no-signature", "whole_body": True}
+    with pytest.raises(TypeError, match="SignaturePolicy needs a SignatureMethod, got TampMethod"):
+        SignaturePolicy(METHODS["tamp5"])
     signature = METHODS["signature"]  # ropeplan's reach rule
     assert signature.hanging and signature.one_grasp_classes and signature.unlinked_open
     assert signature.reach_moves and signature.reach_cost == 30.0
@@ -286,7 +289,9 @@ def test_a_reach_move_takes_the_tip_out_from_under_the_shelf_where_mppi_stayed()
 
 def test_reach_moves_are_the_signature_methods_own():
     assert METHODS["signature"].reach_moves
-    assert not any(m.reach_moves for name, m in METHODS.items() if name != "signature")
+    # of the other methods, the signature ones have the setting off; the baselines' configurations have none
+    assert not any(getattr(m, "reach_moves", False) for name, m in METHODS.items() if name != "signature")
+    assert not any(hasattr(METHODS[name], "reach_moves") for name in ("no-signature", "tamp5", "tamp50"))
 
 
 def test_signature_is_the_same_method_on_every_point_reaching_task():
@@ -303,4 +308,4 @@ def test_signature_is_the_same_method_on_every_point_reaching_task():
     assert method_config("pulling", "signature")["relink_cost"] == 100.0
     for name, method in METHODS.items():  # the paper's and the baselines' costs have no relink term
         if name != "signature":
-            assert method.relink_cost == 0.0, name
+            assert getattr(method, "relink_cost", 0.0) == 0.0, name

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -11,10 +13,17 @@ from ropeplan.planning.plan_grasp import GraspPlan, Strategy
 from ropeplan.sim import ThreadingScene, UntangleScene, make_world
 from ropeplan.sim.robot import GripperDescription
 from ropeplan.tasks.handovers import threading_candidates
-from ropeplan.tasks.policies import SignatureThreading
+from ropeplan.tasks.policies import SignatureThreading, SignatureThreadingMethod, TampThreadingMethod
 from ropeplan.tasks.record import TrialRecord
 from ropeplan.tasks.registry import check_method, methods_for
-from ropeplan.tasks.threading import THREADING_METHODS, Episode, ThreadingConfig, ThreadingMethod, threading
+from ropeplan.tasks.threading import (
+    THREADING_METHODS,
+    THREADING_NOISE,
+    Episode,
+    ThreadingConfig,
+    ThreadingMethod,
+    threading,
+)
 from ropeplan.topology import GLSignature, biot_savart_field
 
 
@@ -60,12 +69,14 @@ def test_methods_are_configurations_with_checked_fields():
     assert set(THREADING_METHODS) == {"signature", "signature-paper", "wang", "tamp5", "tamp50"}
     # ropeplan's row and the paper's differ only in the planner of a hand-over
     assert THREADING_METHODS["signature"].whole_body and not THREADING_METHODS["signature-paper"].whole_body
-    assert THREADING_METHODS["signature-paper"].planner == THREADING_METHODS["signature"].planner
-    assert THREADING_METHODS["tamp50"].tamp_horizon == 50
-    with pytest.raises(ValueError, match="planner"):
-        ThreadingMethod("x", "greedy")
-    with pytest.raises(ValueError, match="tamp_horizon"):
-        ThreadingMethod("x", "signature", 5)
+    assert type(THREADING_METHODS["signature-paper"]) is type(THREADING_METHODS["signature"])
+    assert THREADING_METHODS["tamp50"] == TampThreadingMethod("tamp50", horizon=50, lookahead_noise=THREADING_NOISE)
+    # each configuration holds what its method decides: Wang's only its name and arm planner
+    assert dataclasses.asdict(THREADING_METHODS["wang"]) == {"name": "wang", "whole_body": True}
+    with pytest.raises(ValueError, match="horizon"):
+        TampThreadingMethod("x", horizon=0)
+    with pytest.raises(ValueError, match="name"):
+        ThreadingMethod("")
     # the paper's table, and the registered ablation beside it
     assert {k: v for k, v in methods_for("threading").items() if k != "signature-topo"} == THREADING_METHODS
     assert list(methods_for("threading"))[len(THREADING_METHODS) :] == ["signature-topo"]
@@ -152,15 +163,15 @@ def test_pass_through_moves_the_threading_goal_past_the_fixture_along_the_disc_n
 
 
 @pytest.mark.parametrize(
-    ("field", "value", "match"),
+    ("configuration", "field", "value", "match"),
     [
-        ("tip_slack", 1.0, "tip_slack: expected a loc"),
-        ("lookahead_noise", -1.0, "lookahead_noise: expected a positive variance or None"),
+        (SignatureThreadingMethod, "tip_slack", 1.0, "tip_slack: expected a loc"),
+        (TampThreadingMethod, "lookahead_noise", -1.0, "lookahead_noise: expected a positive variance or None"),
     ],
 )
-def test_threading_method_checks_its_threading_settings(field, value, match):
+def test_threading_method_checks_its_threading_settings(configuration, field, value, match):
     with pytest.raises(ValueError, match=match):
-        ThreadingMethod(**{field: value})
+        configuration("x", **{field: value})
 
 
 @pytest.mark.parametrize(
@@ -251,7 +262,7 @@ def test_the_live_signature_completes_subgoals_and_a_lasting_fall_back_sends_the
 
 
 def test_tip_slack_centres_the_hand_overs_behind_the_tip_except_at_the_last_fixture():
-    method = ThreadingMethod("slack", tip_slack=0.05)
+    method = SignatureThreadingMethod("slack", tip_slack=0.05)
     record = TrialRecord(task="threading", method="slack", seed=0)
     state = Episode(_StubWorld(), method, 0, ThreadingConfig(), None, record)  # type: ignore[arg-type]
     asked = []

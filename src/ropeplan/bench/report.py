@@ -238,7 +238,7 @@ def stages(out: str | Path) -> list[dict[str, Any]]:
 
 
 def phases(out: str | Path) -> list[dict[str, Any]]:
-    """Per (task, method), over the records under ``out`` that keep them (``phase_times_s``, since 2026-12-16): the
+    """Per (task, method), over the records under ``out`` that keep them (``phase_times_s``): the
     mean seconds of work per phase (:mod:`ropeplan.timing`) and the mean wall time of a trial."""
     from ropeplan.timing import PHASES
 

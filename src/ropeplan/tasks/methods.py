@@ -54,13 +54,12 @@ class MethodEntry:
         name: the method's name in records, tables and result directories.
         algorithm: the episode loop it runs in.
         policy: its policy class, as ``"module:Class"``.
-        settings: the keyword arguments of its configuration (the algorithm's method configuration, with ``name``),
-            beside that configuration's defaults.
+        settings: the keyword arguments of its configuration (beside ``name``), where they differ from that
+            configuration's defaults.
         summary: one line saying what the method does, for help texts and docs.
-        configuration: its configuration class, as ``"module:Class"``: a subclass of the algorithm's method
-            configuration with settings of its own ("": the algorithm's,
-            :class:`~ropeplan.tasks.policies.PointReachingMethod` or
-            :class:`~ropeplan.tasks.policies.ThreadingMethod`).
+        configuration: its configuration class, as ``"module:Class"`` ("": the policy's own, its ``method_class``):
+            what the method decides, a subclass of the policy's configuration (e.g. one with a setting of its own,
+            for a policy subclass that reads it).
     """
 
     name: str
@@ -84,6 +83,7 @@ class MethodEntry:
 _PR = Algorithm.POINT_REACHING
 _TH = Algorithm.THREADING
 _POLICIES = "ropeplan.tasks.policies"
+_SIGNATURE_POLICY = f"{_POLICIES}.signature:SignaturePolicy"
 _PAPER = {"whole_body": False, "blocklist_rule": "paper"}
 _THREADING_NOISE = math.radians(1.0)  # the paper's MPPI noise for threading (facts 8.6)
 _SIGNATURE: dict[str, Any] = {
@@ -94,21 +94,21 @@ _SIGNATURE: dict[str, Any] = {
     "reach_cost": 30.0,
     "relink_cost": 100.0,
 }
-_SIGNATURE_THREADING: dict[str, Any] = {"goal_lookahead": 6}
+_SIGNATURE_THREADING_SETTINGS: dict[str, Any] = {"goal_lookahead": 6}
 
 BUILTIN: tuple[MethodEntry, ...] = (
     MethodEntry(
         "signature",
         _PR,
-        f"{_POLICIES}.signature:SignaturePolicy",
+        _SIGNATURE_POLICY,
         _SIGNATURE,
         "the paper's method with whole-body grasp changes, reach moves and ropeplan's blocklist rule and costs",
     ),
-    MethodEntry("signature-paper", _PR, f"{_POLICIES}.signature:SignaturePolicy", _PAPER, "the paper's method"),
+    MethodEntry("signature-paper", _PR, _SIGNATURE_POLICY, _PAPER, "the paper's method"),
     MethodEntry(
         "always-blocklist",
         _PR,
-        f"{_POLICIES}.signature:SignaturePolicy",
+        _SIGNATURE_POLICY,
         {"always_blocklist": True, "blocklist_rule": "paper"},
         "the current signature blocklisted at every trap, whatever grasps it",
     ),
@@ -116,28 +116,28 @@ BUILTIN: tuple[MethodEntry, ...] = (
         "no-signature",
         _PR,
         f"{_POLICIES}.no_signature:NoSignaturePolicy",
-        {"use_signature": False},
+        {},
         "PlanGrasp's cost without the signature terms",
     ),
     MethodEntry(
         "tamp5",
         _PR,
         f"{_POLICIES}.tamp:TampPolicy",
-        {"use_signature": False, "tamp_horizon": 5},
+        {"horizon": 5},
         "each candidate scored by the keypoint's distance after 5 MPPI steps",
     ),
     MethodEntry(
         "tamp50",
         _PR,
         f"{_POLICIES}.tamp:TampPolicy",
-        {"use_signature": False, "tamp_horizon": 50},
+        {"horizon": 50},
         "each candidate scored by the keypoint's distance after 50 MPPI steps",
     ),
     MethodEntry(
         "signature",
         _TH,
         f"{_POLICIES}.signature:SignatureThreading",
-        _SIGNATURE_THREADING,
+        _SIGNATURE_THREADING_SETTINGS,
         "the paper's method with whole-body hand-overs and a look-ahead towards the goal signature",
     ),
     MethodEntry(
@@ -147,19 +147,19 @@ BUILTIN: tuple[MethodEntry, ...] = (
         {"whole_body": False},
         "the paper's method",
     ),
-    MethodEntry("wang", _TH, f"{_POLICIES}.wang:WangThreading", {"planner": "wang"}, "Wang et al.'s threading"),
+    MethodEntry("wang", _TH, f"{_POLICIES}.wang:WangThreading", {}, "Wang et al.'s threading"),
     MethodEntry(
         "tamp5",
         _TH,
         f"{_POLICIES}.tamp:TampThreading",
-        {"planner": "tamp", "tamp_horizon": 5, "lookahead_noise": _THREADING_NOISE},
+        {"horizon": 5, "lookahead_noise": _THREADING_NOISE},
         "hand-overs scored by a 5-step MPPI look-ahead",
     ),
     MethodEntry(
         "tamp50",
         _TH,
         f"{_POLICIES}.tamp:TampThreading",
-        {"planner": "tamp", "tamp_horizon": 50, "lookahead_noise": _THREADING_NOISE},
+        {"horizon": 50, "lookahead_noise": _THREADING_NOISE},
         "hand-overs scored by a 50-step MPPI look-ahead",
     ),
 )
@@ -174,15 +174,13 @@ ABLATIONS: tuple[MethodEntry, ...] = (
         f"{_TOPOLOGY}:SignatureTopoPolicy",
         _SIGNATURE,
         "signature with the G_L-signature of every MPPI sample in the controller's cost",
-        f"{_TOPOLOGY}:TopologyMethod",
     ),
     MethodEntry(
         "signature-topo",
         _TH,
         f"{_TOPOLOGY}:SignatureTopoThreading",
-        _SIGNATURE_THREADING,
+        _SIGNATURE_THREADING_SETTINGS,
         "signature with the G_L-signature of every MPPI sample in the controller's cost, towards the subgoal",
-        f"{_TOPOLOGY}:TopologyThreadingMethod",
     ),
 )
 """Registered methods beyond the paper's tables: ``signature`` with a topology term in MPPI's cost
@@ -248,16 +246,21 @@ def policy_class(found: MethodEntry) -> type:
 
 
 def configuration_class(found: MethodEntry, default: type) -> type:
-    """The configuration class an entry names (imported now), or ``default`` (the algorithm's) where it names none.
+    """The configuration class of an entry (imported now): the one it names, else its policy's ``method_class``,
+    else ``default`` (the algorithm's: :class:`~ropeplan.tasks.policies.PointReachingMethod` or
+    :class:`~ropeplan.tasks.policies.ThreadingMethod`).
 
     Raises:
-        ValueError: when its module or class cannot be imported, or it is not a subclass of ``default``.
+        ValueError: when its module or class cannot be imported, or it is not a subclass of ``default`` and of the
+            policy's configuration.
     """
-    if not found.configuration:
-        return default
-    cls = _imported(found, found.configuration, "configuration")
-    if not issubclass(cls, default):
-        raise ValueError(f"method: {found.name!r}: its configuration {cls.__name__} is not a {default.__name__}")
+    policy = policy_class(found)
+    own: type = getattr(policy, "method_class", default)
+    cls = _imported(found, found.configuration, "configuration") if found.configuration else own
+    for base in (default, own):
+        if not (isinstance(cls, type) and issubclass(cls, base)):
+            name = getattr(cls, "__name__", repr(cls))
+            raise ValueError(f"method: {found.name!r}: its configuration {name} is not a {base.__name__}")
     return cls
 
 

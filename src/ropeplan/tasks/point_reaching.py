@@ -31,7 +31,9 @@ from ropeplan.tasks.recording import Recorder, show_grasp_change
 from ropeplan.validation import check_fields
 
 METHODS = {
-    e.name: PointReachingMethod(e.name, **e.settings) for e in BUILTIN if e.algorithm is Algorithm.POINT_REACHING
+    e.name: configuration_class(e, PointReachingMethod)(e.name, **e.settings)
+    for e in BUILTIN
+    if e.algorithm is Algorithm.POINT_REACHING
 }
 """Alg. 1's built-in methods (:data:`ropeplan.tasks.methods.BUILTIN`), on Pulling, Untangle and a scene file's point
 reaching alike."""

@@ -122,13 +122,14 @@ def is_infrastructure(record: dict[str, Any]) -> bool:
     return record.get("infrastructure") is True or record.get("end") == TrialEnd.TIMED_OUT.value
 
 
-SCHEMA_VERSION = 3
-"""The version of :class:`TrialRecord`'s layout. 3: the protocol's look-ahead settings in
-``config["protocol"]["loop"]["lookahead"]`` (``weight``, ``mppi``), none among PlanGrasp's. 2: ``config["protocol"]``
-apart from ``config["method"]``, the provenance (``config["provenance"]``: revision, machine, software) and the CPU
-and controller seconds. A record without ``schema_version`` is of version 1 (the loop's settings in
-``config["point_reaching"]`` or ``config["threading"]``, no protocol), which no migration reaches: its trials ran
-under no shared protocol."""
+SCHEMA_VERSION = 4
+"""The version of :class:`TrialRecord`'s layout. 4: ``config["method"]`` holds only what its method decides (its
+policy's configuration: a TAMP method's ``horizon``, none of the signature methods' settings). 3: the protocol's
+look-ahead settings in ``config["protocol"]["loop"]["lookahead"]`` (``weight``, ``mppi``), none among PlanGrasp's.
+2: ``config["protocol"]`` apart from ``config["method"]``, the provenance (``config["provenance"]``: revision,
+machine, software) and the CPU and controller seconds. A record without ``schema_version`` is of version 1 (the
+loop's settings in ``config["point_reaching"]`` or ``config["threading"]``, no protocol), which no migration
+reaches: its trials ran under no shared protocol."""
 
 
 def _lookahead_apart(record: dict[str, Any]) -> None:
@@ -143,7 +144,55 @@ def _lookahead_apart(record: dict[str, Any]) -> None:
         loop["lookahead"] = {"weight": weight, "mppi": mppi}
 
 
-MIGRATIONS: dict[int, Callable[[dict[str, Any]], None]] = {2: _lookahead_apart}
+_SIGNATURE_ONLY = (
+    "always_blocklist",
+    "blocklist_rule",
+    "near_goal",
+    "hanging",
+    "one_grasp_classes",
+    "unlinked_open",
+    "reach_moves",
+    "reach_gain",
+    "reach_attempts",
+    "reach_cost",
+    "relink_cost",
+)
+_SIGNATURE_THREADING_ONLY = ("tip_slack", "final_handover", "goal_lookahead")
+
+
+def _own_settings(record: dict[str, Any]) -> None:
+    """3 -> 4: ``config["method"]`` keeps only the settings its method's policy reads. Layout 3 stored every
+    method of an algorithm with one configuration of all their settings, told apart by flags: of Alg. 1
+    ``use_signature`` (False: ``no-signature``) and ``tamp_horizon`` (above 0: a TAMP method, whose ``horizon`` it
+    is), of Alg. 2 ``planner`` (``"signature"``, ``"wang"``, ``"tamp"``) with ``tamp_horizon`` and
+    ``lookahead_noise``. The flags go, and with them the settings of the other methods; a plug-in's own settings
+    (Alg. 1) and any a registered method adds (``topology_*``) stay."""
+    config = record.get("config") or {}
+    method = config.get("method")
+    if not isinstance(method, dict):
+        return
+    if record.get("task") == "threading":
+        horizon = method.pop("tamp_horizon", 0) or 0
+        planner = method.pop("planner", "signature")
+        noise = method.pop("lookahead_noise", None)
+        if planner != "signature" or "spec" in method:
+            for key in _SIGNATURE_THREADING_ONLY:
+                method.pop(key, None)
+        if planner == "tamp":
+            method.update(horizon=horizon, lookahead_noise=noise)
+        return
+    if "spec" in method:  # a plug-in's settings are its own already
+        return
+    horizon = method.pop("tamp_horizon", 0) or 0
+    signature = method.pop("use_signature", True)
+    if horizon or not signature:
+        for key in _SIGNATURE_ONLY:
+            method.pop(key, None)
+    if horizon:
+        method["horizon"] = horizon
+
+
+MIGRATIONS: dict[int, Callable[[dict[str, Any]], None]] = {2: _lookahead_apart, 3: _own_settings}
 """Per layout version v, the function that turns a record of version v into one of v + 1 (in place)."""
 
 

@@ -65,7 +65,9 @@ from ropeplan.validation import check_fields
 THREADING_NOISE = float(np.deg2rad(1.0))
 """The paper's MPPI noise for threading (facts 8.6), also the TAMP look-ahead's there (as in the authors' code)."""
 THREADING_METHODS = {
-    e.name: ThreadingMethod(e.name, **e.settings) for e in BUILTIN if e.algorithm is Algorithm.THREADING
+    e.name: configuration_class(e, ThreadingMethod)(e.name, **e.settings)
+    for e in BUILTIN
+    if e.algorithm is Algorithm.THREADING
 }
 """Alg. 2's built-in methods (:data:`ropeplan.tasks.methods.BUILTIN`)."""
 

@@ -8,17 +8,24 @@ of both algorithms, and Always-Blocklist), ``signature_topo.py`` (ropeplan's wit
 or ``file.py:Class`` spec.
 """
 
-from ropeplan.tasks.policies.base import BLOCKLIST_RULES, PointReachingMethod, RegraspPolicy, TrapContext
+from ropeplan.tasks.policies.base import PointReachingMethod, RegraspPolicy, TrapContext
 from ropeplan.tasks.policies.no_signature import NoSignaturePolicy
 from ropeplan.tasks.policies.plugins import is_plugin_spec, load_policy, make_policy
-from ropeplan.tasks.policies.signature import SignaturePolicy, SignatureThreading, class_failed
+from ropeplan.tasks.policies.signature import (
+    BLOCKLIST_RULES,
+    SignatureMethod,
+    SignaturePolicy,
+    SignatureThreading,
+    SignatureThreadingMethod,
+    class_failed,
+)
 from ropeplan.tasks.policies.signature_topo import (
     SignatureTopoPolicy,
     SignatureTopoThreading,
     TopologyMethod,
     TopologyThreadingMethod,
 )
-from ropeplan.tasks.policies.tamp import TampPolicy, TampThreading
+from ropeplan.tasks.policies.tamp import TampMethod, TampPolicy, TampThreading, TampThreadingMethod
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
 from ropeplan.tasks.policies.wang import WangThreading
 
@@ -27,12 +34,16 @@ __all__ = [
     "NoSignaturePolicy",
     "PointReachingMethod",
     "RegraspPolicy",
+    "SignatureMethod",
     "SignaturePolicy",
     "SignatureThreading",
+    "SignatureThreadingMethod",
     "SignatureTopoPolicy",
     "SignatureTopoThreading",
+    "TampMethod",
     "TampPolicy",
     "TampThreading",
+    "TampThreadingMethod",
     "ThreadingEpisode",
     "ThreadingMethod",
     "ThreadingPolicy",

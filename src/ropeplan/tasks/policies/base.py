@@ -13,9 +13,12 @@ with :meth:`TrapContext.plan` (PlanGrasp's simulation and scoring of given or sa
 generator and worker processes). ``ropeplan bench untangle --methods signature,path/to/file.py:MyPolicy`` runs it
 beside ours (:mod:`ropeplan.tasks.policies.plugins`; ``examples/random_regrasp.py``).
 
-:class:`PointReachingMethod` is the configuration of the built-in methods (the paper's table), which a record keeps in
-``config["method"]``; their policies are :class:`~ropeplan.tasks.policies.signature.SignaturePolicy`,
-:class:`~ropeplan.tasks.policies.no_signature.NoSignaturePolicy` and :class:`~ropeplan.tasks.policies.tamp.TampPolicy`.
+:class:`PointReachingMethod` holds what every registered method sets (its name, its arm planner); each policy's own
+configuration adds what that method alone decides, and a record keeps it in ``config["method"]``: ``signature``,
+``signature-paper`` and ``always-blocklist`` are :class:`~ropeplan.tasks.policies.signature.SignaturePolicy` with a
+:class:`~ropeplan.tasks.policies.signature.SignatureMethod`, ``no-signature`` is
+:class:`~ropeplan.tasks.policies.no_signature.NoSignaturePolicy` with the plain configuration, ``tamp5`` and ``tamp50``
+are :class:`~ropeplan.tasks.policies.tamp.TampPolicy` with a :class:`~ropeplan.tasks.policies.tamp.TampMethod`.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -37,91 +40,30 @@ from ropeplan.planning.plan_grasp import GraspPlan, PlanGraspConfig, plan_grasp
 from ropeplan.planning.strategies import GraspCandidate
 from ropeplan.sim.world import World
 from ropeplan.topology import GLSignature
-from ropeplan.validation import check_fields
-
-BLOCKLIST_RULES = ("paper", "per-grasp", "reach")
 
 
 @dataclass(frozen=True)
 class PointReachingMethod:
-    """A method of the paper's Untangle/Pulling table.
+    """The settings every Alg. 1 method of the registry has; a method with settings of its own subclasses it
+    (:class:`~ropeplan.tasks.policies.signature.SignatureMethod`, :class:`~ropeplan.tasks.policies.tamp.TampMethod`).
+    A record keeps them in ``config["method"]``.
 
     Attributes:
-        name: ``"signature"`` (ropeplan's: the paper's method with whole-body grasp changes that bring a gripper
-            nearer the keypoint, and the reach blocklist rule), ``"signature-paper"`` (the paper's rules exactly),
-            ``"always-blocklist"``, ``"no-signature"``, ``"tamp5"``, ``"tamp50"``.
-        use_signature: whether blocklisted signatures are penalised in the grasp cost.
-        always_blocklist: blocklist the current signature at every regrasp, not only when no closer grasp exists.
-        tamp_horizon: 0, or the TAMP baseline's look-ahead (TAMP5, TAMP50): each candidate is also run H MPPI steps
-            and scored by its final keypoint distance; no signature terms.
+        name: the method's name (the registry's, e.g. ``"no-signature"``).
         whole_body: grasp changes that one arm cannot make while the other holds the rope are planned with the torso
             and both arms (:class:`~ropeplan.planning.execution.ExecutionConfig`); False: one arm at a time, as the
             paper's planner.
-        blocklist_rule: ``"paper"`` (the signature whatever grasps it), ``"per-grasp"`` (the signature together
-            with the grippers that failed in it) or ``"reach"`` (the paper's, unless no grasping gripper can bring
-            the keypoint to the goal: a trap that comes from the robot's reach, not from the rope, blocklists the
-            signature only with the grippers that failed; :func:`~ropeplan.planning.ik.goal_reach`; so does a
-            trap with the keypoint within ``near_goal`` goal radii of the goal); see
-            :class:`~ropeplan.planning.blocklist.Blocklist` and docs/tasks.md.
-        near_goal: for the reach rule, in goal radii (3: 12 cm on Untangle).
-        hanging: for the reach rule, a grasp can bring the keypoint to the goal only if its tool reaches the point
-            its rope would hang from, the rope's length between grasp and keypoint above the goal
-            (:func:`~ropeplan.planning.ik.goal_reach` with ``hanging=True``; ``signature``'s); False: if its tool
-            gets within that length of the goal, which every grasp far from the keypoint does (docs/tasks.md).
-        one_grasp_classes: for the reach rule, only a trap with one gripper holding the rope can fail the class; with
-            two, the grasps may be what holds the keypoint back (one arm cannot follow the other), so the
-            signature is blocklisted with those grippers only (``signature``'s); False: as with one (docs/tasks.md).
-        unlinked_open: for the reach rule, a class whose grasp loops link no obstacle loop (the untangled class) is
-            never blocklisted for every grasp, only with the grippers that failed in it (``signature``'s); False: it
-            can fail as any other class (docs/tasks.md).
-        reach_moves: at a trap in a class whose grasp loops link no obstacle loop, with one gripper holding the
-            rope, first try a planned motion of that gripper to where the keypoint would be at the goal
-            (:func:`~ropeplan.planning.execution.reach_towards`: IK, OMPL, tracking, no grasp change), once per
-            grasp; it is kept when the keypoint ends at least ``reach_gain`` m nearer the goal (``signature``'s;
-            docs/tasks.md). False: the trap goes to PlanGrasp at once, as in the paper.
-        reach_gain: m, see ``reach_moves``.
-        reach_attempts: motions tried per reach move (each planned afresh by OMPL); the best is kept.
-        reach_cost: added to the cost of every feasible candidate that ends in a class whose grasp loops link no
-            obstacle loop while no gripper it leaves holding the rope could bring the keypoint to the goal
-            (:func:`~ropeplan.planning.ik.goal_reach`, its ``hanging`` target; ``signature``'s: 30, the geodesic
-            term of a whole rope length); 0: the paper's cost, which does not know which arm can reach the goal
-            (docs/tasks.md).
-        relink_cost: added to the cost of every feasible candidate whose signature links an obstacle loop that the
-            trap's signature does not (:attr:`~ropeplan.planning.grasp_cost.GraspCostWeights.relink`): a grasp
-            change that tangles the cable somewhere new. 0: the paper's cost, which prices only the classes that
-            failed (the blocklist), so a change from the untangled class, or from a blocklisted one, into a class
-            tangled elsewhere costs no more than one that stays untangled (docs/tasks.md).
 
     The controller, the budget and the planning substrate are the task's protocol (:mod:`ropeplan.tasks.protocol`),
     the same for every method.
     """
 
-    name: str = "signature"
-    use_signature: bool = True
-    always_blocklist: bool = False
-    tamp_horizon: int = 0
+    name: str
     whole_body: bool = True
-    blocklist_rule: str = "reach"
-    near_goal: float = 3.0
-    hanging: bool = False
-    one_grasp_classes: bool = False
-    unlinked_open: bool = False
-    reach_moves: bool = False
-    reach_gain: float = 0.05
-    reach_attempts: int = 3
-    reach_cost: float = 0.0
-    relink_cost: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.blocklist_rule not in BLOCKLIST_RULES:
-            raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
-        check_fields(
-            self, non_negative=("near_goal", "reach_gain", "reach_cost", "relink_cost"), counts=("reach_attempts",)
-        )
-
-    def blocklist(self) -> Blocklist:
-        """An empty blocklist with this method's rule."""
-        return Blocklist(per_grasp=self.blocklist_rule != "paper")
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name: expected a method's name, got {self.name!r}")
 
 
 @dataclass(frozen=True)
@@ -214,16 +156,28 @@ class RegraspPolicy(ABC):
 
 
 class BuiltinPolicy(RegraspPolicy):
-    """A policy of the paper's table, configured by a :class:`PointReachingMethod` (the record's
-    ``config["method"]``)."""
+    """A policy of the registry, configured by its :attr:`method_class` (the record's ``config["method"]``). It keeps
+    a blocklist (:meth:`new_blocklist`; empty for a method that adds nothing to it)."""
+
+    method_class: ClassVar[type[PointReachingMethod]] = PointReachingMethod
+    """The configuration the policy reads: what its method decides (the registry makes it from an entry's
+    settings)."""
 
     def __init__(self, method: PointReachingMethod) -> None:
+        if not isinstance(method, self.method_class):
+            raise TypeError(
+                f"method: {type(self).__name__} needs a {self.method_class.__name__}, got {type(method).__name__}"
+            )
         self.method = method
         self.name = method.name
-        self._blocklist = method.blocklist()
+        self._blocklist = self.new_blocklist()
+
+    def new_blocklist(self) -> Blocklist:
+        """The empty blocklist a trial starts with (the paper's rule; the signature methods' own rule)."""
+        return Blocklist()
 
     def start(self, world: World) -> None:
-        self._blocklist = self.method.blocklist()
+        self._blocklist = self.new_blocklist()
 
     @property
     def blocklist(self) -> Blocklist:
@@ -233,21 +187,17 @@ class BuiltinPolicy(RegraspPolicy):
         return dataclasses.asdict(self.method)
 
     def plan_config(self, context: TrapContext) -> PlanGraspConfig:
-        """PlanGrasp's settings for this method: its arm planner (whole body, or one arm as the paper's) and its
-        relink term."""
+        """PlanGrasp's settings for this method: its arm planner (whole body, or one arm as the paper's)."""
         cfg = context.plan_grasp
         execution = replace(
             cfg.execution,
             whole_body=self.method.whole_body,
             whole_body_closer_to=context.world.scene.keypoint_loc,
         )
-        if self.method.relink_cost:
-            cfg = replace(cfg, weights=replace(cfg.weights, relink=self.method.relink_cost))
         return replace(cfg, execution=execution)
 
 
 __all__ = [
-    "BLOCKLIST_RULES",
     "BuiltinPolicy",
     "PointReachingMethod",
     "RegraspPolicy",

@@ -16,7 +16,7 @@ class NoSignaturePolicy(BuiltinPolicy):
 
     def at_trap(self, context: TrapContext) -> GraspPlan:
         # an empty blocklist: no signature is ever blocklisted
-        return context.plan(blocklist=self.method.blocklist(), config=self.plan_config(context))
+        return context.plan(blocklist=self.new_blocklist(), config=self.plan_config(context))
 
 
 __all__ = ["NoSignaturePolicy"]

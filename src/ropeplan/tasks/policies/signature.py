@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,13 +28,125 @@ from ropeplan.planning.execution import reach_towards
 from ropeplan.planning.failures import Failure, FailureKind
 from ropeplan.planning.grasp_cost import CandidateResult, GraspCostWeights, geodesic
 from ropeplan.planning.ik import goal_reach
-from ropeplan.planning.plan_grasp import GraspPlan, signature_distance
+from ropeplan.planning.plan_grasp import GraspPlan, PlanGraspConfig, signature_distance
 from ropeplan.planning.simulate import MotionFrames
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.sim.world import Snapshot, World
 from ropeplan.tasks.policies.base import BuiltinPolicy, PointReachingMethod, TrapContext
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
 from ropeplan.topology import GLSignature
+from ropeplan.validation import check_fields
+
+BLOCKLIST_RULES = ("paper", "per-grasp", "reach")
+"""The blocklist rules of :class:`SignatureMethod`."""
+
+
+@dataclass(frozen=True)
+class SignatureMethod(PointReachingMethod):
+    """What an Alg. 1 signature method decides (``signature``, ``signature-paper``, ``always-blocklist``), beside
+    its name and arm planner (:class:`~ropeplan.tasks.policies.base.PointReachingMethod`).
+
+    Attributes:
+        always_blocklist: blocklist the current signature at every trap, not only when no closer grasp exists
+            (Always-Blocklist).
+        blocklist_rule: ``"paper"`` (the signature whatever grasps it), ``"per-grasp"`` (the signature together
+            with the grippers that failed in it) or ``"reach"`` (the paper's, unless no grasping gripper can bring
+            the keypoint to the goal: a trap that comes from the robot's reach, not from the rope, blocklists the
+            signature only with the grippers that failed; :func:`~ropeplan.planning.ik.goal_reach`; so does a
+            trap with the keypoint within ``near_goal`` goal radii of the goal); see
+            :class:`~ropeplan.planning.blocklist.Blocklist` and docs/tasks.md.
+        near_goal: for the reach rule, in goal radii (3: 12 cm on Untangle).
+        hanging: for the reach rule, a grasp can bring the keypoint to the goal only if its tool reaches the point
+            its rope would hang from, the rope's length between grasp and keypoint above the goal
+            (:func:`~ropeplan.planning.ik.goal_reach` with ``hanging=True``; ``signature``'s); False: if its tool
+            gets within that length of the goal, which every grasp far from the keypoint does (docs/tasks.md).
+        one_grasp_classes: for the reach rule, only a trap with one gripper holding the rope can fail the class; with
+            two, the grasps may be what holds the keypoint back (one arm cannot follow the other), so the
+            signature is blocklisted with those grippers only (``signature``'s); False: as with one (docs/tasks.md).
+        unlinked_open: for the reach rule, a class whose grasp loops link no obstacle loop (the untangled class) is
+            never blocklisted for every grasp, only with the grippers that failed in it (``signature``'s); False: it
+            can fail as any other class (docs/tasks.md).
+        reach_moves: at a trap in a class whose grasp loops link no obstacle loop, with one gripper holding the
+            rope, first try a planned motion of that gripper to where the keypoint would be at the goal
+            (:func:`~ropeplan.planning.execution.reach_towards`: IK, OMPL, tracking, no grasp change), once per
+            grasp; it is kept when the keypoint ends at least ``reach_gain`` m nearer the goal (``signature``'s;
+            docs/tasks.md). False: the trap goes to PlanGrasp at once, as in the paper.
+        reach_gain: m, see ``reach_moves``.
+        reach_attempts: motions tried per reach move (each planned afresh by OMPL); the best is kept.
+        reach_cost: added to the cost of every feasible candidate that ends in a class whose grasp loops link no
+            obstacle loop while no gripper it leaves holding the rope could bring the keypoint to the goal
+            (:func:`~ropeplan.planning.ik.goal_reach`, its ``hanging`` target; ``signature``'s: 30, the geodesic
+            term of a whole rope length); 0: the paper's cost, which does not know which arm can reach the goal
+            (docs/tasks.md).
+        relink_cost: added to the cost of every feasible candidate whose signature links an obstacle loop that the
+            trap's signature does not (:attr:`~ropeplan.planning.grasp_cost.GraspCostWeights.relink`): a grasp
+            change that tangles the cable somewhere new. 0: the paper's cost, which prices only the classes that
+            failed (the blocklist), so a change from the untangled class, or from a blocklisted one, into a class
+            tangled elsewhere costs no more than one that stays untangled (docs/tasks.md).
+    """
+
+    always_blocklist: bool = False
+    blocklist_rule: str = "reach"
+    near_goal: float = 3.0
+    hanging: bool = False
+    one_grasp_classes: bool = False
+    unlinked_open: bool = False
+    reach_moves: bool = False
+    reach_gain: float = 0.05
+    reach_attempts: int = 3
+    reach_cost: float = 0.0
+    relink_cost: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.blocklist_rule not in BLOCKLIST_RULES:
+            raise ValueError(f"blocklist_rule: expected one of {BLOCKLIST_RULES}, got {self.blocklist_rule!r}")
+        check_fields(
+            self, non_negative=("near_goal", "reach_gain", "reach_cost", "relink_cost"), counts=("reach_attempts",)
+        )
+
+    def blocklist(self) -> Blocklist:
+        """An empty blocklist with this method's rule."""
+        return Blocklist(per_grasp=self.blocklist_rule != "paper")
+
+
+@dataclass(frozen=True)
+class SignatureThreadingMethod(ThreadingMethod):
+    """What an Alg. 2 signature method decides (``signature``, ``signature-paper``), beside its name and arm planner
+    (:class:`~ropeplan.tasks.policies.threading_base.ThreadingMethod`).
+
+    Attributes:
+        tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
+            geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
+            cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
+            put its own fingers through the next fixture before any other grasp can be past it.
+        final_handover: once every fixture is threaded, a trap hands the tip over to the other gripper (the
+            best hand-over at the tip, executed only if it keeps the final signature). The paper plans nothing
+            after the last fixture, but the goal lies at the far end of the workcell, beyond the left arm's side:
+            of 50 ``signature`` trials without it, the 45 that ended holding with the left gripper needed
+            5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
+            needed 74 and one stopped 8 cm short at the limit.
+        goal_lookahead: once every fixture is threaded (at the first iteration in the final signature), the
+            best hand-over of the tip to the other gripper that keeps that signature (as ``final_handover``
+            plans it) is weighed against keeping the grasp: this many MPPI steps towards the goal are simulated
+            from each (the loop's MPPI settings, without grasp dynamics, from a generator of their own), and the
+            hand-over is executed if its keypoint ends at least one goal radius nearer the goal (0: never, as the
+            paper). The goal lies beyond the left arm's side of the workcell: a tip threaded through the last
+            fixture by the right gripper needs the torso to turn and the right arm to cross the workcell, which
+            MPPI did in 5 of 6 trials not within the iteration limit (0.3 s control steps, seeds 0-49), while the
+            left arm, handed the tip one iteration after the last fixture (seed 32), brought it to the goal in 8
+            MPPI steps.
+    """
+
+    tip_slack: float = 0.0
+    final_handover: bool = False
+    goal_lookahead: int = 0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_fields(self, non_negative_counts=("goal_lookahead",))
+        if not 0.0 <= self.tip_slack < 1.0:
+            raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
 
 
 def class_failed(
@@ -73,7 +187,7 @@ REACH_TERM = "goal out of reach"
 
 
 class ReachTerm:
-    """The reach term of ``signature`` (``PointReachingMethod.reach_cost``): ``weight`` added (term
+    """The reach term of ``signature`` (``SignatureMethod.reach_cost``): ``weight`` added (term
     :data:`REACH_TERM`) to a feasible candidate that ends in a class whose grasp loops link no obstacle loop
     (:attr:`~ropeplan.topology.GLSignature.unlinked`) while no gripper it leaves holding the rope can bring the
     keypoint to the goal from its end state (:func:`~ropeplan.planning.ik.goal_reach`, the ``hanging`` target). In
@@ -169,11 +283,25 @@ def apply_blocklist_rule(
 
 
 class SignaturePolicy(BuiltinPolicy):
-    """``signature``, ``signature-paper`` and ``always-blocklist`` (see the module's text)."""
+    """``signature``, ``signature-paper`` and ``always-blocklist`` (see the module's text), configured by a
+    :class:`SignatureMethod`."""
+
+    method_class: ClassVar[type[PointReachingMethod]] = SignatureMethod
+    method: SignatureMethod
 
     def __init__(self, method: PointReachingMethod) -> None:
         super().__init__(method)
         self._reach_tried: set[tuple[str, float]] = set()
+
+    def new_blocklist(self) -> Blocklist:
+        return self.method.blocklist()
+
+    def plan_config(self, context: TrapContext) -> PlanGraspConfig:
+        """PlanGrasp's settings for this method: its arm planner and its relink term."""
+        cfg = super().plan_config(context)
+        if self.method.relink_cost:
+            cfg = replace(cfg, weights=replace(cfg.weights, relink=self.method.relink_cost))
+        return cfg
 
     def start(self, world: World) -> None:
         super().start(world)
@@ -226,7 +354,7 @@ class SignaturePolicy(BuiltinPolicy):
         )
 
     def reach_move(self, context: TrapContext) -> CandidateResult | None:
-        """The reach move of ``reach_moves`` (:class:`~ropeplan.tasks.policies.base.PointReachingMethod`): with one
+        """The reach move of ``reach_moves`` (:class:`SignatureMethod`): with one
         gripper holding the rope, a planned motion of its tool to the point the keypoint would hang at the goal
         from (the goal itself when it holds the keypoint), simulated from the trapped state, which the world is
         left in; up to ``reach_attempts`` motions (OMPL's paths differ, and with them where the cable catches),
@@ -316,8 +444,10 @@ class SignatureThreading(ThreadingPolicy):
     """
 
     tracks_signature = True
+    method_class: ClassVar[type[ThreadingMethod]] = SignatureThreadingMethod
+    method: SignatureThreadingMethod
 
-    def __init__(self, method: ThreadingMethod) -> None:
+    def __init__(self, method: ThreadingMethod | None = None) -> None:
         super().__init__(method)
         self.disc_wait = 0
 
@@ -394,10 +524,13 @@ class SignatureThreading(ThreadingPolicy):
 
 
 __all__ = [
+    "BLOCKLIST_RULES",
     "REACH_TERM",
     "ReachTerm",
+    "SignatureMethod",
     "SignaturePolicy",
     "SignatureThreading",
+    "SignatureThreadingMethod",
     "apply_blocklist_rule",
     "class_failed",
     "reach_scored",

@@ -16,12 +16,18 @@ The grasp changes are planned and chosen exactly as by ``signature``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from ropeplan.control.costs import CostTerm
 from ropeplan.control.topology_cost import RolloutTopology, TopologyCost, TopologyCostConfig
 from ropeplan.sim.world import World
 from ropeplan.tasks.policies.base import PointReachingMethod
-from ropeplan.tasks.policies.signature import SignaturePolicy, SignatureThreading
+from ropeplan.tasks.policies.signature import (
+    SignatureMethod,
+    SignaturePolicy,
+    SignatureThreading,
+    SignatureThreadingMethod,
+)
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod
 from ropeplan.topology import GLSignature, signature_distance
 from ropeplan.validation import check_fields
@@ -62,9 +68,10 @@ class _TopologySettings:
 
 
 @dataclass(frozen=True)
-class TopologyMethod(_TopologySettings, PointReachingMethod):
-    """An Alg. 1 method with the topology term in MPPI's cost: a :class:`PointReachingMethod` (the grasp changes'
-    settings) and the term's settings (``topology_*``, :class:`_TopologySettings`)."""
+class TopologyMethod(_TopologySettings, SignatureMethod):
+    """An Alg. 1 method with the topology term in MPPI's cost: a
+    :class:`~ropeplan.tasks.policies.signature.SignatureMethod` (the grasp changes' settings) and the term's
+    settings (``topology_*``, :class:`_TopologySettings`)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -72,8 +79,9 @@ class TopologyMethod(_TopologySettings, PointReachingMethod):
 
 
 @dataclass(frozen=True)
-class TopologyThreadingMethod(_TopologySettings, ThreadingMethod):
-    """An Alg. 2 method with the topology term in MPPI's cost: a :class:`ThreadingMethod` and the term's settings
+class TopologyThreadingMethod(_TopologySettings, SignatureThreadingMethod):
+    """An Alg. 2 method with the topology term in MPPI's cost: a
+    :class:`~ropeplan.tasks.policies.signature.SignatureThreadingMethod` and the term's settings
     (``topology_*``, :class:`_TopologySettings`)."""
 
     def __post_init__(self) -> None:
@@ -90,11 +98,12 @@ def linked_count(signature: GLSignature) -> float:
 class SignatureTopoPolicy(SignaturePolicy):
     """``signature`` (Alg. 1) with the topology term in MPPI's cost, configured by a :class:`TopologyMethod`."""
 
+    method_class: ClassVar[type[PointReachingMethod]] = TopologyMethod
+    method: TopologyMethod
+
     def __init__(self, method: PointReachingMethod) -> None:
-        if not isinstance(method, TopologyMethod):
-            raise TypeError(f"method: {type(self).__name__} needs a TopologyMethod, got {type(method).__name__}")
         super().__init__(method)
-        self.topology = method.topology()
+        self.topology = self.method.topology()
 
     def mppi_terms(self, world: World) -> tuple[CostTerm, ...]:
         # the blocklist as it is when MPPI scores the samples (a trap that executes nothing may add to it)
@@ -111,13 +120,12 @@ class SignatureTopoThreading(SignatureThreading):
     """``signature`` (Alg. 2) with the topology term in MPPI's cost, configured by a
     :class:`TopologyThreadingMethod`."""
 
-    def __init__(self, method: ThreadingMethod) -> None:
-        if not isinstance(method, TopologyThreadingMethod):
-            raise TypeError(
-                f"method: {type(self).__name__} needs a TopologyThreadingMethod, got {type(method).__name__}"
-            )
+    method_class: ClassVar[type[ThreadingMethod]] = TopologyThreadingMethod
+    method: TopologyThreadingMethod
+
+    def __init__(self, method: ThreadingMethod | None = None) -> None:
         super().__init__(method)
-        self.topology = method.topology()
+        self.topology = self.method.topology()
         self._geometry: tuple[World, RolloutTopology] | None = None
 
     def mppi_terms(self, episode: ThreadingEpisode) -> tuple[CostTerm, ...]:

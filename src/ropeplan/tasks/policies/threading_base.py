@@ -14,9 +14,12 @@ each returns whether a grasp change was executed. A policy with ``tracks_signatu
 G_L-signature says so (the ``signature`` methods); the others when the tip passes the fixture's disc and the
 hand-over that follows works (the baselines, as in the paper).
 
-:class:`ThreadingMethod` is the configuration of the built-in methods, which a record keeps in
-``config["method"]``; their policies are :class:`~ropeplan.tasks.policies.signature.SignatureThreading`,
-:class:`~ropeplan.tasks.policies.wang.WangThreading` and :class:`~ropeplan.tasks.policies.tamp.TampThreading`.
+:class:`ThreadingMethod` holds what every registered method sets (its name, its arm planner); each policy's own
+configuration adds what that method alone decides, and a record keeps it in ``config["method"]``: ``signature`` and
+``signature-paper`` are :class:`~ropeplan.tasks.policies.signature.SignatureThreading` with a
+:class:`~ropeplan.tasks.policies.signature.SignatureThreadingMethod`, ``wang`` is
+:class:`~ropeplan.tasks.policies.wang.WangThreading` with the plain configuration, ``tamp5`` and ``tamp50`` are
+:class:`~ropeplan.tasks.policies.tamp.TampThreading` with a :class:`~ropeplan.tasks.policies.tamp.TampThreadingMethod`.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from __future__ import annotations
 import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
@@ -34,67 +37,30 @@ from ropeplan.planning.lookahead import LookaheadConfig
 from ropeplan.planning.plan_grasp import GraspPlan
 from ropeplan.sim.world import Snapshot, World
 from ropeplan.topology import GLSignature
-from ropeplan.validation import check_fields
 
 
 @dataclass(frozen=True)
 class ThreadingMethod:
-    """A method of the paper's Threading table.
+    """The settings every Alg. 2 method of the registry has; a method with settings of its own subclasses it
+    (:class:`~ropeplan.tasks.policies.signature.SignatureThreadingMethod`,
+    :class:`~ropeplan.tasks.policies.tamp.TampThreadingMethod`). A record keeps them in ``config["method"]``.
 
     Attributes:
-        name: ``"signature"`` (ropeplan's: the paper's planner with whole-body hand-overs), ``"signature-paper"``
-            (one arm at a time, as the paper), ``"wang"`` (Wang et al.) or ``"tamp5"``/``"tamp50"``.
-        planner: ``"signature"``, ``"wang"`` or ``"tamp"``.
-        tamp_horizon: the TAMP look-ahead H (``planner == "tamp"`` only).
+        name: the method's name (the registry's, e.g. ``"wang"``).
         whole_body: a hand-over the free arm cannot make alone is planned with the torso and both arms, the holding
-            tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`).
-        tip_slack: on penetration, hand-over candidates for a fixture before the last are centred (and their
-            geodesic term measured) at loc ``1 - tip_slack`` instead of the tip, so the new grasp leaves that much
-            cable free for the next fixture (0: at the tip, as the paper). A gripper holding the very tip has to
-            put its own fingers through the next fixture before any other grasp can be past it.
-        final_handover: once every fixture is threaded, a trap hands the tip over to the other gripper (the
-            best hand-over at the tip, executed only if it keeps the final signature). The paper plans nothing
-            after the last fixture; but the goal lies at the far end of the workcell, beyond the left arm's side:
-            of the 50 ``signature`` trials before this, the 45 that ended holding with the left gripper needed
-            5-21 iterations from the last fixture to the goal, and of the two that ended with the right one, one
-            needed 74 and one stopped 8 cm short at the limit.
-        goal_lookahead: once every fixture is threaded (at the first iteration in the final signature), the
-            best hand-over of the tip to the other gripper that keeps that signature (as ``final_handover``
-            plans it) is weighed against keeping the grasp: this many MPPI steps towards the goal are simulated
-            from each (the loop's MPPI settings, without grasp dynamics, from a generator of their own), and the
-            hand-over is executed if its keypoint ends at least one goal radius nearer the goal (0: never, as the
-            paper). The goal lies beyond the left arm's side of the workcell: a tip threaded through the last
-            fixture by the right gripper needs the torso to turn and the right arm to cross the workcell, which
-            MPPI did in 5 of 6 trials not within the iteration limit (0.3 s control steps, seeds 0-49), while the
-            left arm, handed the tip one iteration after the last fixture (seed 32), brought it to the goal in 8
-            MPPI steps.
-        lookahead_noise: the TAMP look-ahead's MPPI noise variance (None: the protocol's ``lookahead.mppi``, 2 degrees);
-            the TAMP rows use the threading noise, 1 degree, as the authors' look-ahead does.
+            tool kept in place (:class:`~ropeplan.planning.execution.ExecutionConfig`); False: one arm at a time, as
+            the paper's planner.
 
     The controller, the disc trigger with its pass-through and the planning substrate are the task's protocol
     (:class:`~ropeplan.tasks.threading.ThreadingConfig`, :mod:`ropeplan.tasks.protocol`), the same for every method.
     """
 
-    name: str = "signature"
-    planner: str = "signature"
-    tamp_horizon: int = 0
+    name: str
     whole_body: bool = True
-    tip_slack: float = 0.0
-    final_handover: bool = False
-    goal_lookahead: int = 0
-    lookahead_noise: float | None = None
 
     def __post_init__(self) -> None:
-        check_fields(self, non_negative_counts=("goal_lookahead",))
-        noise = self.lookahead_noise
-        if noise is not None and not (isinstance(noise, (int, float)) and np.isfinite(noise) and noise > 0):
-            raise ValueError(f"lookahead_noise: expected a positive variance or None, got {noise!r}")
-        if self.planner not in ("signature", "wang", "tamp"):
-            raise ValueError(f"planner: expected 'signature', 'wang' or 'tamp', got {self.planner!r}")
-        if (self.planner == "tamp") != (self.tamp_horizon > 0):
-            raise ValueError(f"tamp_horizon: {self.tamp_horizon} does not fit planner {self.planner!r}")
-        if not 0.0 <= self.tip_slack < 1.0:
-            raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name: expected a method's name, got {self.name!r}")
 
 
 class ThreadingEpisode(Protocol):
@@ -172,11 +138,19 @@ class ThreadingPolicy(ABC):
     """Whether the trap detector keeps running after a trap at which the policy executed nothing, so that it is asked
     again at the next stuck iteration (Wang et al.'s); else the detector starts afresh after every trap."""
 
+    method_class: ClassVar[type[ThreadingMethod]] = ThreadingMethod
+    """The configuration the policy reads: what its method decides (the registry makes it from an entry's
+    settings)."""
+
     def __init__(self, method: ThreadingMethod | None = None) -> None:
         if method is None:
             if not self.name:
-                raise TypeError(f"{type(self).__name__}: a policy made without a ThreadingMethod needs a name")
-            method = ThreadingMethod(name=self.name)
+                raise TypeError(f"{type(self).__name__}: a policy made without a configuration needs a name")
+            method = self.method_class(name=self.name)
+        if not isinstance(method, self.method_class):
+            raise TypeError(
+                f"method: {type(self).__name__} needs a {self.method_class.__name__}, got {type(method).__name__}"
+            )
         self.method = method
         self.name = method.name
 

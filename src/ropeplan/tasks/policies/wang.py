@@ -7,10 +7,8 @@
   that fails); otherwise do nothing, and the trap detector goes on running, so that the check is made again at the
   next stuck iteration (as in the authors' code).
 
-Each hand-over is one candidate at exactly the loc named (``Episode.plan(..., n=1, first=loc)``). Before
-2026-12-16 the back-off candidate was the tip itself (the candidate list always starts at 1.0), so no Wang
-hand-over ever moved back along the cable: all 99 grasp changes of the MuJoCo 4.0.1 ``wang`` records are at loc
-1.000 (found by an audit against the authors' code; docs/RESULTS.md).
+Each hand-over is one candidate at exactly the loc named (``Episode.plan(..., n=1, first=loc)``), the back-off
+one included: a candidate list that started at the tip would never move back along the cable.
 """
 
 from __future__ import annotations
