@@ -37,7 +37,7 @@ import ropeplan.tasks.policies.base as point_reaching_module  # Alg. 1's policie
 import ropeplan.tasks.threading as threading_module
 from ropeplan.sim.obstacle_loops import world_skeleton
 from ropeplan.sim.world import World
-from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
+from ropeplan.tasks.experiment import TrialSpec, run_experiment, timed_prepare
 from ropeplan.topology import class_disagreement
 
 
@@ -58,7 +58,7 @@ def state_of(world: World) -> dict[str, Any]:
 
 def capture(task: str, seed: int) -> dict[str, Any]:
     """Run ``task``'s trial ``seed`` up to its first PlanGrasp call; its states and timings."""
-    spec = ExperimentSpec(task, "signature", seed)
+    spec = TrialSpec(task, "signature", seed)
     t0 = time.perf_counter()
     trial = timed_prepare(spec)
     world = trial.world
@@ -174,7 +174,7 @@ def recheck(path: Path) -> dict[str, Any]:
 
     task, seed = path.stem.split("_seed")[0], int(path.stem.split("_seed")[1])
     data = dict(np.load(path))
-    world = timed_prepare(ExperimentSpec(task, "signature", int(seed))).world
+    world = timed_prepare(TrialSpec(task, "signature", int(seed))).world
     computed = world_skeleton(world)
     grippers = [str(g) for g in data["grippers"]]
     states = [

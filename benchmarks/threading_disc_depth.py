@@ -25,7 +25,7 @@ import numpy as np
 from ropeplan.bench.spec import parse_seeds
 from ropeplan.control import costs
 from ropeplan.tasks import threading as threading_task
-from ropeplan.tasks.experiment import ExperimentSpec, run_experiment
+from ropeplan.tasks.experiment import TrialSpec, run_experiment
 from ropeplan.topology import biot_savart_field
 
 
@@ -48,7 +48,7 @@ def run_one(method: str, seed: int, min_depth: float) -> dict:
     """One trial in this (fresh) process, as ``ropeplan run`` makes it, with the deeper disc test."""
     if min_depth > 0:
         threading_task.disc_penetrated = deeper_disc_test(min_depth)
-    record = run_experiment(ExperimentSpec("threading", method, seed=seed)).to_dict()
+    record = run_experiment(TrialSpec("threading", method, seed=seed)).to_dict()
     record["config"]["ablation"] = {"min_disc_depth": min_depth}
     return record
 

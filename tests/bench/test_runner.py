@@ -313,7 +313,8 @@ def test_threading_stages_count_milestones_with_the_subgoal_signature(tmp_path):
 
 def test_scene_settings_travel_with_the_trial_and_a_directory_keeps_one_set(tmp_path):
     spec = TrialSpec.with_settings("untangle", "signature", 4, {"route_levels": [1]})
-    assert spec == TrialSpec("untangle", "signature", 4, (("route_levels", "[1]"),))
+    assert spec == TrialSpec("untangle", "signature", 4, {"route_levels": [1]})
+    assert hash(spec) == hash(TrialSpec("untangle", "signature", 4, {"route_levels": [1]}))
     assert spec.settings == {"route_levels": [1]} and spec.path(tmp_path) == TrialSpec("untangle", "signature", 4).path(
         tmp_path
     )

@@ -38,9 +38,9 @@ def test_a_trial_of_the_example_starts_threaded_through_the_gate_and_the_world_h
 
 
 def test_the_example_is_solved_end_to_end_by_the_signature_method():
-    from ropeplan.tasks.experiment import ExperimentSpec, run_experiment
+    from ropeplan.tasks.experiment import TrialSpec, run_experiment
 
-    record = run_experiment(ExperimentSpec("point_reaching", "signature", 0, scene_file=str(EXAMPLE)))
+    record = run_experiment(TrialSpec("point_reaching", "signature", 0, scene_file=str(EXAMPLE)))
     assert record.success and record.reason == "reached"
     assert record.config["scene_file"] == str(EXAMPLE)
 
@@ -159,9 +159,9 @@ def test_the_threading_task_refuses_a_scene_without_loops_to_thread():
 @pytest.mark.slow
 def test_the_threading_example_is_threaded_through_both_hoops_and_reaches_the_goal():
     # measured: seed 0 threads hoop A at iteration 47 and hoop B at 101 and reaches the goal at 111 (3 grasp changes)
-    from ropeplan.tasks.experiment import ExperimentSpec, run_experiment
+    from ropeplan.tasks.experiment import TrialSpec, run_experiment
 
-    record = run_experiment(ExperimentSpec("threading", "signature", 0, scene_file=str(HOOPS)))
+    record = run_experiment(TrialSpec("threading", "signature", 0, scene_file=str(HOOPS)))
     assert record.success and record.reason == "reached"
     assert [m["fixture"] for m in record.milestones] == ["hoop_a", "hoop_b"]
     assert record.signatures[-1] == [[1, 1]]

@@ -6,7 +6,7 @@ import pytest
 
 from ropeplan import __version__
 from ropeplan.provenance import machine, revision, software_versions
-from ropeplan.tasks.experiment import ExperimentSpec, run_experiment
+from ropeplan.tasks.experiment import TrialSpec, run_experiment
 from ropeplan.tasks.record import SCHEMA_VERSION
 from tests.scenes import ANY
 
@@ -24,12 +24,15 @@ pytest.importorskip("mujoco")
     ],
 )
 def test_a_bad_spec_is_refused_naming_the_field(kwargs, message):
+    # the spec's own fields when it is made; the method (a registry's) when it is checked, before any trial runs
     with pytest.raises(ValueError, match=message):
-        ExperimentSpec(**{"task": "untangle", "method": "signature", "seed": 0, **kwargs})
+        TrialSpec(**{"task": "untangle", "method": "signature", "seed": 0, **kwargs}).check()
+    with pytest.raises(ValueError, match=message):
+        run_experiment(TrialSpec(**{"task": "untangle", "method": "signature", "seed": 0, **kwargs}))
 
 
 def test_a_library_caller_gets_the_record_with_its_provenance():
-    spec = ExperimentSpec("untangle", "signature", 0, scene_settings={"goal_radius": 0.05, **ANY}, iterations=2)
+    spec = TrialSpec("untangle", "signature", 0, scene_settings={"goal_radius": 0.05, **ANY}, iterations=2)
     record = run_experiment(spec)
     assert (record.task, record.method, record.seed, record.iterations) == ("untangle", "signature", 0, 2)
     config = record.config
@@ -69,7 +72,7 @@ def test_a_record_says_where_its_time_went(tmp_path):
 
     from ropeplan.bench.report import phase_table, phases
 
-    spec = ExperimentSpec("untangle", "signature", 0, scene_settings=ANY, iterations=2)
+    spec = TrialSpec("untangle", "signature", 0, scene_settings=ANY, iterations=2)
     record = run_experiment(spec)
     times = record.phase_times_s
     assert {"generation", "mppi", "physics", "signature"} <= set(times) and all(t >= 0 for t in times.values())
@@ -83,7 +86,7 @@ def test_a_record_says_where_its_time_went(tmp_path):
 
 
 def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
-    from ropeplan.bench import TrialSpec, failed_record
+    from ropeplan.bench import failed_record
     from ropeplan.bench.resume import resume_conflict
     from ropeplan.bench.runner import trial_command
     from ropeplan.tasks.record import TrialEnd
@@ -91,7 +94,7 @@ def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
     with pytest.raises(
         ValueError, match=r"robot: expected one of \['val', 'openarm'\] or a 'module:name' spec, got 'ur5'"
     ):
-        ExperimentSpec("untangle", "signature", 0, robot="ur5")
+        TrialSpec("untangle", "signature", 0, robot="ur5").check()
     spec = TrialSpec.with_settings("untangle", "signature", 3, None, "openarm")
     import json
 
@@ -106,9 +109,7 @@ def test_the_robot_is_part_of_the_spec_and_of_the_experiment():
 
 def test_a_trial_runs_on_openarm():
     pytest.importorskip("openarm_mujoco", reason="OpenArm's model package (ropeplan[openarm])")
-    record = run_experiment(
-        ExperimentSpec("untangle", "signature", 0, scene_settings=ANY, iterations=2, robot="openarm")
-    )
+    record = run_experiment(TrialSpec("untangle", "signature", 0, scene_settings=ANY, iterations=2, robot="openarm"))
     assert record.config["robot"] == "openarm" and record.iterations == 2
     assert record.config["scene"]["name"] == "untangle"
 
@@ -139,3 +140,21 @@ def test_a_trial_end_is_typed_and_old_records_get_theirs_from_their_reason():
         assert TrialEnd.of({**old, "reason": reason}) is end
         assert TrialRecord.from_dict({**old, "reason": reason, "success": False}).end == end.value
     assert TrialEnd.of({"reason": ""}) is None  # a trial still running names none
+
+
+def test_one_spec_is_a_benchmarks_key_its_workers_json_and_a_record_file():
+    from ropeplan.bench import TrialSpec as BenchSpec
+
+    assert BenchSpec is TrialSpec  # one trial spec for the library, ropeplan run and the benchmark
+    spec = TrialSpec("threading", "wang", 3, {"b": 1, "a": [2]}, iterations=5)
+    # the settings are kept read-only, in one order: equal specs are one key
+    assert list(spec.scene_settings) == ["a", "b"]
+    assert {spec: 1}[TrialSpec("threading", "wang", 3, {"a": [2], "b": 1}, 5)] == 1
+    with pytest.raises(TypeError):
+        spec.scene_settings["a"] = 0  # type: ignore[index]
+    assert TrialSpec(**spec.to_json()) == spec
+    assert spec.path("out").as_posix() == "out/threading/wang/seed_3.json"
+    with pytest.raises(ValueError, match="scene_settings: expected JSON values"):
+        TrialSpec("untangle", "signature", 0, {"goal_radius": float("nan")})
+    with pytest.raises(ValueError, match="task: a scene file's task is one of"):
+        TrialSpec("untangle", "signature", 0, scene_file="scene.toml")

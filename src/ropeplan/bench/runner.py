@@ -61,14 +61,7 @@ def trial_command(
 ) -> list[str]:
     """The command line that runs one trial (:mod:`ropeplan.bench.worker`) and writes its record to ``out_file``
     (and its trajectory to ``trajectory``, when given)."""
-    trial = {
-        "task": spec.task,
-        "method": spec.method,
-        "seed": spec.seed,
-        "scene_settings": spec.settings,
-        "iterations": iterations,
-        "robot": spec.robot,
-    }
+    trial = spec.to_json() if iterations is None else {**spec.to_json(), "iterations": iterations}
     command = [sys.executable, "-m", "ropeplan.bench.worker", json.dumps(trial), str(out_file)]
     return command if trajectory is None else [*command, str(trajectory)]
 

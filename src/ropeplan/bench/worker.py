@@ -1,10 +1,10 @@
 """One benchmark trial in its own process: ``python -m ropeplan.bench.worker SPEC OUT [TRAJECTORY]``.
 
-``SPEC`` is the trial as JSON (``{"task", "method", "seed", "scene_settings", "iterations"}``,
-:class:`ropeplan.tasks.experiment.ExperimentSpec`); the record of :func:`ropeplan.tasks.experiment.run_experiment`
-is written to the file ``OUT``, and with ``TRAJECTORY`` its states to that file (:mod:`ropeplan.tasks.trajectory`;
-the record names it). The benchmark runner (:func:`ropeplan.bench.runner.run_trial`) starts one worker per
-trial, since OMPL's random generator can only be seeded once per process.
+``SPEC`` is the trial as JSON (:meth:`ropeplan.tasks.spec.TrialSpec.to_json`); the record of
+:func:`ropeplan.tasks.experiment.run_experiment` is written to the file ``OUT``, and with ``TRAJECTORY`` its states
+to that file (:mod:`ropeplan.tasks.trajectory`; the record names it). The benchmark runner
+(:func:`ropeplan.bench.runner.run_trial`) starts one worker per trial, since OMPL's random generator can only be
+seeded once per process.
 
 Exit status: 0 when the record was written (whatever the trial's outcome), 2 for a bad spec (a method that cannot
 be made included: the benchmark records that as the harness's failure, not the method's), 3
@@ -32,10 +32,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if parent := os.environ.get(PARENT_ENV):
         die_with_parent(int(parent))
     from ropeplan.sim import TrialGenerationError
-    from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
+    from ropeplan.tasks.experiment import run_experiment, timed_prepare
+    from ropeplan.tasks.spec import TrialSpec
 
     try:
-        spec = ExperimentSpec(**json.loads(args[0]))
+        spec = TrialSpec(**json.loads(args[0]))
         trial = timed_prepare(spec)
     except TrialGenerationError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -79,9 +79,10 @@ def reach(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from ropeplan.sim import TrialGenerationError
-    from ropeplan.tasks.experiment import ExperimentSpec, run_experiment, timed_prepare
+    from ropeplan.tasks.experiment import run_experiment, timed_prepare
     from ropeplan.tasks.progress import TrialPrinter, summary
     from ropeplan.tasks.record import RecordNotWritten, save_record
+    from ropeplan.tasks.spec import TrialSpec
 
     if (args.task is None) == (args.scene_file is None):
         raise CommandError(2, "give a task (pulling, untangle, threading) or --scene-file FILE, one of them")
@@ -89,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scene_file is not None:
         task = cast("FileScene", scene_or_exit(None, (), args.scene_file)).task  # the file says which task
     try:
-        spec = ExperimentSpec(
+        spec = TrialSpec(
             task,
             args.method,
             args.seed,
@@ -98,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
             robot=args.robot,
             scene_file=args.scene_file,
         )
+        spec.check()
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
     for option, path in (("--out", args.out), ("--video", args.video), ("--trajectory", args.trajectory)):
