@@ -111,9 +111,30 @@ def test_a_layout_3_method_configuration_keeps_what_its_method_decides(task, mad
     record = _v3(task, made)
     kept = copy.deepcopy(record)
     migrated = migrate(record)
-    assert migrated["schema_version"] == SCHEMA_VERSION == 4
+    assert migrated["schema_version"] == SCHEMA_VERSION == 5
     assert migrated["config"]["method"] == now
     assert record == kept  # a copy: the record read stays as it was
+
+
+def test_a_layout_4_threading_protocol_hands_its_methods_settings_to_them():
+    def v4(method: dict) -> dict:
+        loop = {"back_off": 0.05, "disc_cooldown": 2, "wang_tool_distance": 0.1}
+        protocol = {"task": "threading", "loop": loop}
+        return {
+            "task": "threading",
+            "method": method["name"],
+            "schema_version": 4,
+            "config": {"protocol": protocol, "method": method},
+        }
+
+    signature = migrate(v4({"name": "signature", "whole_body": True, "tip_slack": 0.0}))
+    wang = migrate(v4({"name": "wang", "whole_body": True}))
+    tamp = migrate(v4({"name": "tamp5", "whole_body": True, "horizon": 5}))
+    for record in (signature, wang, tamp):  # the protocol keeps what every method shares
+        assert record["config"]["protocol"]["loop"] == {"back_off": 0.05}
+    assert signature["config"]["method"]["disc_cooldown"] == 2
+    assert wang["config"]["method"] == {"name": "wang", "whole_body": True, "tool_distance": 0.1}
+    assert tamp["config"]["method"] == {"name": "tamp5", "whole_body": True, "horizon": 5}
 
 
 def test_a_record_of_this_layout_or_of_one_no_migration_reaches_is_returned_as_it_is():

@@ -71,8 +71,8 @@ def test_methods_are_configurations_with_checked_fields():
     assert THREADING_METHODS["signature"].whole_body and not THREADING_METHODS["signature-paper"].whole_body
     assert type(THREADING_METHODS["signature-paper"]) is type(THREADING_METHODS["signature"])
     assert THREADING_METHODS["tamp50"] == TampThreadingMethod("tamp50", horizon=50, lookahead_noise=THREADING_NOISE)
-    # each configuration holds what its method decides: Wang's only its name and arm planner
-    assert dataclasses.asdict(THREADING_METHODS["wang"]) == {"name": "wang", "whole_body": True}
+    # each configuration holds what its method decides: Wang's its name, arm planner and "near the fixture"
+    assert dataclasses.asdict(THREADING_METHODS["wang"]) == {"name": "wang", "whole_body": True, "tool_distance": 0.08}
     with pytest.raises(ValueError, match="horizon"):
         TampThreadingMethod("x", horizon=0)
     with pytest.raises(ValueError, match="name"):

@@ -34,7 +34,7 @@ class StubEpisode:
         self.calls: list[tuple] = []
         self.subgoals = (THREADED_1, GLSignature.from_elements([(1, 1, 0)]), GLSignature.from_elements([(1, 1, 1)]))
         self.stage, self.key_loc, self.signature = 0, 1.0, UNTHREADED
-        self.fixture, self.back_off_distance, self.tool_distance, self.disc_cooldown = "loop1", 0.05, 0.08, 3
+        self.fixture, self.back_off_distance = "loop1", 0.05
         self.lookahead_config = LookaheadConfig()
         self.executes = executes
         grippers = [SimpleNamespace(name="left"), SimpleNamespace(name="right")]
@@ -107,6 +107,10 @@ def test_wang_regrasps_at_a_trap_only_with_a_tool_near_the_fixture_and_keeps_wat
     assert wang.at_trap(near) and near.calls == [("plan", 0.85, {"n": 1, "first": 0.85}), ("execute", True)]
     failed = StubEpisode(_plan(None), tool_at=0.07)
     assert not wang.at_trap(failed) and failed.calls[-1] == ("scootch",)
+    # "near" is the method's own setting (8 cm, Wang et al.'s)
+    assert THREADING_METHODS["wang"].tool_distance == 0.08
+    wider = WangThreading(dataclasses.replace(THREADING_METHODS["wang"], tool_distance=0.1))
+    assert wider.at_trap(StubEpisode(_plan(UNTHREADED), tool_at=0.09))
 
 
 def test_tamp_looks_ahead_to_the_next_fixture_at_the_disc_and_to_this_one_at_a_trap():
@@ -130,6 +134,7 @@ def test_the_signature_method_executes_only_the_subgoals_signature_and_then_wait
     assert not sig.at_disc(ep)
     assert ep.calls == [("plan", 1.0, {"goal_signature": THREADED_1}), ("rejected",)] and sig.disc_wait == 3
     assert not any(sig.at_disc(ep) for _ in range(3)) and len(ep.calls) == 2  # three iterations without a plan
+    assert THREADING_METHODS["signature"].disc_cooldown == 3  # the method's own setting
     ep.plans.append(_plan(THREADED_1))
     assert sig.at_disc(ep) and ep.calls[-1] == ("execute", True)  # counted later, by the live signature
 

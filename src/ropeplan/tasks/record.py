@@ -122,14 +122,15 @@ def is_infrastructure(record: dict[str, Any]) -> bool:
     return record.get("infrastructure") is True or record.get("end") == TrialEnd.TIMED_OUT.value
 
 
-SCHEMA_VERSION = 4
-"""The version of :class:`TrialRecord`'s layout. 4: ``config["method"]`` holds only what its method decides (its
-policy's configuration: a TAMP method's ``horizon``, none of the signature methods' settings). 3: the protocol's
-look-ahead settings in ``config["protocol"]["loop"]["lookahead"]`` (``weight``, ``mppi``), none among PlanGrasp's.
-2: ``config["protocol"]`` apart from ``config["method"]``, the provenance (``config["provenance"]``: revision,
-machine, software) and the CPU and controller seconds. A record without ``schema_version`` is of version 1 (the
-loop's settings in ``config["point_reaching"]`` or ``config["threading"]``, no protocol), which no migration
-reaches: its trials ran under no shared protocol."""
+SCHEMA_VERSION = 5
+"""The version of :class:`TrialRecord`'s layout. 5: Threading's ``disc_cooldown`` (the signature methods') and
+``tool_distance`` (Wang et al.'s) in ``config["method"]``, not the protocol. 4: ``config["method"]`` holds only what
+its method decides (its policy's configuration: a TAMP method's ``horizon``, none of the signature methods'
+settings). 3: the protocol's look-ahead settings in ``config["protocol"]["loop"]["lookahead"]`` (``weight``,
+``mppi``), none among PlanGrasp's. 2: ``config["protocol"]`` apart from ``config["method"]``, the provenance
+(``config["provenance"]``: revision, machine, software) and the CPU and controller seconds. A record without
+``schema_version`` is of version 1 (the loop's settings in ``config["point_reaching"]`` or ``config["threading"]``,
+no protocol), which no migration reaches: its trials ran under no shared protocol."""
 
 
 def _lookahead_apart(record: dict[str, Any]) -> None:
@@ -192,7 +193,31 @@ def _own_settings(record: dict[str, Any]) -> None:
         method["horizon"] = horizon
 
 
-MIGRATIONS: dict[int, Callable[[dict[str, Any]], None]] = {2: _lookahead_apart, 3: _own_settings}
+def _threading_settings_to_methods(record: dict[str, Any]) -> None:
+    """4 -> 5: the Threading protocol's ``disc_cooldown`` and ``wang_tool_distance`` go to the methods that read
+    them: ``disc_cooldown`` to a signature method's configuration (it has ``tip_slack``), ``tool_distance`` to
+    ``wang``'s; the other methods read neither."""
+    if record.get("task") != "threading":
+        return
+    config = record.get("config") or {}
+    loop = (config.get("protocol") or {}).get("loop")
+    method = config.get("method")
+    if not isinstance(loop, dict) or "disc_cooldown" not in loop:
+        return
+    cooldown, distance = loop.pop("disc_cooldown"), loop.pop("wang_tool_distance", 0.08)
+    if not isinstance(method, dict) or "spec" in method:
+        return
+    if "tip_slack" in method:
+        method["disc_cooldown"] = cooldown
+    elif record.get("method") == "wang":
+        method["tool_distance"] = distance
+
+
+MIGRATIONS: dict[int, Callable[[dict[str, Any]], None]] = {
+    2: _lookahead_apart,
+    3: _own_settings,
+    4: _threading_settings_to_methods,
+}
 """Per layout version v, the function that turns a record of version v into one of v + 1 (in place)."""
 
 

@@ -93,9 +93,7 @@ class ThreadingConfig:
     """Attributes: max_iterations (None: the scene's 325), candidates (hand-over locs per plan: the tip, then
     N(keypoint, loc_std)), loc_std, scootch (how far the MPPI keypoint moves back along the cable when no plan is
     found), back_off (the trapped planner's keypoint, this far behind the held loc: the paper's l - 0.05),
-    wang_tool_distance (Wang et al.'s "close to the fixture" test, m), disc_cooldown (iterations without a new
-    plan at the disc after one found nothing to execute; the authors replan at every iteration, which on trial 1
-    cost 193 plans and 80 % of the wall time), fallback_patience (``signature``: iterations the live signature may
+    fallback_patience (``signature``: iterations the live signature may
     sit at an earlier subgoal's before the planner goes back to that subgoal), planning_workers (see
     :class:`~ropeplan.tasks.point_reaching.PointReachingConfig`), mppi (the paper's threading noise, deg2rad(1)),
     trap, plan_grasp (the goal-signature penalty counted twice, as in the authors' threading planner: 200 per
@@ -116,8 +114,6 @@ class ThreadingConfig:
     loc_std: float = 0.04
     scootch: float = 0.005
     back_off: float = 0.05
-    wang_tool_distance: float = 0.08
-    disc_cooldown: int = 3
     fallback_patience: int = 10
     planning_workers: int | None = None
     mppi: MPPIConfig = field(default_factory=lambda: MPPIConfig(noise_variance=THREADING_NOISE))
@@ -144,7 +140,7 @@ class ThreadingConfig:
         for name in counted:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: expected at least 1, got {getattr(self, name)}")
-        for name in ("loc_std", "scootch", "back_off", "wang_tool_distance", "disc_cooldown"):
+        for name in ("loc_std", "scootch", "back_off"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name}: expected a non-negative number, got {getattr(self, name)}")
 
@@ -273,19 +269,9 @@ class Episode:
         return self.cfg.back_off
 
     @property
-    def tool_distance(self) -> float:
-        """Wang et al.'s "a tool is close to the fixture" distance."""
-        return self.cfg.wang_tool_distance
-
-    @property
     def lookahead_config(self) -> LookaheadConfig:
         """How the protocol runs and prices a method's look-ahead."""
         return self.cfg.lookahead
-
-    @property
-    def disc_cooldown(self) -> int:
-        """Iterations without a new plan at the disc after one that executed nothing."""
-        return self.cfg.disc_cooldown
 
     def lookahead(self, horizon: int, start: Snapshot | None = None) -> float:
         """The keypoint's distance to the goal after ``horizon`` MPPI steps towards it from ``start`` (None: the

@@ -27,7 +27,7 @@ from ropeplan.tasks.policies.signature_topo import (
 )
 from ropeplan.tasks.policies.tamp import TampMethod, TampPolicy, TampThreading, TampThreadingMethod
 from ropeplan.tasks.policies.threading_base import ThreadingEpisode, ThreadingMethod, ThreadingPolicy
-from ropeplan.tasks.policies.wang import WangThreading
+from ropeplan.tasks.policies.wang import WangMethod, WangThreading
 
 __all__ = [
     "BLOCKLIST_RULES",
@@ -50,6 +50,7 @@ __all__ = [
     "TopologyMethod",
     "TopologyThreadingMethod",
     "TrapContext",
+    "WangMethod",
     "WangThreading",
     "class_failed",
     "is_plugin_spec",

@@ -136,15 +136,18 @@ class SignatureThreadingMethod(ThreadingMethod):
             MPPI did in 5 of 6 trials not within the iteration limit (0.3 s control steps, seeds 0-49), while the
             left arm, handed the tip one iteration after the last fixture (seed 32), brought it to the goal in 8
             MPPI steps.
+        disc_cooldown: iterations without a new plan at the disc after one that executed nothing (0: a plan at
+            every iteration, as the authors', which on trial 1 cost 193 plans and 80 % of the wall time).
     """
 
     tip_slack: float = 0.0
     final_handover: bool = False
     goal_lookahead: int = 0
+    disc_cooldown: int = 3
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_fields(self, non_negative_counts=("goal_lookahead",))
+        check_fields(self, non_negative_counts=("goal_lookahead", "disc_cooldown"))
         if not 0.0 <= self.tip_slack < 1.0:
             raise ValueError(f"tip_slack: expected a loc offset in [0, 1), got {self.tip_slack}")
 
@@ -470,7 +473,7 @@ class SignatureThreading(ThreadingPolicy):
         else:
             done = episode.execute(plan)
         if not done:
-            self.disc_wait = episode.disc_cooldown
+            self.disc_wait = self.method.disc_cooldown
         return done
 
     def at_trap(self, episode: ThreadingEpisode) -> bool:
