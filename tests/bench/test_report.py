@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ropeplan.bench.report import report, summarize, table
+from ropeplan.bench.report import filled_document, report, summarize, table, trial_distribution
 from ropeplan.bench.spec import TrialSpec
 
 
@@ -31,3 +31,35 @@ def test_the_topology_ablation_is_a_row_and_is_paired_with_signature(tmp_path):
     text = (tmp_path / "out" / "report.md").read_text()
     # paired with signature seed by seed: 2 seeds both ran, 0 wins and 1 loss for signature (seed 1), 1 tie
     assert "| untangle | signature | signature-topo | 2 | 0 | 1 | 1 |" in text
+
+
+def _scene_record(task: str, method: str, seed: int, scene: dict) -> dict:
+    return {"task": task, "method": method, "seed": seed, "config": {"scene": scene}}
+
+
+def test_the_trial_distribution_counts_route_levels_and_start_locs_and_gives_the_ranges_that_vary():
+    def untangle(seed: int, level: int, loc: float, goal_x: float, width: float) -> dict:
+        scene = {"route_level": level, "start_loc": loc, "goal_point": [goal_x, 0.45, 0.835], "half_width": width}
+        return {**scene, "name": "untangle", "fixtures": [{"x": 0.1, "z": 0.2}]}
+
+    records = {
+        # two methods on the same seeds: one scene per seed
+        ("untangle", "a"): [
+            _scene_record("untangle", "a", s, untangle(s, 1 + s % 2, 1.0, 0.1 * s, 0.2)) for s in range(3)
+        ],
+        ("untangle", "b"): [_scene_record("untangle", "b", 0, untangle(0, 1, 1.0, 0.0, 0.2))],
+        ("threading", "a"): [
+            _scene_record("threading", "a", s, {"fixtures": [{"x": 0.1 * s, "z": 0.3}], "goal_point": [0, 0, 0]})
+            for s in (4, 5)
+        ],
+    }
+    lines = trial_distribution(records).splitlines()
+    # seeds 0 and 2 go through level 1, seed 1 through level 2; only the goal's x varies (0 to 0.2 m)
+    assert lines == [
+        "- threading: 2 seeds (4-5); varying fixtures[0].x 0.4 to 0.5",
+        "- untangle: 3 seeds (0-2); route level 1: 2, 2: 1; start loc 1.0: 3; varying goal_point x 0 to 0.2",
+    ]
+    doc = "a\n<!-- ropeplan report -->\n<!-- /ropeplan report -->\n"
+    doc += "<!-- ropeplan trials -->\nold\n<!-- /ropeplan trials -->\n"
+    filled = filled_document(doc, [], trials="\n".join(lines))
+    assert "old" not in filled and lines[1] in filled

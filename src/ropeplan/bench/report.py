@@ -9,6 +9,7 @@ import io
 import json
 import math
 import statistics
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from types import ModuleType
@@ -121,6 +122,66 @@ def protocol_summary(records: dict[tuple[str, str], list[dict[str, Any]]]) -> st
             f"{'' if revision.get('clean', True) else ' (with uncommitted changes)'}; machines: "
             f"{', '.join(machines) or 'not recorded'}"
         )
+    return "\n".join(lines)
+
+
+DISTRIBUTION_COUNTS = ("route_level", "start_loc")
+"""Scene values the trial distribution counts, value by value (the others that vary are given as ranges)."""
+_AXES = "xyz"
+
+
+def _numbers(value: Any, name: str) -> dict[str, float]:
+    """The numbers inside a scene value by name (``goal_point x``, ``fixtures[1].z``): a 3-vector's axes x, y, z,
+    other lists by index, dicts by key."""
+    if isinstance(value, bool):
+        return {}
+    if isinstance(value, (int, float)):
+        return {name: float(value)}
+    out: dict[str, float] = {}
+    if isinstance(value, dict):
+        for key, inner in value.items():
+            out.update(_numbers(inner, f"{name}.{key}" if name else str(key)))
+    elif isinstance(value, list):
+        axes = len(value) == 3 and all(isinstance(x, (int, float)) for x in value)
+        for index, inner in enumerate(value):
+            out.update(_numbers(inner, f"{name} {_AXES[index]}" if axes else f"{name}[{index}]"))
+    return out
+
+
+def _scene_ranges(scenes: Sequence[dict[str, Any]]) -> list[str]:
+    """The numbers that vary between ``scenes`` (every scene's), as ranges, in the scenes' order of keys."""
+    numbers = [_numbers({k: v for k, v in s.items() if k not in DISTRIBUTION_COUNTS}, "") for s in scenes]
+    out = []
+    for name in numbers[0]:
+        column = [n[name] for n in numbers if name in n]
+        if len(column) == len(numbers) and min(column) != max(column):
+            out.append(f"{name} {min(column):.3g} to {max(column):.3g}")
+    return out
+
+
+def trial_distribution(records: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
+    """What each task's trials were (a Markdown list), from the scenes its records ran (one per seed): the seeds,
+    the counts of :data:`DISTRIBUTION_COUNTS` (Untangle's route level through the rack and start grasp loc) and the
+    ranges of the scene's numbers that vary (goal, rack size, rope root; m)."""
+    lines = []
+    for task in sorted({t for t, _ in records}):
+        scenes: dict[int, dict[str, Any]] = {}
+        for (t, _), recs in sorted(records.items()):
+            for r in recs:
+                scene = (r.get("config") or {}).get("scene")
+                if t == task and isinstance(scene, dict) and isinstance(r.get("seed"), int):
+                    scenes.setdefault(r["seed"], scene)
+        if not scenes:
+            continue
+        parts = [f"{len(scenes)} seeds ({min(scenes)}-{max(scenes)})"]
+        ordered = [scenes[s] for s in sorted(scenes)]
+        for key in DISTRIBUTION_COUNTS:
+            counts = Counter(json.dumps(s[key]) for s in ordered if s.get(key) is not None)
+            if counts:
+                parts.append(f"{key.replace('_', ' ')} " + ", ".join(f"{v}: {n}" for v, n in sorted(counts.items())))
+        ranges = _scene_ranges(ordered)
+        parts.append("varying " + "; ".join(ranges) if ranges else "no other scene number varies")
+        lines.append(f"- {task}: " + "; ".join(parts))
     return "\n".join(lines)
 
 
@@ -442,10 +503,11 @@ def filled_document(
     pair_rows: Sequence[dict[str, Any]] = (),
     paper_rows: Sequence[dict[str, Any]] = (),
     protocols: str = "",
+    trials: str = "",
 ) -> str:
-    """The Markdown ``text`` with its report (and stages, paired, paper, protocol) blocks filled, as
+    """The Markdown ``text`` with its report (and stages, paired, paper, protocol, trials) blocks filled, as
     :func:`update_table` writes it: ``paper_rows`` from :func:`~ropeplan.bench.stats.against_paper`, ``protocols``
-    from :func:`protocol_summary`."""
+    from :func:`protocol_summary`, ``trials`` from :func:`trial_distribution`."""
     if block is not None and (not block or not all(c.isalnum() or c in "-_" for c in block)):
         raise ValueError(f"block: expected a name of letters, digits, '-' or '_', got {block!r}")
     tag = "" if block is None else f" {block}"
@@ -462,7 +524,7 @@ def filled_document(
     start, end = text.find(paired_start), text.find(paired_end)
     if 0 <= start < end:
         text = text[: start + len(paired_start)] + "\n" + paired_table(pair_rows) + "\n" + text[end:]
-    for kind, body in (("paper", paper_table(paper_rows)), ("protocol", protocols)):
+    for kind, body in (("paper", paper_table(paper_rows)), ("protocol", protocols), ("trials", trials)):
         begin, finish = f"<!-- ropeplan {kind}{tag} -->", f"<!-- /ropeplan {kind}{tag} -->"
         start, end = text.find(begin), text.find(finish)
         if 0 <= start < end:

@@ -116,7 +116,15 @@ MAX_DOCUMENT_BYTES = 16 << 20
 
 
 def report(args: argparse.Namespace) -> int:
-    from ropeplan.bench.report import filled_document, protocol_summary, report, stages, summarize, table
+    from ropeplan.bench.report import (
+        filled_document,
+        protocol_summary,
+        report,
+        stages,
+        summarize,
+        table,
+        trial_distribution,
+    )
     from ropeplan.bench.stats import against_paper, paired_rows
     from ropeplan.bench.store import RecordError, load_records
 
@@ -133,6 +141,7 @@ def report(args: argparse.Namespace) -> int:
             "pair_rows": paired_rows(records),
             "paper_rows": against_paper(records),
             "protocols": protocol_summary(records),
+            "trials": trial_distribution(records),
         }
         # every document is checked (markers, block name) before anything is written
         docs = {Path(d): filled_document(_document(d), rows, block=args.block, name=d, **filled) for d in args.into}
