@@ -52,6 +52,39 @@ def test_the_whole_models_rack_has_the_skeleton_of_the_bare_rack_file(tmp_path):
     assert whole.start_linked == (LOOP,)
 
 
+def test_a_placed_model_puts_its_obstacles_and_their_loops_where_its_frame_is_moved_and_turned(tmp_path):
+    import mujoco
+
+    placed = 'obstacles = { file = "lab_scene.xml", body = "rack", pos = [0.03, -0.02, 0.0], yaw = 10 }'
+    moved = load_scene_file(_lab_copy(tmp_path, TABLE, placed))
+    assert moved.model_place == (0.03, -0.02, 0.0, 10.0)
+    # the model's frame turned 10 degrees about the vertical through its origin, then moved: every geom with it
+    c, s = np.cos(np.radians(10.0)), np.sin(np.radians(10.0))
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    models = [scene.obstacles_spec().compile() for scene in (load_scene_file(SCENE), moved)]
+    datas = [mujoco.MjData(m) for m in models]
+    for m, d in zip(models, datas, strict=True):
+        mujoco.mj_kinematics(m, d)
+    assert models[1].ngeom == models[0].ngeom > 0
+    np.testing.assert_allclose(datas[1].geom_xpos, datas[0].geom_xpos @ turn.T + [0.03, -0.02, 0.0], atol=1e-9)
+    np.testing.assert_allclose(datas[1].geom_xmat.reshape(-1, 3, 3), turn @ datas[0].geom_xmat.reshape(-1, 3, 3))
+    # the gate's loop goes with it (computed from the moved geoms; its bottom closes along the world's floor)
+    a, b = load_scene_file(SCENE).skeleton()[LOOP], moved.skeleton()[LOOP]
+    np.testing.assert_allclose(b, np.asarray(a) @ turn.T + [0.03, -0.02, 0.0], atol=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("new", "message"),
+    [
+        ('obstacles = { file = "lab_scene.xml", body = "rack", pos = [0, 1] }', "obstacles.pos: expected 3 numbers"),
+        ('obstacles = { file = "lab_scene.xml", body = "rack", yaw = "left" }', "obstacles.yaw: expected the model's"),
+    ],
+)
+def test_a_bad_placement_is_refused_naming_the_field(tmp_path, new, message):
+    with pytest.raises(SceneFileError, match=message):
+        load_scene_file(_lab_copy(tmp_path, TABLE, new))
+
+
 def test_only_the_named_bodys_subtree_is_obstacles_with_the_assets_it_uses():
     spec = load_scene_file(SCENE).obstacles_spec()
     assert [b.name for b in spec.bodies] == ["world", "rack", "post_left", "post_right", "crossbar"]
@@ -104,7 +137,10 @@ def test_ropeplan_skeleton_of_the_whole_model_computes_the_racks_loop(capsys):
         ('obstacles = { file = "missing.xml", body = "rack" }', "obstacles: cannot read "),
         ('obstacles = { file = "../lab_scene.xml", body = "rack" }', "is outside the scene's folder"),
         ('obstacles = { file = "lab_scene.xml" }', 'obstacles.body: missing (obstacles = {file = "model.xml"'),
-        ('obstacles = { file = "lab_scene.xml", body = "rack", at = 1 }', "obstacles.at: unknown field"),
+        (
+            'obstacles = { file = "lab_scene.xml", body = "rack", at = 1 }',
+            "obstacles.at: unknown field; obstacles = {...} has file, body, pos, yaw",
+        ),
         ('obstacles = { file = "lab_scene.xml", body = "" }', "obstacles.body: expected a non-empty string"),
         ("obstacles = 3", "obstacles: expected the path of an MJCF file, or a table {file = "),
         (

@@ -45,6 +45,7 @@ the file and the field (``hose_gate.toml: start.tool: expected 3 numbers, got ..
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import tomllib
@@ -89,6 +90,9 @@ class FileScene(Scene):
             (``obstacles = {file = ..., body = ...}``; see :func:`model_obstacles`); empty: the whole MJCF is
             obstacles.
         obstacles_file: the obstacles MJCF's name as the scene file gives it, for messages.
+        model_place: where a whole model's frame lies in ropeplan's world (``obstacles = {..., pos = [x, y, z],
+            yaw = degrees}``): the obstacles keep their pose in the model, and the model is turned by ``yaw`` about
+            the vertical and moved by ``pos`` (m), as ``(x, y, z, yaw)``; zeros: the model's frame is the world's.
         start_gripper, start_loc, start_tool, start_route: the start grasp and the route the rope is laid along.
         start_linked: the obstacle loops the start's grasp loop must link (None: not checked).
         threading_order: for ``task = "threading"``, the obstacle loops to thread, in order (``goal.through``).
@@ -105,6 +109,7 @@ class FileScene(Scene):
     obstacles_dir: str = ""
     model_body: str = ""
     obstacles_file: str = ""
+    model_place: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     start_gripper: str = "right"
     start_loc: float = 1.0
     start_tool: Vec3 = (0.15, 0.35, 0.1)
@@ -130,7 +135,9 @@ class FileScene(Scene):
 
     def obstacles_spec(self) -> mujoco.MjSpec:
         """The obstacles' MJCF as a spec, with this trial's body offsets applied."""
-        spec = _obstacles_spec(self.obstacles_xml, self.obstacles_dir, self.model_body, self.obstacles_file)
+        spec = _obstacles_spec(
+            self.obstacles_xml, self.obstacles_dir, self.model_body, self.obstacles_file, self.model_place
+        )
         for body, offset in self.body_offsets:
             b = spec.body(body)
             b.pos = np.asarray(b.pos) + np.asarray(offset)
@@ -170,7 +177,12 @@ class FileScene(Scene):
             loops = Skeleton({name: np.asarray(points) for name, points in self.given_loops})
         else:
             loops = _computed_skeleton(
-                self.obstacles_xml, self.obstacles_dir, self.model_body, self.obstacles_file, self.body_offsets
+                self.obstacles_xml,
+                self.obstacles_dir,
+                self.model_body,
+                self.obstacles_file,
+                self.body_offsets,
+                self.model_place,
             )
         if self.task != "threading":
             return loops
@@ -245,11 +257,23 @@ def threading_oriented(
 
 
 @lru_cache(maxsize=16)
-def _computed_skeleton(xml: str, where: str, body: str, file: str, offsets: tuple[tuple[str, Vec3], ...]) -> Skeleton:
+def _computed_skeleton(
+    xml: str,
+    where: str,
+    body: str,
+    file: str,
+    offsets: tuple[tuple[str, Vec3], ...],
+    place: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+) -> Skeleton:
     from ropeplan.sim.obstacle_loops import skeleton_from_model
 
     scene = FileScene(
-        obstacles_xml=xml, obstacles_dir=where, model_body=body, obstacles_file=file, body_offsets=offsets
+        obstacles_xml=xml,
+        obstacles_dir=where,
+        model_body=body,
+        obstacles_file=file,
+        body_offsets=offsets,
+        model_place=place,
     )
     spec = mujoco.MjSpec()
     scene.build_environment(spec)  # the floor and the obstacles, as in the world
@@ -310,7 +334,7 @@ def load_scene_file(path: str | Path) -> FileScene:
 
 def _scene_from(data: dict[str, Any], path: Path) -> FileScene:
     _check_layout(data)
-    obstacles, model_body = _obstacles_field(data["obstacles"])
+    obstacles, model_body, model_place = _obstacles_field(data["obstacles"])
     allowed = _search_path(data, path)
     xml_path = _inside(path.parent / obstacles, allowed, "obstacles")
     xml = obstacles_text(xml_path, allowed)
@@ -325,6 +349,7 @@ def _scene_from(data: dict[str, Any], path: Path) -> FileScene:
         "obstacles_dir": str(xml_path.parent),
         "model_body": model_body,
         "obstacles_file": obstacles,
+        "model_place": model_place,
         "rope_root": _vec(_section(data, "attach")["point"], "attach.point"),
         "goal_point": _vec(goal["point"], "goal.point"),
         **_start_fields(start),
@@ -461,36 +486,48 @@ _ASSET_DIRS = {"mesh": "meshdir", "hfield": "meshdir", "skin": "meshdir", "textu
 _FILE_ATTRIBUTES = ("file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback")
 
 
-def _obstacles_spec(xml: str, where: str, body: str = "", file: str = "") -> mujoco.MjSpec:
+def _obstacles_spec(
+    xml: str,
+    where: str,
+    body: str = "",
+    file: str = "",
+    place: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+) -> mujoco.MjSpec:
     """The obstacles' MJCF text as a spec whose relative mesh and texture files start at ``where``; with ``body``,
-    only that body's subtree (:func:`model_obstacles`; ``file`` names the MJCF in messages)."""
+    only that body's subtree, placed by ``place`` (:func:`model_obstacles`; ``file`` names the MJCF in messages)."""
     spec = mujoco.MjSpec.from_string(xml)
     if where:
         spec.meshdir = str(Path(where) / (spec.meshdir or ""))
         spec.texturedir = str(Path(where) / (spec.texturedir or ""))
-    return model_obstacles(spec, body, file or "the obstacles MJCF") if body else spec
+    return model_obstacles(spec, body, file or "the obstacles MJCF", place) if body else spec
 
 
 class _Refusal(ValueError):
     """A refusal of the obstacles whose message is complete (not one of MuJoCo's, to be wrapped)."""
 
 
-def _obstacles_field(value: object) -> tuple[str, str]:
-    """The ``obstacles`` field: the MJCF file, and the body whose subtree holds the obstacles ("": the whole file)."""
+def _obstacles_field(value: object) -> tuple[str, str, tuple[float, float, float, float]]:
+    """The ``obstacles`` field: the MJCF file, the body whose subtree holds the obstacles ("": the whole file) and
+    where the model's frame lies in the world (x, y, z, yaw in degrees; zeros for a file of obstacles alone)."""
     if isinstance(value, str):
-        return value, ""
+        return value, "", (0.0, 0.0, 0.0, 0.0)
     if not isinstance(value, dict):
         raise ValueError(
             'obstacles: expected the path of an MJCF file, or a table {file = "model.xml", body = "rack"} naming '
             f"a whole model and the body whose subtree holds the obstacles, got {value!r}"
         )
-    bad = [k for k in value if k not in ("file", "body")]
+    bad = [k for k in value if k not in ("file", "body", "pos", "yaw")]
     if bad:
-        raise ValueError(f"obstacles.{bad[0]}: unknown field; obstacles = {{...}} has file, body")
+        raise ValueError(f"obstacles.{bad[0]}: unknown field; obstacles = {{...}} has file, body, pos, yaw")
     for key in ("file", "body"):
         if key not in value:
             raise ValueError(f'obstacles.{key}: missing (obstacles = {{file = "model.xml", body = "rack"}})')
-    return _string(value["file"], "obstacles.file"), _string(value["body"], "obstacles.body")
+    x, y, z = _vec(value.get("pos", [0.0, 0.0, 0.0]), "obstacles.pos")
+    yaw = value.get("yaw", 0.0)
+    if isinstance(yaw, bool) or not isinstance(yaw, (int, float)) or not math.isfinite(yaw):
+        raise ValueError(f"obstacles.yaw: expected the model's turn about the vertical in degrees, got {yaw!r}")
+    place = (float(x), float(y), float(z), float(yaw))
+    return _string(value["file"], "obstacles.file"), _string(value["body"], "obstacles.body"), place
 
 
 def _obstacle_bodies(xml: str, where: str, body: str, file: str) -> set[str]:
@@ -536,9 +573,12 @@ _LEFT_OUT = (
 pairs and exclusions, flexes, skins, custom data)."""
 
 
-def model_obstacles(spec: mujoco.MjSpec, body: str, file: str) -> mujoco.MjSpec:
-    """The obstacles of a whole model: a new spec holding ``body``'s subtree, placed where it is in ``spec``'s world,
-    with the default classes, materials, textures and meshes its geoms use and the compiler settings it was read
+def model_obstacles(
+    spec: mujoco.MjSpec, body: str, file: str, place: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+) -> mujoco.MjSpec:
+    """The obstacles of a whole model: a new spec holding ``body``'s subtree, placed where it is in ``spec``'s world
+    and then with that world's frame at ``place`` (x, y, z in m and a yaw about the vertical in degrees), with the
+    default classes, materials, textures and meshes its geoms use and the compiler settings it was read
     with (each element keeps those of its file: angles, Euler sequences, mesh and texture folders). Everything else
     is left out: the other bodies (a robot, a rope, a floor, the rest of the lab), the lights and cameras (also
     those in the subtree), keyframes, actuators, sensors, tendons, constraints and unused assets. The elements keep
@@ -561,7 +601,7 @@ def model_obstacles(spec: mujoco.MjSpec, body: str, file: str) -> mujoco.MjSpec:
             f"obstacles.body: body {body!r} of {file} moves (its subtree has joints: {joints}; a robot or a movable "
             "part); obstacles are fixed: name a body whose subtree has no joints"
         )
-    pos, quat = _world_pose(root)
+    pos, quat = _placed(*_world_pose(root), place)
     obstacles = mujoco.MjSpec()
     attached = obstacles.worldbody.add_frame().attach_body(root, _MODEL_PREFIX, "")
     attached.pos, attached.quat = pos, quat
@@ -574,6 +614,20 @@ def model_obstacles(spec: mujoco.MjSpec, body: str, file: str) -> mujoco.MjSpec:
         if element.name.startswith(_MODEL_PREFIX):
             element.name = element.name[len(_MODEL_PREFIX) :]
     return obstacles
+
+
+def _placed(
+    pos: np.ndarray, quat: np.ndarray, place: tuple[float, float, float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """A pose in a model's frame as a pose in the world, the model's frame at ``place`` (x, y, z, yaw in degrees)."""
+    x, y, z, yaw = place
+    half = math.radians(yaw) / 2.0
+    turn = np.array([math.cos(half), 0.0, 0.0, math.sin(half)])
+    moved = np.zeros(3)
+    mujoco.mju_rotVecQuat(moved, np.asarray(pos, dtype=np.float64), turn)
+    turned = np.zeros(4)
+    mujoco.mju_mulQuat(turned, turn, np.asarray(quat, dtype=np.float64))
+    return moved + np.array([x, y, z]), turned
 
 
 def _world_pose(body: mujoco.MjsBody) -> tuple[np.ndarray, np.ndarray]:
