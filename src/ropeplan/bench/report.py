@@ -546,6 +546,25 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     dest = Path(dest or out)
     dest.mkdir(parents=True, exist_ok=True)
     md = dest / "report.md"
+    write_atomic(md, report_text(out, rows, everything, not_records))
+    csv_file = dest / "report.csv"
+    write_atomic(csv_file, csv_table(rows))
+    written = [md, csv_file]
+    if with_plots:
+        written += plots(out, dest)
+    return written
+
+
+def report_text(
+    out: str | Path,
+    rows: Sequence[dict[str, Any]],
+    everything: dict[tuple[str, str], list[dict[str, Any]]],
+    not_records: Sequence[RecordError] = (),
+) -> str:
+    """``report.md``'s text for the records under ``out`` (``rows`` from :func:`summarize`, ``everything`` from
+    :func:`~ropeplan.bench.store.load_records`, ``not_records`` the files that are not records): the table, what the
+    trials cost, what was left out, the software, protocol and trials, then the sections on where the time goes,
+    the paired and the paper's comparisons and Threading's stages."""
     text = (
         "Success k/N with the 95 % Wilson interval of the rate; times in minutes, mean (std); grasp changes per "
         "trial, mean (std).\n\n" + table(rows) + "\n"
@@ -570,6 +589,15 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
     text += f"\nSoftware of the records: {records_software(out)}.\n"
     if protocols := protocol_summary(everything):
         text += f"\nProtocol (every method of a task shares it):\n\n{protocols}\n"
+    if trials := trial_distribution(everything):
+        text += f"\nTrials (from the scenes the records ran, one per seed; lengths in m):\n\n{trials}\n"
+    return text + _sections(out, everything)
+
+
+def _sections(out: str | Path, everything: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
+    """The report's sections after its table: where the time goes, the paired and the paper's comparisons, Threading's
+    stages (each only where the records have something for it)."""
+    text = ""
     phase_rows = phases(out)
     if phase_rows:
         text += (
@@ -577,7 +605,7 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
             "(the candidate workers' seconds included, so phases can add up to more than the wall time; each second "
             "counted under the innermost phase: docs of ropeplan.timing).\n\n" + phase_table(phase_rows) + "\n"
         )
-    pair_rows = paired_rows(load_records(out))
+    pair_rows = paired_rows(everything)
     if pair_rows:
         text += (
             "\n## Paired comparison with signature\n\nEvery method runs the same trials (the seed makes the trial), so "
@@ -600,17 +628,12 @@ def report(out: str | Path, dest: str | Path | None = None, *, with_plots: bool 
             "\n## Threading stages\n\nPer fixture: the trials whose method counted it as done (a milestone), and "
             "how many of those had the subgoal's signature at that moment.\n\n" + stage_table(stage_rows) + "\n"
         )
-    write_atomic(md, text)
-    csv_file = dest / "report.csv"
-    write_atomic(csv_file, csv_table(rows))
-    written = [md, csv_file]
-    if with_plots:
-        written += plots(out, dest)
-    return written
+    return text
 
 
 __all__ = [
     "CSV_COLUMNS",
+    "DISTRIBUTION_COUNTS",
     "csv_table",
     "filled_document",
     "infrastructure_failures",
@@ -621,11 +644,13 @@ __all__ = [
     "protocol_summary",
     "records_software",
     "report",
+    "report_text",
     "software_summary",
     "stage_table",
     "stages",
     "summarize",
     "table",
     "table_conflict",
+    "trial_distribution",
     "update_table",
 ]
