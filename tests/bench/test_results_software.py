@@ -69,13 +69,17 @@ def test_the_table_check_names_the_protocol_setting_or_the_revision_that_differs
     assert table_conflict({(task, method): [one], ("elsewhere", method): [elsewhere]}) is None
 
 
-def test_every_committed_record_holds_its_methods_configuration_in_this_layout():
+def test_every_committed_record_holds_its_methods_configuration_and_its_tasks_protocol_in_this_layout():
     pytest.importorskip("mujoco")
-    from ropeplan.bench.resume import method_config
+    from ropeplan.bench.resume import method_config, protocol_config
+    from ropeplan.tasks.protocol import protocol_difference
 
     # records of an earlier layout (the grid's are of layout 2) are migrated as they are read: what they ran with
-    # is what this installation's registry configures for their method, setting for setting
+    # is what this installation's registry configures for their method, setting for setting, under the protocol
+    # this installation gives their task
     made = [r for recs in load_records(RESULTS).values() for r in recs]
     assert made
     for record in made:
-        assert record["config"]["method"] == method_config(record["task"], record["method"]), record["seed"]
+        task, seed = record["task"], record["seed"]
+        assert record["config"]["method"] == method_config(task, record["method"]), seed
+        assert protocol_difference(record["config"]["protocol"], protocol_config(task, None)) is None, seed
