@@ -19,6 +19,7 @@ from ropeplan.process import NO_TRIAL_EXIT
 
 if TYPE_CHECKING:
     from ropeplan.sim.scene_file import FileScene
+    from ropeplan.tasks.spec import TrialSpec
 
 
 def reach(args: argparse.Namespace) -> int:
@@ -77,11 +78,8 @@ def reach(args: argparse.Namespace) -> int:
     return 0 if result.success else 1
 
 
-def run(args: argparse.Namespace) -> int:
-    from ropeplan.sim import TrialGenerationError
-    from ropeplan.tasks.experiment import run_experiment, timed_prepare
-    from ropeplan.tasks.progress import TrialPrinter, summary
-    from ropeplan.tasks.record import RecordNotWritten, save_record
+def _spec_of(args: argparse.Namespace) -> TrialSpec:
+    """The trial ``ropeplan run``'s arguments name, checked (exit status 2 for a bad one)."""
     from ropeplan.tasks.spec import TrialSpec
 
     if (args.task is None) == (args.scene_file is None):
@@ -102,6 +100,17 @@ def run(args: argparse.Namespace) -> int:
         spec.check()
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
+    return spec
+
+
+def run(args: argparse.Namespace) -> int:
+    from ropeplan.sim import TrialGenerationError
+    from ropeplan.tasks.experiment import run_experiment, timed_prepare
+    from ropeplan.tasks.progress import TrialPrinter, summary
+    from ropeplan.tasks.record import RecordNotWritten, save_record
+
+    spec = _spec_of(args)
+    task = spec.task
     for option, path in (("--out", args.out), ("--video", args.video), ("--trajectory", args.trajectory)):
         if path:
             check_file(path, option)  # before the trial: a finished trial is never lost to a bad path
