@@ -5,7 +5,11 @@ the timings must be equal.)
     python benchmarks/same_records.py benchmarks/results/same_records --all
 
 ``--all`` checks every record under the directory (``<task>/<method>/seed_<N>.json``); ``--keep DIR`` writes the
-new records there too (their timings are the speed of the code as it stands).
+new records there too (their timings are the speed of the code as it stands). ``--against DIR`` runs nothing: it
+compares with the records of the same trials under DIR, made by other code (another revision's benchmark):
+
+    python benchmarks/same_records.py docs/results --against docs/results-ablations/topology --task untangle \
+        --method signature --seeds 0 1 2
 ``benchmarks/results/same_records/`` holds short trials (50 iterations; Pulling ``tamp50`` 3) of every Alg. 1
 method on Pulling and Untangle, seeds 0-2, made at commit f4e1c69 (README there), for refactors to be checked
 against.
@@ -94,11 +98,18 @@ def main() -> int:
     parser.add_argument(
         "--keep", metavar="DIR", help="write the new records to DIR/<task>/<method>/seed_<N>.json (for their timings)"
     )
+    parser.add_argument(
+        "--against", metavar="DIR", help="compare with DIR/<task>/<method>/seed_<N>.json instead of running the trials"
+    )
     args = parser.parse_args()
     root = Path(args.results)
     keep = Path(args.keep) if args.keep else None
     if keep is not None and keep.resolve() == root.resolve():
         parser.error("--keep: must not be the directory of the records compared with")
+    if keep is not None and args.against:
+        parser.error("--keep: nothing runs with --against")
+    if args.against and not Path(args.against).is_dir():
+        parser.error(f"--against: no directory {args.against}")
     if keep is not None:
         keep.mkdir(parents=True, exist_ok=True)  # before hours of trials, not after
     if args.all:
@@ -126,10 +137,18 @@ def main() -> int:
             "iterations": loop.get("max_iterations"),
             "robot": config.get("robot", "val"),
         }
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / "trial.json"
-            subprocess.run([sys.executable, "-m", "ropeplan.bench.worker", json.dumps(spec), str(out)], check=True)
-            new = json.loads(out.read_text())
+        if args.against:
+            other = Path(args.against) / task / method / path.name
+            if not other.is_file():
+                print(f"{task} {method} seed {seed}: no record in {args.against}", flush=True)
+                failed += 1
+                continue
+            new = read_record(other)
+        else:
+            with tempfile.TemporaryDirectory() as tmp:
+                out = Path(tmp) / "trial.json"
+                subprocess.run([sys.executable, "-m", "ropeplan.bench.worker", json.dumps(spec), str(out)], check=True)
+                new = json.loads(out.read_text())
         if keep is not None:
             target = keep / task / method / path.name
             target.parent.mkdir(parents=True, exist_ok=True)

@@ -67,3 +67,53 @@ def test_paired_records_pairs_two_directories_seed_by_seed_and_fails_on_a_lost_s
         [*args[:3], str(tmp_path / "nowhere"), "--task", "threading"], capture_output=True, text=True
     )
     assert missing.returncode == 2 and "after: no records at" in missing.stderr
+
+
+def _committed(seed: int) -> dict:
+    import json
+
+    path = BENCHMARKS.parent / "docs" / "results" / "untangle" / "signature" / f"seed_{seed}.json"
+    return json.loads(path.read_text())
+
+
+def test_method_pairs_pairs_two_methods_of_one_directory(tmp_path: Path) -> None:
+    import json
+
+    for method in ("a", "b"):
+        (tmp_path / "untangle" / method).mkdir(parents=True)
+    for seed in (1, 2):  # two committed records (successes); b fails seed 2 and makes one grasp change fewer on 1
+        record = _committed(seed)
+        assert record["success"]
+        (tmp_path / "untangle" / "a" / f"seed_{seed}.json").write_text(json.dumps({**record, "method": "a"}))
+        changed = {**record, "method": "b", "success": seed != 2}
+        if seed == 1:
+            changed["grasps"] = record["grasps"][:-1]
+        (tmp_path / "untangle" / "b" / f"seed_{seed}.json").write_text(json.dumps(changed))
+    args = [sys.executable, str(BENCHMARKS / "method_pairs.py"), str(tmp_path), "--task", "untangle"]
+    done = subprocess.run([*args, "--methods", "a", "b"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "a: 2/2 successes" in done.stdout and "b: 1/2 successes" in done.stdout
+    assert "flipped to success none, to failure [2]" in done.stdout and "fewer grasp changes on [1]" in done.stdout
+    same = subprocess.run([*args, "--methods", "a", "a"], capture_output=True, text=True, timeout=120)
+    assert same.returncode == 2 and "give two different methods" in same.stderr
+
+
+def test_same_records_against_another_directory_names_the_field_that_differs(tmp_path: Path) -> None:
+    import json
+
+    for side in ("made", "other"):
+        (tmp_path / side / "untangle" / "signature").mkdir(parents=True)
+    record = _committed(1)
+    (tmp_path / "made" / "untangle" / "signature" / "seed_1.json").write_text(json.dumps(record))
+    later = {**record, "wall_time_s": 1.0, "iterations": record["iterations"] + 1}  # a timing and a real difference
+    (tmp_path / "other" / "untangle" / "signature" / "seed_1.json").write_text(json.dumps(later))
+    script = str(BENCHMARKS / "same_records.py")
+    args = [sys.executable, script, str(tmp_path / "made"), "--task", "untangle", "--method", "signature"]
+    done = subprocess.run(
+        [*args, "--seeds", "1", "--against", str(tmp_path / "other")], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 1 and "untangle signature seed 1: DIFFERENT in iterations (" in done.stdout
+    same = subprocess.run(
+        [*args, "--seeds", "1", "--against", str(tmp_path / "made")], capture_output=True, text=True, timeout=120
+    )
+    assert same.returncode == 0 and "seed 1: same" in same.stdout
