@@ -152,27 +152,29 @@ class MujocoRollout:
         timestep: float | None = None,
         fine_steps: int = 0,
     ) -> RolloutResult:
-        if timestep is not None and not (np.isfinite(timestep) and timestep > 0):
-            raise ValueError(f"timestep: expected a positive number of seconds or None, got {timestep!r}")
-        d = world.data
-        controls = np.asarray(controls, dtype=np.float64)
-        durations = np.asarray(durations, dtype=np.float64)
-        n_act = len(world.robot.actuators)
-        if controls.ndim != 3 or controls.shape[2] != n_act:
-            raise ValueError(f"controls: expected shape (K, H, {n_act}), got {controls.shape}")
-        k_samples, horizon, _ = controls.shape
-        if durations.shape != (k_samples,):
-            raise ValueError(f"durations: expected shape ({k_samples},), got {durations.shape}")
-        if not (np.all(np.isfinite(controls)) and np.all(np.isfinite(durations))):
-            raise ValueError("controls/durations: contain NaN or infinite values")
-        if isinstance(fine_steps, bool) or not isinstance(fine_steps, (int, np.integer)) or fine_steps < 0:
-            raise ValueError(f"fine_steps: expected a whole number of control steps >= 0, got {fine_steps!r}")
+        controls, durations = _checked(world, controls, durations, timestep, fine_steps)
         fine = world.model
         coarse = self._model_for(world, timestep)
+        horizon = controls.shape[1]
         # (model, first control step, end) of each stretch of the horizon: the world's step, then the coarse one
         split = horizon if coarse is fine else min(int(fine_steps), horizon)
         stretches = [(m, a, b) for m, a, b in ((fine, 0, split), (coarse, split, horizon)) if b > a]
+        sens, st, end_time = self._simulate(world, controls, durations, stretches)
+        first_dt = stretches[0][0].opt.timestep
+        return _result(world, controls, sens, st, end_time, _physics_steps(durations, first_dt) * first_dt)
 
+    def _simulate(
+        self,
+        world: World,
+        controls: NDArray[np.float64],
+        durations: NDArray[np.float64],
+        stretches: list[tuple[mujoco.MjModel, int, int]],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Sensor readouts and full physics states (K, H + 1, ...) at the end of each control step, t = 0 the
+        world's current state and sensors, and each sample's simulated end time."""
+        d = world.data
+        fine = world.model
+        k_samples, horizon, _ = controls.shape
         full = mujoco.mjtState.mjSTATE_FULLPHYSICS
         x0 = np.empty(mujoco.mj_stateSize(fine, full))
         mujoco.mj_getState(fine, d, x0, full)
@@ -181,7 +183,6 @@ class MujocoRollout:
         # the solver's warm start is not part of the physics state; passing the world's makes every sample start
         # exactly as stepping the world would (and independent of what the thread's MjData ran before)
         warmstart = getattr(d, WARMSTART)
-        # readouts at the end of each control step; t = 0 is the world's current state and sensors
         sens = np.empty((k_samples, horizon + 1, fine.nsensordata))
         st = np.empty((k_samples, horizon + 1, x0.size))
         sens[:, 0], st[:, 0] = d.sensordata, x0
@@ -212,29 +213,69 @@ class MujocoRollout:
                 ends = steps * np.arange(1, b - a + 1) - 1
                 sens[group, a + 1 : b + 1] = sensordata[:, ends]
                 st[group, a + 1 : b + 1] = state[:, ends]
-        layout = world.sensor_layout()
-        n_rope = len(world.rope_bodies) + 1
-        n_g = len(world.robot.grippers)
-        qpos = st[..., 1 : 1 + fine.nq]
-        qvel = st[..., 1 + fine.nq : 1 + fine.nq + fine.nv]
-        time_ok = np.isclose(st[:, -1, 0], end_time, atol=0.5 * fine.opt.timestep)
-        finite = np.all(np.isfinite(st), axis=(1, 2))
-        with np.errstate(invalid="ignore"):
-            slow = np.all(np.abs(qvel) < MAX_SPEED, axis=(1, 2))
-        unstable = ~(time_ok & finite & slow)
-        locs = world.grasp_locs()
-        names = world.robot.gripper_names
-        return RolloutResult(
-            rope=sens[..., layout["rope"]].reshape(k_samples, horizon + 1, n_rope, 3),
-            tools=sens[..., layout["tools"]].reshape(k_samples, horizon + 1, n_g, 3),
-            contacts=sens[..., layout["contacts"]].sum(axis=-1),
-            fingers=qpos[..., world.finger_qpos_index],
-            torso=qpos[..., world.torso_qpos_index],
-            grasping=np.array([locs[g] is not None for g in names]),
-            grasp_locs=np.array([np.nan if locs[g] is None else locs[g] for g in names]),
-            unstable=unstable,
-            controls=controls,
-            # the first control step's, the one the world executes
-            durations=_physics_steps(durations, stretches[0][0].opt.timestep) * stretches[0][0].opt.timestep,
-            arms=sens[..., layout["arms"]].reshape(k_samples, horizon + 1, -1, 3),
-        )
+        return sens, st, end_time
+
+
+def _checked(
+    world: World,
+    controls: NDArray[np.float64],
+    durations: NDArray[np.float64],
+    timestep: float | None,
+    fine_steps: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A rollout's arguments checked: ``controls`` (K, H, nu) and ``durations`` (K,) as float arrays."""
+    if timestep is not None and not (np.isfinite(timestep) and timestep > 0):
+        raise ValueError(f"timestep: expected a positive number of seconds or None, got {timestep!r}")
+    controls = np.asarray(controls, dtype=np.float64)
+    durations = np.asarray(durations, dtype=np.float64)
+    n_act = len(world.robot.actuators)
+    if controls.ndim != 3 or controls.shape[2] != n_act:
+        raise ValueError(f"controls: expected shape (K, H, {n_act}), got {controls.shape}")
+    k_samples = controls.shape[0]
+    if durations.shape != (k_samples,):
+        raise ValueError(f"durations: expected shape ({k_samples},), got {durations.shape}")
+    if not (np.all(np.isfinite(controls)) and np.all(np.isfinite(durations))):
+        raise ValueError("controls/durations: contain NaN or infinite values")
+    if isinstance(fine_steps, bool) or not isinstance(fine_steps, (int, np.integer)) or fine_steps < 0:
+        raise ValueError(f"fine_steps: expected a whole number of control steps >= 0, got {fine_steps!r}")
+    return controls, durations
+
+
+def _result(
+    world: World,
+    controls: NDArray[np.float64],
+    sens: NDArray[np.float64],
+    st: NDArray[np.float64],
+    end_time: NDArray[np.float64],
+    durations: NDArray[np.float64],
+) -> RolloutResult:
+    """The costs' view of simulated sensor readouts and states; a sample whose time fell behind ``end_time``, whose
+    state is not finite or whose joints move too fast is unstable."""
+    fine = world.model
+    k_samples, horizon, _ = controls.shape
+    layout = world.sensor_layout()
+    n_rope = len(world.rope_bodies) + 1
+    n_g = len(world.robot.grippers)
+    qpos = st[..., 1 : 1 + fine.nq]
+    qvel = st[..., 1 + fine.nq : 1 + fine.nq + fine.nv]
+    time_ok = np.isclose(st[:, -1, 0], end_time, atol=0.5 * fine.opt.timestep)
+    finite = np.all(np.isfinite(st), axis=(1, 2))
+    with np.errstate(invalid="ignore"):
+        slow = np.all(np.abs(qvel) < MAX_SPEED, axis=(1, 2))
+    unstable = ~(time_ok & finite & slow)
+    locs = world.grasp_locs()
+    names = world.robot.gripper_names
+    return RolloutResult(
+        rope=sens[..., layout["rope"]].reshape(k_samples, horizon + 1, n_rope, 3),
+        tools=sens[..., layout["tools"]].reshape(k_samples, horizon + 1, n_g, 3),
+        contacts=sens[..., layout["contacts"]].sum(axis=-1),
+        fingers=qpos[..., world.finger_qpos_index],
+        torso=qpos[..., world.torso_qpos_index],
+        grasping=np.array([locs[g] is not None for g in names]),
+        grasp_locs=np.array([np.nan if locs[g] is None else locs[g] for g in names]),
+        unstable=unstable,
+        controls=controls,
+        # the first control step's, the one the world executes
+        durations=durations,
+        arms=sens[..., layout["arms"]].reshape(k_samples, horizon + 1, -1, 3),
+    )

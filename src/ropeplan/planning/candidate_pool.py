@@ -59,6 +59,7 @@ class SimulationSettings(Protocol):
     @property
     def motion_frames(self) -> float: ...
 
+
 _WORLD: World | None = None
 _BACKEND: RolloutBackend | None = None
 

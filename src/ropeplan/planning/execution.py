@@ -292,6 +292,38 @@ def execute_grasp(
     if (failed := release(world, gripper, cfg)) is not None:
         return outcome(failed)
     holding = tuple(g for g, at in world.grasp_locs().items() if g != gripper and at is not None)
+    plan, failure, held = _grasp_plan(world, gripper, loc, holding, cfg, rng, ik)
+    if plan is None:
+        # the first failure names the kind (records count outcomes by its head); a whole-body failure follows it
+        assert failure is not None
+        return outcome(failure)
+    monitor = HoldMonitor(world, held, cfg.motion.hold) if held else None
+    failed = follow(world, plan.joints, plan.path, cfg, synchronized=bool(held), monitor=monitor)
+    drift = monitor.drift if monitor is not None else None
+    if failed is not None:
+        return outcome(failed, held, drift)
+    world.grasp(gripper, loc)
+    if not _finger_command(world, gripper, False, cfg):
+        return outcome(Failure.unstable(world.instability))
+    if (failed := _settled_hold(world, gripper, cfg)) is not None:
+        return outcome(failed)
+    return outcome(None, held, drift)
+
+
+def _grasp_plan(
+    world: World,
+    gripper: str,
+    loc: float,
+    holding: tuple[str, ...],
+    cfg: ExecutionConfig,
+    rng: np.random.Generator,
+    ik: ArmIK | None,
+) -> tuple[MotionPlan | None, Failure | None, tuple[str, ...]]:
+    """A motion of ``gripper`` to the rope point at ``loc``: IK, then a plan to the first reachable solution; failing
+    that, with ``cfg.whole_body``, the whole-body IK and plan with the ``holding`` grippers keeping their grasps.
+    Returns the plan (None when there is none), the failures met on the way (the first names the kind) and the
+    grippers the plan moves with the rope held."""
+    plan: MotionPlan | None = None
     target = world.rope_point(loc)
     joints = planning_joints(world, gripper, with_torso=not holding)
     solver = ik if ik is not None and ik.joints == joints else ArmIK(world, gripper, cfg.ik, joints=joints)
@@ -324,21 +356,7 @@ def execute_grasp(
         else:
             more = Failure(FailureKind.IK_FAILED, "whole-body IK failed", f": {wresult.reason}")
             failure = more if failure is None else failure.then(more)
-    if plan is None:
-        # the first failure names the kind (records count outcomes by its head); a whole-body failure follows it
-        assert failure is not None
-        return outcome(failure)
-    monitor = HoldMonitor(world, held, cfg.motion.hold) if held else None
-    failed = follow(world, plan.joints, plan.path, cfg, synchronized=bool(held), monitor=monitor)
-    drift = monitor.drift if monitor is not None else None
-    if failed is not None:
-        return outcome(failed, held, drift)
-    world.grasp(gripper, loc)
-    if not _finger_command(world, gripper, False, cfg):
-        return outcome(Failure.unstable(world.instability))
-    if (failed := _settled_hold(world, gripper, cfg)) is not None:
-        return outcome(failed)
-    return outcome(None, held, drift)
+    return plan, failure, held
 
 
 def reach_towards(

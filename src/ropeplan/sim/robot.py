@@ -257,23 +257,17 @@ class ValRobot:
         act = spec.add_actuator(name=f"{j.name}_vel", target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         set_intvelocity(act, kp=j.kp, velocity=j.ctrl, force=j.force, position_range=j.range)
 
-    def _arm(
-        self,
-        spec: mujoco.MjSpec,
-        parent: mujoco.MjsBody,
-        parent_anchor: np.ndarray,
-        side: str,
-        chain: tuple[JointSpec, ...],
-        torso_bodies: tuple[str, ...],
-    ) -> GripperDescription:
+    def _links(
+        self, parent: mujoco.MjsBody, parent_anchor: np.ndarray, side: str, chain: tuple[JointSpec, ...]
+    ) -> tuple[mujoco.MjsBody, np.ndarray, list[str]]:
+        """One arm's links, each from its joint's anchor to the next one's (the last one to the wrist's housing):
+        the hand's body, its anchor and every link's name."""
         bodies = []
         anchors = [np.array(j.anchor) for j in chain]
         wx = chain[-1].anchor[0]
-        tool = np.array([wx, 0.593, 0.262])
         for k, j in enumerate(chain):
             body = parent.add_body(name=f"{side}_link{k + 1}", pos=list(anchors[k] - parent_anchor))
             self._joint(body, j)
-            # the link runs from this joint's anchor to the next one's (the last one to the wrist's housing)
             end = anchors[k + 1] if k + 1 < len(chain) else np.array([wx, 0.47, 0.262])
             if np.linalg.norm(end - anchors[k]) > 1e-6:
                 _geom(
@@ -288,11 +282,11 @@ class ValRobot:
                 _geom(body, "robot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[self.link_radius, 0, 0], mass=j.mass)
             parent, parent_anchor = body, anchors[k]
             bodies.append(body.name)
-        hand = parent
-        hand_anchor = parent_anchor
-        tool_local = tool - hand_anchor
-        hand.add_site(name=f"{side}_tool", pos=list(tool_local), size=[0.01, 0, 0])
-        # Two fingers hinged about x at the housing, 0.12 m long along y; the second mirrors the first (mimic).
+        return parent, parent_anchor, bodies
+
+    def _fingers(self, hand: mujoco.MjsBody, hand_anchor: np.ndarray, side: str, wx: float) -> list[str]:
+        """Two fingers hinged about x at the housing, 0.12 m long along y; the second mirrors the first (the mimic
+        equality that :meth:`_arm` adds). Returns the finger joints' names."""
         finger_joints = []
         for k, (z, s) in enumerate(((0.249, 1.0), (0.276, -1.0))):
             hinge = np.array([wx, 0.481, z])
@@ -317,6 +311,22 @@ class ValRobot:
                 mass=0.016,
             )
             finger_joints.append(f"{side}_finger{k + 1}")
+        return finger_joints
+
+    def _arm(
+        self,
+        spec: mujoco.MjSpec,
+        parent: mujoco.MjsBody,
+        parent_anchor: np.ndarray,
+        side: str,
+        chain: tuple[JointSpec, ...],
+        torso_bodies: tuple[str, ...],
+    ) -> GripperDescription:
+        wx = chain[-1].anchor[0]
+        hand, hand_anchor, bodies = self._links(parent, parent_anchor, side, chain)
+        tool_local = np.array([wx, 0.593, 0.262]) - hand_anchor
+        hand.add_site(name=f"{side}_tool", pos=list(tool_local), size=[0.01, 0, 0])
+        finger_joints = self._fingers(hand, hand_anchor, side, wx)
         spec.add_equality(
             name=f"{side}_mimic",
             type=mujoco.mjtEq.mjEQ_JOINT,

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ropeplan.planning.blocklist import Blocklist
 from ropeplan.planning.execution import reach_towards
@@ -386,34 +386,19 @@ class SignaturePolicy(BuiltinPolicy):
         best: tuple[float, Snapshot, GLSignature, tuple[Snapshot, ...]] | None = None
         sim_time = 0.0
         last: Failure | None = None
-        every = context.plan_grasp.motion_frames
         for _ in range(self.method.reach_attempts):  # OMPL's paths differ: where the cable catches differs with them
             world.restore(start)
             t0 = world.data.time
-            frames = MotionFrames(every) if every > 0 else None  # for a video: the states along the motion
-            if frames is not None:
-                world.step_observers.append(frames)
-            try:
-                outcome = reach_towards(
-                    world,
-                    gripper,
-                    target,
-                    rng=context.rng,
-                    config=self.plan_config(context).execution,
-                    tolerance=scene.goal_radius / 2,
-                )
-            finally:
-                if frames is not None:
-                    world.step_observers.remove(frames)
+            failure, states = self._reach_attempt(context, gripper, target)
             sim_time += world.data.time - t0
-            if outcome.failure is not None:
-                last = outcome.failure
-                if outcome.failure.kind in (FailureKind.IK_FAILED, FailureKind.NO_MOTION_PLAN):
+            if failure is not None:
+                last = failure
+                if failure.kind in (FailureKind.IK_FAILED, FailureKind.NO_MOTION_PLAN):
                     break  # the same query again finds nothing new
                 continue
             after = float(np.linalg.norm(world.keypoint() - goal))
             if best is None or after < best[0]:
-                best = (after, world.snapshot(), world.signature(), () if frames is None else tuple(frames.states))
+                best = (after, world.snapshot(), world.signature(), states)
             if after < scene.goal_radius:
                 break
         world.restore(start)
@@ -426,6 +411,30 @@ class SignaturePolicy(BuiltinPolicy):
         assert last is not None
         failure = dataclasses.replace(last, head=f"reach move: {last.head}")
         return CandidateResult(candidate, False, str(failure), None, None, sim_time, failure=failure)
+
+    def _reach_attempt(
+        self, context: TrapContext, gripper: str, target: NDArray[np.float64]
+    ) -> tuple[Failure | None, tuple[Snapshot, ...]]:
+        """One planned motion of ``gripper``'s tool towards ``target``, executed in the world: how it failed (None
+        when it ran) and, when the plan records motion frames for a video, the states along it."""
+        world, scene = context.world, context.world.scene
+        every = context.plan_grasp.motion_frames
+        frames = MotionFrames(every) if every > 0 else None
+        if frames is not None:
+            world.step_observers.append(frames)
+        try:
+            outcome = reach_towards(
+                world,
+                gripper,
+                target,
+                rng=context.rng,
+                config=self.plan_config(context).execution,
+                tolerance=scene.goal_radius / 2,
+            )
+        finally:
+            if frames is not None:
+                world.step_observers.remove(frames)
+        return outcome.failure, () if frames is None else tuple(frames.states)
 
 
 class SignatureThreading(ThreadingPolicy):
