@@ -108,7 +108,138 @@ def _fan(
 
 
 @numba.njit(cache=True, nogil=True)
-def path_sums_numba(  # noqa: C901 - a compiled kernel: its loops are the point
+def _distances(
+    px: float,
+    py: float,
+    pz: float,
+    q0x: NDArray[np.float64],
+    q0y: NDArray[np.float64],
+    q0z: NDArray[np.float64],
+    q1x: NDArray[np.float64],
+    q1y: NDArray[np.float64],
+    q1z: NDArray[np.float64],
+    ld: NDArray[np.float64],
+    lc: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """The distances of the path point ``p`` to every column segment's ends: ``ld`` to ``q0``, ``lc`` to ``q1``."""
+    for j in range(q0x.shape[0]):
+        ex = px - q0x[j]
+        ey = py - q0y[j]
+        ez = pz - q0z[j]
+        ld[j] = math.sqrt(ex * ex + ey * ey + ez * ez)
+        fx = px - q1x[j]
+        fy = py - q1y[j]
+        fz = pz - q1z[j]
+        lc[j] = math.sqrt(fx * fx + fy * fy + fz * fz)
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair_terms(
+    p0: tuple[float, float, float],
+    u: tuple[float, float, float],
+    q0x: NDArray[np.float64],
+    q0y: NDArray[np.float64],
+    q0z: NDArray[np.float64],
+    q1x: NDArray[np.float64],
+    q1y: NDArray[np.float64],
+    q1z: NDArray[np.float64],
+    v: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    dist: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    cond_floor: float,
+    re: NDArray[np.float64],
+    im: NDArray[np.float64],
+    size: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """The direct ``z = re + i im`` of the path segment ``p0 -> p0 + u`` against every column segment, and the size
+    below which it is in doubt. ``dist`` holds the corner distances (to ``q0`` and ``q1`` from ``p0``, then from
+    ``p1``: ``la``, ``lb``, ``ld``, ``lc``)."""
+    p0x, p0y, p0z = p0
+    ux, uy, uz = u
+    vx, vy, vz = v
+    la, lb, ld, lc = dist
+    for j in range(q0x.shape[0]):
+        # Corners of the pair's parallelogram: a = p0 - q0, b = p0 - q1, c = p1 - q1, d = p1 - q0.
+        ax = p0x - q0x[j]
+        ay = p0y - q0y[j]
+        az = p0z - q0z[j]
+        bx = p0x - q1x[j]
+        by = p0y - q1y[j]
+        bz = p0z - q1z[j]
+        cx = bx + ux
+        cy = by + uy
+        cz = bz + uz
+        dx = ax + ux
+        dy = ay + uy
+        dz = az + uz
+        num = ax * (uy * vz[j] - uz * vy[j]) + ay * (uz * vx[j] - ux * vz[j]) + az * (ux * vy[j] - uy * vx[j])
+        a_ = la[j]
+        b_ = lb[j]
+        c_ = lc[j]
+        d_ = ld[j]
+        ac = ax * cx + ay * cy + az * cz
+        den_abc = a_ * b_ * c_ + (ax * bx + ay * by + az * bz) * c_ + ac * b_ + (bx * cx + by * cy + bz * cz) * a_
+        den_acd = a_ * c_ * d_ + ac * d_ + (ax * dx + ay * dy + az * dz) * c_ + (cx * dx + cy * dy + cz * dz) * a_
+        # (den_abc + i num)(den_acd + i num): its argument is the pair's half solid angle.
+        re[j] = den_abc * den_acd - num * num
+        im[j] = num * (den_abc + den_acd)
+        size[j] = cond_floor * (a_ * c_) * (a_ * c_) * b_ * d_
+
+
+@numba.njit(cache=True, nogil=True)
+def _accumulate(
+    k: int,
+    p0: tuple[float, float, float],
+    p1: tuple[float, float, float],
+    q0x: NDArray[np.float64],
+    q0y: NDArray[np.float64],
+    q0z: NDArray[np.float64],
+    q1x: NDArray[np.float64],
+    q1y: NDArray[np.float64],
+    q1z: NDArray[np.float64],
+    re: NDArray[np.float64],
+    im: NDArray[np.float64],
+    size: NDArray[np.float64],
+    owner: NDArray[np.intp],
+    acc: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]],
+    nearest: NDArray[np.float64],
+    touch: float,
+    branch_floor: float,
+) -> None:  # pragma: no cover - compiled
+    """Multiply path ``k``'s segment ``p0 -> p1``'s pair terms into its loops' running products ``acc`` (real and
+    imaginary parts, wrap counts), a doubtful pair's ``z`` from the fan; the closest approach below ``touch`` goes
+    into ``nearest``."""
+    acc_re, acc_im, wraps = acc
+    p0x, p0y, p0z = p0
+    px, py, pz = p1
+    for j in range(q0x.shape[0]):
+        x = re[j]
+        y = im[j]
+        if x * x + y * y <= size[j] * size[j] or (x < 0.0 and abs(y) < -branch_floor * x):
+            x, y, gap = _fan(p0x, p0y, p0z, px, py, pz, q0x[j], q0y[j], q0z[j], q1x[j], q1y[j], q1z[j])
+            if gap < touch and gap < nearest[0]:
+                nearest[0] = gap
+                nearest[1] = k
+                nearest[2] = j
+        if x == 0.0 and y == 0.0:
+            continue  # a degenerate pair contributes nothing (atan2(0, 0) = 0)
+        loop = owner[j]
+        pr = acc_re[loop]
+        pi = acc_im[loop]
+        nr = pr * x - pi * y
+        ni = pr * y + pi * x
+        # Crossing the negative real axis counter-clockwise (y >= 0) or clockwise (y < 0).
+        if y >= 0.0:
+            if pi >= 0.0 and ni < 0.0 and (pr < 0.0 or nr < 0.0):
+                wraps[loop] += 1
+        elif pi < 0.0 and ni >= 0.0 and (pr < 0.0 or nr < 0.0):
+            wraps[loop] -= 1
+        m = max(abs(nr), abs(ni))
+        acc_re[loop] = nr / m
+        acc_im[loop] = ni / m
+
+
+@numba.njit(cache=True, nogil=True)
+def path_sums_numba(
     points: NDArray[np.float64],
     row_starts: NDArray[np.intp],
     row_ends: NDArray[np.intp],
@@ -131,9 +262,7 @@ def path_sums_numba(  # noqa: C901 - a compiled kernel: its loops are the point
     n = q0.shape[1]
     q0x, q0y, q0z = q0[0], q0[1], q0[2]
     q1x, q1y, q1z = q1[0], q1[1], q1[2]
-    vx = q1x - q0x
-    vy = q1y - q0y
-    vz = q1z - q0z
+    v = (q1x - q0x, q1y - q0y, q1z - q0z)
     out = np.zeros((n_paths, n_loops))
     nearest = np.array([math.inf, -1.0, -1.0])
     scale = 2.0 / (4.0 * math.pi)
@@ -145,92 +274,23 @@ def path_sums_numba(  # noqa: C901 - a compiled kernel: its loops are the point
     re = np.empty(n)
     im = np.empty(n)
     size = np.empty(n)
-    acc_re = np.empty(n_loops)
-    acc_im = np.empty(n_loops)
-    wraps = np.empty(n_loops, dtype=np.int64)
+    acc = (np.empty(n_loops), np.empty(n_loops), np.empty(n_loops, dtype=np.int64))
     for k in range(n_paths):
-        acc_re[:] = 1.0
-        acc_im[:] = 0.0
-        wraps[:] = 0
+        acc[0][:] = 1.0
+        acc[1][:] = 0.0
+        acc[2][:] = 0
         for i in range(row_starts[k], row_ends[k] + 1):
-            px = points[i, 0]
-            py = points[i, 1]
-            pz = points[i, 2]
-            for j in range(n):
-                ex = px - q0x[j]
-                ey = py - q0y[j]
-                ez = pz - q0z[j]
-                ld[j] = math.sqrt(ex * ex + ey * ey + ez * ez)
-                fx = px - q1x[j]
-                fy = py - q1y[j]
-                fz = pz - q1z[j]
-                lc[j] = math.sqrt(fx * fx + fy * fy + fz * fz)
+            p1 = (points[i, 0], points[i, 1], points[i, 2])
+            _distances(p1[0], p1[1], p1[2], q0x, q0y, q0z, q1x, q1y, q1z, ld, lc)
             if i > row_starts[k]:
-                p0x = points[i - 1, 0]
-                p0y = points[i - 1, 1]
-                p0z = points[i - 1, 2]
-                ux = px - p0x
-                uy = py - p0y
-                uz = pz - p0z
-                for j in range(n):
-                    # Corners of the pair's parallelogram: a = p0 - q0, b = p0 - q1, c = p1 - q1, d = p1 - q0.
-                    ax = p0x - q0x[j]
-                    ay = p0y - q0y[j]
-                    az = p0z - q0z[j]
-                    bx = p0x - q1x[j]
-                    by = p0y - q1y[j]
-                    bz = p0z - q1z[j]
-                    cx = bx + ux
-                    cy = by + uy
-                    cz = bz + uz
-                    dx = ax + ux
-                    dy = ay + uy
-                    dz = az + uz
-                    num = (
-                        ax * (uy * vz[j] - uz * vy[j]) + ay * (uz * vx[j] - ux * vz[j]) + az * (ux * vy[j] - uy * vx[j])
-                    )
-                    a_ = la[j]
-                    b_ = lb[j]
-                    c_ = lc[j]
-                    d_ = ld[j]
-                    ac = ax * cx + ay * cy + az * cz
-                    den_abc = (
-                        a_ * b_ * c_ + (ax * bx + ay * by + az * bz) * c_ + ac * b_ + (bx * cx + by * cy + bz * cz) * a_
-                    )
-                    den_acd = (
-                        a_ * c_ * d_ + ac * d_ + (ax * dx + ay * dy + az * dz) * c_ + (cx * dx + cy * dy + cz * dz) * a_
-                    )
-                    # (den_abc + i num)(den_acd + i num): its argument is the pair's half solid angle.
-                    re[j] = den_abc * den_acd - num * num
-                    im[j] = num * (den_abc + den_acd)
-                    size[j] = cond_floor * (a_ * c_) * (a_ * c_) * b_ * d_
-                for j in range(n):
-                    x = re[j]
-                    y = im[j]
-                    if x * x + y * y <= size[j] * size[j] or (x < 0.0 and abs(y) < -branch_floor * x):
-                        x, y, gap = _fan(p0x, p0y, p0z, px, py, pz, q0x[j], q0y[j], q0z[j], q1x[j], q1y[j], q1z[j])
-                        if gap < touch and gap < nearest[0]:
-                            nearest[0] = gap
-                            nearest[1] = k
-                            nearest[2] = j
-                    if x == 0.0 and y == 0.0:
-                        continue  # a degenerate pair contributes nothing (atan2(0, 0) = 0)
-                    loop = owner[j]
-                    pr = acc_re[loop]
-                    pi = acc_im[loop]
-                    nr = pr * x - pi * y
-                    ni = pr * y + pi * x
-                    # Crossing the negative real axis counter-clockwise (y >= 0) or clockwise (y < 0).
-                    if y >= 0.0:
-                        if pi >= 0.0 and ni < 0.0 and (pr < 0.0 or nr < 0.0):
-                            wraps[loop] += 1
-                    elif pi < 0.0 and ni >= 0.0 and (pr < 0.0 or nr < 0.0):
-                        wraps[loop] -= 1
-                    m = max(abs(nr), abs(ni))
-                    acc_re[loop] = nr / m
-                    acc_im[loop] = ni / m
+                p0 = (points[i - 1, 0], points[i - 1, 1], points[i - 1, 2])
+                u = (p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2])
+                _pair_terms(p0, u, q0x, q0y, q0z, q1x, q1y, q1z, v, (la, lb, ld, lc), cond_floor, re, im, size)
+                _accumulate(
+                    k, p0, p1, q0x, q0y, q0z, q1x, q1y, q1z, re, im, size, owner, acc, nearest, touch, branch_floor
+                )
             la, ld = ld, la
             lb, lc = lc, lb
         for loop in range(n_loops):
-            out[k, loop] = (math.atan2(acc_im[loop], acc_re[loop]) + 2.0 * math.pi * wraps[loop]) * scale
+            out[k, loop] = (math.atan2(acc[1][loop], acc[0][loop]) + 2.0 * math.pi * acc[2][loop]) * scale
     return out, nearest
