@@ -44,7 +44,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action=_VersionAction, nargs=0, help="show the versions and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for add in (
+        _signature_parser,
+        _show_parser,
+        _skeleton_parser,
+        _reach_parser,
+        _run_parser,
+        _bench_parser,
+        _replay_parser,
+        _table_parser,
+        _report_parser,
+        _trials_parser,
+    ):
+        add(sub)
+    return parser
 
+
+def _signature_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``signature`` command's arguments."""
     sig = sub.add_parser(
         "signature",
         help="compute a G_L-signature",
@@ -101,6 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sig.set_defaults(command_impl=("signature", "signature"))
 
+
+def _show_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``show`` command's arguments."""
     show = sub.add_parser(
         "show",
         help="generate a trial and write its picture",
@@ -117,6 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_option(show)
     show.set_defaults(command_impl=("scenes", "show"))
 
+
+def _skeleton_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``skeleton`` command's arguments."""
     skel = sub.add_parser(
         "skeleton",
         help="compute a trial's skeleton from its obstacle geoms (and check it against the scene's)",
@@ -151,6 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_option(skel)
     skel.set_defaults(command_impl=("scenes", "skeleton"))
 
+
+def _reach_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``reach`` command's arguments."""
     rch = sub.add_parser(
         "reach",
         help="run MPPI until the keypoint reaches the goal",
@@ -173,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_option(rch)
     rch.set_defaults(command_impl=("trials", "reach"))
 
+
+def _run_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``run`` command's arguments."""
     run = sub.add_parser(
         "run",
         help="run a task with a method (the paper's Algorithm 1 or, for threading, 2)",
@@ -208,6 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_option(run)
     run.set_defaults(command_impl=("trials", "run"))
 
+
+def _bench_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``bench`` command's arguments."""
     bench = sub.add_parser(
         "bench",
         help="run trials of a task with several methods (resumable) and print the table",
@@ -267,6 +299,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_option(bench)
     bench.set_defaults(command_impl=("results", "bench"))
 
+
+def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``replay`` command's arguments."""
     rpl = sub.add_parser(
         "replay",
         help="write a trial's replay: one HTML page that shows it in 3D with its topology",
@@ -282,6 +317,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rpl.set_defaults(command_impl=("replay", "replay"))
 
+
+def _table_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``table`` command's arguments."""
     tab = sub.add_parser("table", help="print the table of a result directory")
     tab.add_argument("results")
     tab.add_argument(
@@ -289,6 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tab.set_defaults(command_impl=("results", "table"))
 
+
+def _report_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``report`` command's arguments."""
     rep = sub.add_parser(
         "report",
         help="write the paper-style table (Markdown, CSV) and plots of a result directory",
@@ -321,6 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.set_defaults(command_impl=("results", "report"))
 
+
+def _trials_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``trials`` command's arguments."""
     trials = sub.add_parser(
         "trials",
         help="the trial bank: each seed's accepted draw, so that a trial starts in seconds",
@@ -346,7 +390,6 @@ def build_parser() -> argparse.ArgumentParser:
             cmd.add_argument("--no-retest", action="store_true", help="compare start states only")
         _add_scene_option(cmd)
         cmd.set_defaults(command_impl=("bank", verb))
-    return parser
 
 
 def _grasp(text: str) -> tuple[str, float]:
