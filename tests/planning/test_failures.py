@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ropeplan.planning.failures import Failure, FailureKind
-from ropeplan.planning.grasp_cost import CandidateResult
+from ropeplan.planning.grasp_cost import CandidateResult, CandidateStatus, GraspTerm
 from ropeplan.planning.plan_grasp import GraspPlan
 from ropeplan.planning.strategies import GraspCandidate, Strategy
 from ropeplan.tasks.record import regrasp_summary
@@ -41,6 +41,29 @@ def test_a_plans_outcomes_are_counted_by_kind_head_as_in_the_records():
     summary = regrasp_summary(7, plan)
     assert summary["outcomes"] == {"IK failed": 2, "tracking stalled at waypoint 4 of 12": 1, "ok": 1, "unchanged": 1}
     assert summary["iteration"] == 7 and summary["candidates"] == 5 and summary["best_cost"] is None
+
+
+def test_a_candidate_that_was_not_simulated_is_kept_as_strict_json():
+    import json
+    import math
+
+    skipped = CandidateResult(
+        GraspCandidate({"left": Strategy.GRASP}, {"left": 0.3}),
+        False,
+        CandidateStatus.NOT_SIMULATED,
+        None,
+        None,
+        0.0,
+        {GraspTerm.NOT_SIMULATED: math.inf},
+    )
+    ok = CandidateResult(
+        GraspCandidate({"left": Strategy.GRASP}, {"left": 0.5}), True, "ok", None, None, 1.0, {GraspTerm.GEODESIC: 0.25}
+    )
+    summary = regrasp_summary(3, GraspPlan(best=ok, results=(skipped, ok)))
+    text = json.dumps(summary, allow_nan=False)  # raises on Infinity or NaN
+    first, second = json.loads(text)["results"]
+    assert first["status"] == "not simulated" and first["cost"] is None and first["terms"] == {"not_simulated": None}
+    assert second["cost"] == 0.25 and second["terms"] == {"geodesic": 0.25} and second["chosen"]
 
 
 def test_a_reach_move_needs_a_gripper_that_holds_the_rope(untangle_trial):

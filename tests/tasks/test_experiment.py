@@ -44,7 +44,7 @@ def test_a_library_caller_gets_the_record_with_its_provenance():
     # where it ran: this machine, and the revision of this checkout (a clean tree or not)
     assert config["provenance"]["machine"] == machine()
     assert config["provenance"]["revision"] == revision()
-    assert record.schema_version == SCHEMA_VERSION == 5
+    assert record.schema_version == SCHEMA_VERSION == 6
     assert record.cpu_time_s > 0  # its cost (how CPU seconds are counted: tests/faults/test_processes.py)
     assert record.controller_time_s == pytest.approx(2 * 0.3)  # two control steps of the protocol's 0.3 s
 

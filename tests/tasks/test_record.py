@@ -111,7 +111,7 @@ def test_a_layout_3_method_configuration_keeps_what_its_method_decides(task, mad
     record = _v3(task, made)
     kept = copy.deepcopy(record)
     migrated = migrate(record)
-    assert migrated["schema_version"] == SCHEMA_VERSION == 5
+    assert migrated["schema_version"] == SCHEMA_VERSION == 6
     assert migrated["config"]["method"] == now
     assert record == kept  # a copy: the record read stays as it was
 
@@ -135,6 +135,25 @@ def test_a_layout_4_threading_protocol_hands_its_methods_settings_to_them():
     assert signature["config"]["method"]["disc_cooldown"] == 2
     assert wang["config"]["method"] == {"name": "wang", "whole_body": True, "tool_distance": 0.1}
     assert tamp["config"]["method"] == {"name": "tamp5", "whole_body": True, "horizon": 5}
+
+
+def test_a_layout_5_candidates_infinite_cost_becomes_null():
+    inf = float("inf")
+    skipped = {"status": "not simulated", "cost": inf, "terms": {"not_simulated": inf}}
+    ok = {"status": "ok", "cost": 0.5, "terms": {"geodesic": 0.5}}
+    record = {
+        "task": "untangle",
+        "schema_version": 5,
+        "regrasps": [{"iteration": 4, "results": [skipped, ok]}, {"iteration": 9}],
+        "config": {},
+    }
+    migrated = migrate(record)
+    assert migrated["schema_version"] == 6
+    first, second = migrated["regrasps"][0]["results"]
+    assert first == {"status": "not simulated", "cost": None, "terms": {"not_simulated": None}}
+    assert second == ok
+    assert migrated["regrasps"][1] == {"iteration": 9}
+    assert record["regrasps"][0]["results"][0]["cost"] == inf  # a copy: the record read stays as it was
 
 
 def test_a_record_of_this_layout_or_of_one_no_migration_reaches_is_returned_as_it_is():

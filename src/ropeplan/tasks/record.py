@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import sys
 import tempfile
@@ -63,8 +64,8 @@ class CandidateSummary(TypedDict):
     handover: bool
     status: str
     reason: str
-    cost: float
-    terms: dict[str, float]
+    cost: float | None
+    terms: dict[str, float | None]
     signature: Elements | None
     chosen: bool
 
@@ -122,15 +123,17 @@ def is_infrastructure(record: dict[str, Any]) -> bool:
     return record.get("infrastructure") is True or record.get("end") == TrialEnd.TIMED_OUT.value
 
 
-SCHEMA_VERSION = 5
-"""The version of :class:`TrialRecord`'s layout. 5: Threading's ``disc_cooldown`` (the signature methods') and
-``tool_distance`` (Wang et al.'s) in ``config["method"]``, not the protocol. 4: ``config["method"]`` holds only what
-its method decides (its policy's configuration: a TAMP method's ``horizon``, none of the signature methods'
-settings). 3: the protocol's look-ahead settings in ``config["protocol"]["loop"]["lookahead"]`` (``weight``,
-``mppi``), none among PlanGrasp's. 2: ``config["protocol"]`` apart from ``config["method"]``, the provenance
-(``config["provenance"]``: revision, machine, software) and the CPU and controller seconds. A record without
-``schema_version`` is of version 1 (the loop's settings in ``config["point_reaching"]`` or ``config["threading"]``,
-no protocol), which no migration reaches: its trials ran under no shared protocol."""
+SCHEMA_VERSION = 6
+"""The version of :class:`TrialRecord`'s layout. 6: a PlanGrasp candidate's ``cost`` and cost terms are ``null`` where
+they are not finite (a candidate that was not simulated), so that a record is strict JSON. 5: Threading's
+``disc_cooldown`` (the signature methods') and ``tool_distance`` (Wang et al.'s) in ``config["method"]``, not the
+protocol. 4: ``config["method"]`` holds only what its method decides (its policy's configuration: a TAMP method's
+``horizon``, none of the signature methods' settings). 3: the protocol's look-ahead settings in
+``config["protocol"]["loop"]["lookahead"]`` (``weight``, ``mppi``), none among PlanGrasp's. 2: ``config["protocol"]``
+apart from ``config["method"]``, the provenance (``config["provenance"]``: revision, machine, software) and the CPU and
+controller seconds. A record without ``schema_version`` is of version 1 (the loop's settings in
+``config["point_reaching"]`` or ``config["threading"]``, no protocol), which no migration reaches: its trials ran under
+no shared protocol."""
 
 
 def _lookahead_apart(record: dict[str, Any]) -> None:
@@ -213,10 +216,33 @@ def _threading_settings_to_methods(record: dict[str, Any]) -> None:
         method["tool_distance"] = distance
 
 
+def _finite_costs(record: dict[str, Any]) -> None:
+    """5 -> 6: a PlanGrasp candidate's cost and cost terms that are not finite (``Infinity``, ``NaN``) become
+    ``None``."""
+    for regrasp in record.get("regrasps") or ():
+        for result in (regrasp.get("results") or ()) if isinstance(regrasp, dict) else ():
+            if not isinstance(result, dict):
+                continue
+            if isinstance(result.get("cost"), float):
+                result["cost"] = _finite(result["cost"])
+            terms = result.get("terms")
+            if isinstance(terms, dict):
+                for k, v in terms.items():
+                    if isinstance(v, float):
+                        terms[k] = _finite(v)
+
+
+def _finite(value: float) -> float | None:
+    """``value`` as a float, or None where it is not finite (JSON has no infinity)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
 MIGRATIONS: dict[int, Callable[[dict[str, Any]], None]] = {
     2: _lookahead_apart,
     3: _own_settings,
     4: _threading_settings_to_methods,
+    5: _finite_costs,
 }
 """Per layout version v, the function that turns a record of version v into one of v + 1 (in place)."""
 
@@ -403,8 +429,8 @@ def regrasp_summary(iteration: int, plan: GraspPlan) -> RegraspSummary:
                 "handover": r.candidate.handover,
                 "status": r.status.value,
                 "reason": r.outcome,
-                "cost": r.cost,
-                "terms": {str(k): float(v) for k, v in r.terms.items()},
+                "cost": _finite(r.cost),
+                "terms": {str(k): _finite(v) for k, v in r.terms.items()},
                 "signature": None if r.signature is None else elements_of(r.signature),
                 "chosen": r is plan.best,
             }
