@@ -77,6 +77,40 @@ def test_a_banked_seed_starts_without_the_trap_test(tmp_path, monkeypatch):
     np.testing.assert_array_equal(trial.initial.state, make_trial(UNTANGLE_ANY, 0).initial.state)
 
 
+def test_a_seed_without_a_trial_is_kept_with_its_reason_and_fails_at_once(tmp_path, monkeypatch, capsys):
+    from ropeplan.sim import TrialGenerationError
+
+    trap = dataclasses.replace(UNTANGLE_ANY, acceptance="trap")
+
+    def make(s, seed):
+        if seed == 1:
+            raise TrialGenerationError("no valid untangle trial for seed 1: attempt 1: not a trap")
+        return make_trial(dataclasses.replace(s, acceptance="any"), seed)
+
+    seen: list[tuple[int, str]] = []
+    bank.build(
+        trap, [0, 1], make, rule=RULE_VERSION, directory=tmp_path, on_seed=lambda s, t, how: seen.append((s, how))
+    )
+    assert seen[1] == (1, "no valid untangle trial for seed 1: attempt 1: not a trap")
+    assert bank.banked_seeds(trap, rule=RULE_VERSION, directory=tmp_path) == [0]
+    assert bank.no_trial(trap, 1, rule=RULE_VERSION, directory=tmp_path) == seen[1][1]
+    assert bank.no_trial(trap, 0, rule=RULE_VERSION, directory=tmp_path) is None
+    assert bank.no_trial(trap, 1, rule=RULE_VERSION + 1, directory=tmp_path) is None  # another rule: another bank
+    rows = bank.verify(trap, [1], rule=RULE_VERSION, directory=tmp_path)
+    assert rows == [{"seed": 1, "in_bank": False, "no_trial": seen[1][1]}]
+    # asking for the seed again fails at once, naming the reason, without testing a draw
+    monkeypatch.setattr(bank, "BANK_DIR", tmp_path)
+    ran: list[int] = []
+    monkeypatch.setattr("ropeplan.tasks.acceptance.mppi_alone", lambda *a, **k: ran.append(1))
+    with pytest.raises(TrialGenerationError, match=r"seed 1: attempt 1: not a trap \(the trial bank's verdict"):
+        make_task_trial(trap, 1)
+    assert ran == []
+    # a later build that finds a trial replaces the verdict
+    bank.build(trap, [1], lambda s, seed: make_trial(dataclasses.replace(s, acceptance="any"), seed), rule=RULE_VERSION)
+    assert bank.no_trial(trap, 1, rule=RULE_VERSION) is None
+    assert bank.banked_seeds(trap, rule=RULE_VERSION) == [0, 1]
+
+
 def test_trials_verify_reports_agreement_and_names_seeds_outside_the_bank(tmp_path, capsys):
     assert (
         main(["trials", "build", "untangle", "--seeds", "0", "--bank", str(tmp_path), "--scene", "acceptance=any"]) == 0

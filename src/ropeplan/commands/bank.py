@@ -69,6 +69,9 @@ def verify(args: argparse.Namespace) -> int:
     rows = verify_bank(scene, seeds, rule=RULE_VERSION, directory=directory, retest=again)
     disagree = 0
     for r in rows:
+        if "no_trial" in r:
+            print(f"seed {r['seed']}: no trial, the bank's verdict (not tested again): {r['no_trial']}")
+            continue
         if not r["in_bank"]:
             print(f"seed {r['seed']}: not in the bank")
             disagree += 1

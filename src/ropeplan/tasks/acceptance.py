@@ -46,10 +46,10 @@ import numpy as np
 from ropeplan.files import read_bounded, write_atomic
 from ropeplan.progress import bar
 from ropeplan.provenance import software_versions
-from ropeplan.sim import Trial, World, make_trial
+from ropeplan.sim import Trial, TrialGenerationError, World, make_trial
 from ropeplan.sim.robot import RobotModel, robot_key
 from ropeplan.sim.trial import Acceptance
-from ropeplan.tasks.bank import banked_trial
+from ropeplan.tasks.bank import banked_trial, no_trial
 
 if TYPE_CHECKING:
     from ropeplan.sim.scenes import Scene, UntangleScene
@@ -180,13 +180,18 @@ def make_task_trial(scene: Scene, seed: int, *, robot: RobotModel | None = None,
     """:func:`~ropeplan.sim.make_trial`, with the scene's acceptance test when it asks for one (``acceptance``
     other than ``"any"``); an Untangle scene with ``route_choice="by-seed"`` routes seed s through
     ``route_levels[s % len(route_levels)]``. With ``bank`` (the default) a seed the trial bank holds for this
-    scene is made from its banked draw, without the test or the rejected draws (:mod:`ropeplan.tasks.bank`);
-    another seed is generated, and a seed whose draws need the acceptance test says so on a terminal."""
+    scene is made from its banked draw, without the test or the rejected draws (:mod:`ropeplan.tasks.bank`), and
+    a seed the bank knows to have no trial raises :class:`~ropeplan.sim.TrialGenerationError` at once; another seed
+    is generated, and a seed whose draws need the acceptance test says so on a terminal."""
     if getattr(scene, "route_choice", "drawn") == "by-seed":
         levels = cast("UntangleScene", scene).route_levels
         scene = dataclasses.replace(cast("UntangleScene", scene), route_levels=(levels[seed % len(levels)],))
     if bank and (banked := banked_trial(scene, seed, robot, rule=RULE_VERSION)) is not None:
         return banked
+    if bank and (reason := no_trial(scene, seed, robot, rule=RULE_VERSION)) is not None:
+        raise TrialGenerationError(
+            f"{reason} (the trial bank's verdict: `ropeplan trials build` tests the draws again)"
+        )
     if getattr(scene, "acceptance", "any") != "trap":
         return make_trial(scene, seed, robot=robot, max_attempts=8)
     test = trap_test(scene, seed, robot=robot)

@@ -8,6 +8,9 @@ alone (``draw=``), with no test: the same trial in the time of one set-up. A ban
 scene (the task's scene with its settings: :func:`bank_key`) and one version of the acceptance rule; a scene or rule
 it does not match runs the test as before.
 
+A seed none of whose draws is accepted is kept too, with the reason (``no_trial``): asking for it again fails at
+once instead of testing its draws again (:func:`no_trial`).
+
 Each entry also keeps the start state's rope points, so that :func:`verify` can say how far this machine's start
 state is from the bank's (about 1e-15 m on another CPU, 0 on the same machine type and software), and whether the
 trap test, run again here, still accepts the draw.
@@ -81,6 +84,19 @@ def lookup(
     return entry if isinstance(entry, dict) else None
 
 
+def no_trial(
+    scene: Scene, seed: int, robot: RobotModel | None = None, *, rule: int, directory: Path | None = None
+) -> str | None:
+    """Why ``seed`` has no trial for ``scene`` under acceptance rule ``rule``, as the bank's build found (None: the
+    bank holds no such verdict)."""
+    data = read_bank(bank_path(scene, directory))
+    if data.get("key") != bank_key(scene, robot, rule=rule):
+        return None
+    reasons = data.get("no_trial")
+    reason = reasons.get(str(int(seed))) if isinstance(reasons, dict) else None
+    return reason if isinstance(reason, str) else None
+
+
 def banked_seeds(
     scene: Scene, robot: RobotModel | None = None, *, rule: int, directory: Path | None = None
 ) -> list[int]:
@@ -121,8 +137,8 @@ def build(
 ) -> Path:
     """Add the accepted draws of ``seeds`` to ``scene``'s bank (``make`` generates a trial with the acceptance test:
     :func:`~ropeplan.tasks.acceptance.make_task_trial`), writing the file after each seed so that an interrupted
-    build keeps what it found. A bank of another scene or rule is replaced. A seed with no trial is left out (and
-    reported to ``on_seed`` with the reason). Returns the file."""
+    build keeps what it found. A bank of another scene or rule is replaced. A seed with no trial is kept apart with
+    the reason (``no_trial``; :func:`no_trial`) and reported to ``on_seed``. Returns the file."""
     path = bank_path(scene, directory)
     data = read_bank(path)
     key = bank_key(scene, robot, rule=rule)
@@ -142,10 +158,14 @@ def build(
         try:
             trial = make(scene, seed)
         except TrialGenerationError as exc:
+            data["seeds"].pop(str(seed), None)
+            data.setdefault("no_trial", {})[str(seed)] = str(exc)
+            _write(path, data)
             if on_seed is not None:
                 on_seed(seed, None, str(exc))
             continue
         data["seeds"][str(seed)] = {**trial.draw, "rope": _rope(trial)}
+        (data.get("no_trial") or {}).pop(str(seed), None)
         _write(path, data)
         if on_seed is not None:
             on_seed(seed, trial, f"attempt {trial.attempts}")
@@ -164,12 +184,14 @@ def verify(
     """For each banked seed of ``seeds``: how far the start state made here is from the bank's (``deviation_m``,
     the largest distance of a rope point) and, with ``retest``, whether the acceptance test run here again accepts
     the draw (``accepted``: True, or the reason it would be rejected now). Seeds not in the bank are reported as
-    such (``in_bank`` False)."""
-    out = []
+    such (``in_bank`` False), with the bank's reason where its build found no trial (``no_trial``; not tested
+    again)."""
+    out: list[dict[str, Any]] = []
     for seed in seeds:
         entry = lookup(scene, seed, robot, rule=rule, directory=directory)
         if entry is None:
-            out.append({"seed": seed, "in_bank": False})
+            reason = no_trial(scene, seed, robot, rule=rule, directory=directory)
+            out.append({"seed": seed, "in_bank": False, **({} if reason is None else {"no_trial": reason})})
             continue
         trial = make_trial(scene, seed, robot=robot, draw=entry)
         deviation = float(np.max(np.linalg.norm(trial.world.rope_points() - np.asarray(entry["rope"]), axis=1)))
@@ -196,6 +218,7 @@ __all__ = [
     "banked_trial",
     "build",
     "lookup",
+    "no_trial",
     "read_bank",
     "verify",
 ]
