@@ -12,6 +12,9 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 tree="${1:-$here/../ropeplan-grid}"
 out="$here/docs/results"
+# a trial is killed after this many wall seconds: tamp50 takes up to an hour of a quiet 2-core machine, more beside
+# other work; a trial the harness ends says nothing about its method and is left out of the tables
+timeout="${GRID_TIMEOUT:-14400}"
 rev=$(python - "$out" <<'PY'
 import json, pathlib, sys
 for path in sorted(pathlib.Path(sys.argv[1]).glob("*/*/seed_*.json")):
@@ -35,9 +38,9 @@ cd "$tree"
 for chunk in 0-4 5-9 10-14 15-19 20-24; do
   lo=${chunk%-*}; hi=${chunk#*-}
   python -m ropeplan bench untangle --methods signature,signature-paper,always-blocklist,no-signature,tamp5,tamp50 \
-    --seeds "$chunk" --out "$out"
+    --seeds "$chunk" --out "$out" --timeout "$timeout"
   python -m ropeplan bench threading --methods signature,signature-paper,tamp5,wang --seeds "$((lo * 2))-$((hi * 2 + 1))" \
-    --out "$out"
-  python -m ropeplan bench pulling --methods signature,signature-paper --seeds "$chunk" --out "$out"
+    --out "$out" --timeout "$timeout"
+  python -m ropeplan bench pulling --methods signature,signature-paper --seeds "$chunk" --out "$out" --timeout "$timeout"
 done
 python -m ropeplan report "$out" --into "$here/README.md" --into "$here/docs/RESULTS.md"
