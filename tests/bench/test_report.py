@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import json
 
-from ropeplan.bench.report import filled_document, report, summarize, table, trial_distribution
+from ropeplan.bench.report import (
+    filled_document,
+    report,
+    speed_rows,
+    speed_table,
+    summarize,
+    table,
+    trial_distribution,
+)
 from ropeplan.bench.spec import TrialSpec
 
 
@@ -63,3 +71,28 @@ def test_the_trial_distribution_counts_route_levels_and_start_locs_and_gives_the
     doc += "<!-- ropeplan trials -->\nold\n<!-- /ropeplan trials -->\n"
     filled = filled_document(doc, [], trials="\n".join(lines))
     assert "old" not in filled and lines[1] in filled
+
+
+def test_the_speed_table_gives_each_rows_median_real_time_factors():
+    def rec(seed: int, sim: float, wall: float, cpu: float | None) -> dict:
+        out = {"task": "untangle", "method": "signature", "seed": seed, "sim_time_s": sim, "wall_time_s": wall}
+        return out if cpu is None else {**out, "cpu_time_s": cpu}
+
+    # real-time factors 2.0, 0.5, 1.0 (median 1.0); simulated per CPU second 1.0 and 4.0 (the third keeps no CPU
+    # time: median 2.5); wall minutes 1, 4, 1 (median 1); CPU minutes 2 and 0.5 (median 1.25)
+    records = {
+        ("untangle", "signature"): [rec(0, 120.0, 60.0, 120.0), rec(1, 120.0, 240.0, 30.0), rec(2, 60.0, 60.0, None)]
+    }
+    (row,) = speed_rows(records)
+    assert row["trials"] == 3 and row["rtf_median"] == 1.0 and row["sim_per_cpu_median"] == 2.5
+    assert row["wall_median_min"] == 1.0 and row["cpu_median_min"] == 1.25
+    assert speed_table([row]).splitlines()[-1] == "| untangle | signature | 3 | 1.00 | 2.50 | 1.0 | 1.2 |"
+    # a row of records without CPU seconds shows none rather than a made-up number
+    (bare,) = speed_rows({("pulling", "x"): [rec(0, 30.0, 60.0, None)]})
+    assert speed_table([bare]).splitlines()[-1] == "| pulling | x | 1 | 0.50 | - | 1.0 | - |"
+    # the speed block of a document is filled like the others
+    doc = (
+        "<!-- ropeplan report -->\n<!-- /ropeplan report -->\n<!-- ropeplan speed -->\nold\n<!-- /ropeplan speed -->\n"
+    )
+    filled = filled_document(doc, [], speed=speed_table([row]))
+    assert "old" not in filled and "| untangle | signature | 3 | 1.00 |" in filled

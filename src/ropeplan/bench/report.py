@@ -333,6 +333,52 @@ def phase_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def speed_rows(records: dict[tuple[str, str], list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Per (task, method), how fast its trials ran: the median whole-trial real-time factor (a trial's simulated
+    seconds over its wall seconds, planning included), the median simulated seconds per CPU second (the trial's
+    process and its workers: what the machine's load does not change) and the median wall and CPU minutes, each
+    over the records that keep the numbers it needs."""
+    rows = []
+    for (task, method), recs in sorted(records.items()):
+        sim = [(float(r.get("sim_time_s") or 0.0), r) for r in recs]
+        rtf = [t / float(r["wall_time_s"]) for t, r in sim if float(r.get("wall_time_s") or 0.0) > 0.0]
+        per_cpu = [t / float(r["cpu_time_s"]) for t, r in sim if float(r.get("cpu_time_s") or 0.0) > 0.0]
+        rows.append(
+            {
+                "task": task,
+                "method": method,
+                "trials": len(recs),
+                "rtf_median": statistics.median(rtf) if rtf else math.nan,
+                "sim_per_cpu_median": statistics.median(per_cpu) if per_cpu else math.nan,
+                "wall_median_min": statistics.median(float(r["wall_time_s"]) / 60 for r in recs) if recs else math.nan,
+                "cpu_median_min": statistics.median(float(r["cpu_time_s"]) / 60 for r in recs if r.get("cpu_time_s"))
+                if any(r.get("cpu_time_s") for r in recs)
+                else math.nan,
+            }
+        )
+    return rows
+
+
+def speed_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`speed_rows`."""
+
+    def number(x: float, digits: int) -> str:
+        return "-" if math.isnan(x) else f"{x:.{digits}f}"
+
+    lines = [
+        "| task | method | trials | median real-time factor | median simulated s per CPU s | median wall (min) "
+        "| median CPU (min) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {markdown_cell(r['task'])} | {markdown_cell(r['method'])} | {r['trials']} | "
+            f"{number(r['rtf_median'], 2)} | {number(r['sim_per_cpu_median'], 2)} | "
+            f"{number(r['wall_median_min'], 1)} | {number(r['cpu_median_min'], 1)} |"
+        )
+    return "\n".join(lines)
+
+
 def stage_table(rows: Sequence[dict[str, Any]]) -> str:
     """A Markdown table of :func:`stages` rows."""
     lines = [
@@ -504,10 +550,11 @@ def filled_document(
     paper_rows: Sequence[dict[str, Any]] = (),
     protocols: str = "",
     trials: str = "",
+    speed: str = "",
 ) -> str:
-    """The Markdown ``text`` with its report (and stages, paired, paper, protocol, trials) blocks filled, as
+    """The Markdown ``text`` with its report (and stages, paired, paper, protocol, trials, speed) blocks filled, as
     :func:`update_table` writes it: ``paper_rows`` from :func:`~ropeplan.bench.stats.against_paper`, ``protocols``
-    from :func:`protocol_summary`, ``trials`` from :func:`trial_distribution`."""
+    from :func:`protocol_summary`, ``trials`` from :func:`trial_distribution`, ``speed`` from :func:`speed_table`."""
     if block is not None and (not block or not all(c.isalnum() or c in "-_" for c in block)):
         raise ValueError(f"block: expected a name of letters, digits, '-' or '_', got {block!r}")
     tag = "" if block is None else f" {block}"
@@ -524,7 +571,12 @@ def filled_document(
     start, end = text.find(paired_start), text.find(paired_end)
     if 0 <= start < end:
         text = text[: start + len(paired_start)] + "\n" + paired_table(pair_rows) + "\n" + text[end:]
-    for kind, body in (("paper", paper_table(paper_rows)), ("protocol", protocols), ("trials", trials)):
+    for kind, body in (
+        ("paper", paper_table(paper_rows)),
+        ("protocol", protocols),
+        ("trials", trials),
+        ("speed", speed),
+    ):
         begin, finish = f"<!-- ropeplan {kind}{tag} -->", f"<!-- /ropeplan {kind}{tag} -->"
         start, end = text.find(begin), text.find(finish)
         if 0 <= start < end:
@@ -605,6 +657,15 @@ def _sections(out: str | Path, everything: dict[tuple[str, str], list[dict[str, 
             "(the candidate workers' seconds included, so phases can add up to more than the wall time; each second "
             "counted under the innermost phase: docs of ropeplan.timing).\n\n" + phase_table(phase_rows) + "\n"
         )
+    if everything:
+        text += (
+            "\n## How fast the trials ran\n\nThe whole-trial real-time factor is a trial's simulated seconds (the "
+            "robot's time, grasp changes' motions included) over its wall seconds (planning included); it depends "
+            "on what else loaded the machine, so compare it only between rows made interleaved on one machine. "
+            "Simulated seconds per CPU second (the trial's process and its workers) do not depend on the load.\n\n"
+            + speed_table(speed_rows(everything))
+            + "\n"
+        )
     pair_rows = paired_rows(everything)
     if pair_rows:
         text += (
@@ -646,6 +707,8 @@ __all__ = [
     "report",
     "report_text",
     "software_summary",
+    "speed_rows",
+    "speed_table",
     "stage_table",
     "stages",
     "summarize",

@@ -120,6 +120,8 @@ def report(args: argparse.Namespace) -> int:
         filled_document,
         protocol_summary,
         report,
+        speed_rows,
+        speed_table,
         stages,
         summarize,
         table,
@@ -142,6 +144,7 @@ def report(args: argparse.Namespace) -> int:
             "paper_rows": against_paper(records),
             "protocols": protocol_summary(records),
             "trials": trial_distribution(records),
+            "speed": speed_table(speed_rows(records)),
         }
         # every document is checked (markers, block name) before anything is written
         docs = {Path(d): filled_document(_document(d), rows, block=args.block, name=d, **filled) for d in args.into}
