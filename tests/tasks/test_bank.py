@@ -98,6 +98,9 @@ def test_a_seed_without_a_trial_is_kept_with_its_reason_and_fails_at_once(tmp_pa
     assert bank.no_trial(trap, 1, rule=RULE_VERSION + 1, directory=tmp_path) is None  # another rule: another bank
     rows = bank.verify(trap, [1], rule=RULE_VERSION, directory=tmp_path)
     assert rows == [{"seed": 1, "in_bank": False, "no_trial": seen[1][1]}]
+    args = ["trials", "verify", "untangle", "--seeds", "1", "--bank", str(tmp_path), "--no-retest"]
+    assert main([*args, "--scene", "acceptance=trap"]) == 0  # a verdict agrees with the bank
+    assert "seed 1: no trial, the bank's verdict (not tested again): no valid untangle" in capsys.readouterr().out
     # asking for the seed again fails at once, naming the reason, without testing a draw
     monkeypatch.setattr(bank, "BANK_DIR", tmp_path)
     ran: list[int] = []
@@ -143,3 +146,15 @@ def test_the_packaged_banks_of_the_untested_tasks_give_the_generated_trials(task
         assert banked.draw == generated.draw and banked.signature == generated.signature
         entry = bank.lookup(scene, seed, rule=RULE_VERSION)
         assert np.abs(banked.world.rope_points() - np.asarray(entry["rope"])).max() < 1e-9
+
+
+def test_a_long_no_trial_verdict_is_shown_by_its_first_draws():
+    from ropeplan.commands.bank import _first_draws
+
+    reason = "no valid untangle trial for seed 5: attempt 1: a | attempt 2: b | attempt 3: c | attempt 4: d"
+    assert (
+        _first_draws(reason) == "no valid untangle trial for seed 5: attempt 1: a | attempt 2: b | ... (2 more draws)"
+    )
+    assert _first_draws("no valid untangle trial for seed 5: attempt 1: a") == (
+        "no valid untangle trial for seed 5: attempt 1: a"
+    )

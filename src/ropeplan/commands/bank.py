@@ -70,7 +70,7 @@ def verify(args: argparse.Namespace) -> int:
     disagree = 0
     for r in rows:
         if "no_trial" in r:
-            print(f"seed {r['seed']}: no trial, the bank's verdict (not tested again): {r['no_trial']}")
+            print(f"seed {r['seed']}: no trial, the bank's verdict (not tested again): {_first_draws(r['no_trial'])}")
             continue
         if not r["in_bank"]:
             print(f"seed {r['seed']}: not in the bank")
@@ -83,6 +83,13 @@ def verify(args: argparse.Namespace) -> int:
         print(f"seed {r['seed']}: attempt {r['attempt']}, start state within {r['deviation_m']:.1e} m; {shown}")
     print(f"{len(rows) - disagree} of {len(rows)} seeds agree with the bank")
     return 0 if disagree == 0 else 1
+
+
+def _first_draws(reason: str, shown: int = 2) -> str:
+    """A no-trial verdict (the draws' reasons joined by " | ") with its first ``shown`` draws and how many more."""
+    draws = reason.split(" | ")
+    more = len(draws) - shown
+    return " | ".join(draws[:shown]) + (f" | ... ({more} more draws)" if more > 0 else "")
 
 
 __all__ = ["build", "verify"]
