@@ -96,6 +96,21 @@ def test_method_pairs_pairs_two_methods_of_one_directory(tmp_path: Path) -> None
     assert "flipped to success none, to failure [2]" in done.stdout and "fewer grasp changes on [1]" in done.stdout
     same = subprocess.run([*args, "--methods", "a", "a"], capture_output=True, text=True, timeout=120)
     assert same.returncode == 2 and "give two different methods" in same.stderr
+    # --into writes the summary between the document's markers of this task and these methods, nowhere else
+    doc = tmp_path / "doc.md"
+    doc.write_text("before\n<!-- method_pairs untangle a b -->\nold\n<!-- /method_pairs untangle a b -->\nafter\n")
+    done = subprocess.run(
+        [*args, "--methods", "a", "b", "--into", str(doc)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    text = doc.read_text()
+    assert text.startswith("before\n") and text.endswith("<!-- /method_pairs untangle a b -->\nafter\n")
+    assert "old" not in text and "| a | 2/2 |" in text and "| b | 1/2 |" in text
+    assert "b against a flipped to success on none, to failure on 2" in text and "fewer grasp changes on 1," in text
+    wrong = subprocess.run(
+        [*args, "--methods", "b", "a", "--into", str(doc)], capture_output=True, text=True, timeout=120
+    )
+    assert wrong.returncode == 2 and "has no '<!-- method_pairs untangle b a -->'" in wrong.stderr
 
 
 def test_same_records_against_another_directory_names_the_field_that_differs(tmp_path: Path) -> None:
