@@ -89,7 +89,7 @@ def test_a_seed_without_a_trial_is_kept_with_its_reason_and_fails_at_once(tmp_pa
 
     seen: list[tuple[int, str]] = []
     bank.build(
-        trap, [0, 1], make, rule=RULE_VERSION, directory=tmp_path, on_seed=lambda s, t, how: seen.append((s, how))
+        trap, [0, 1], make, rule=RULE_VERSION, directory=tmp_path, on_seed=lambda r: seen.append((r.seed, r.how))
     )
     assert seen[1] == (1, "no valid untangle trial for seed 1: attempt 1: not a trap")
     assert bank.banked_seeds(trap, rule=RULE_VERSION, directory=tmp_path) == [0]
@@ -112,6 +112,28 @@ def test_a_seed_without_a_trial_is_kept_with_its_reason_and_fails_at_once(tmp_pa
     bank.build(trap, [1], lambda s, seed: make_trial(dataclasses.replace(s, acceptance="any"), seed), rule=RULE_VERSION)
     assert bank.no_trial(trap, 1, rule=RULE_VERSION) is None
     assert bank.banked_seeds(trap, rule=RULE_VERSION) == [0, 1]
+
+
+def test_a_build_in_worker_processes_keeps_the_same_draws_as_one_in_this_process(tmp_path):
+    """The seeds' trials do not depend on the process that finds them: two workers write the bank one process
+    writes, entry for entry, whichever seed finishes first."""
+    scene = UNTANGLE_ANY
+    seen: list[int] = []
+    path = bank.build(scene, [0, 1, 2], make_trial, rule=RULE_VERSION, directory=tmp_path / "one")
+    parallel = bank.build(
+        scene,
+        [0, 1, 2],
+        make_trial,
+        rule=RULE_VERSION,
+        directory=tmp_path / "two",
+        workers=2,
+        on_seed=lambda r: seen.append(r.seed),
+    )
+    assert sorted(seen) == [0, 1, 2]
+    one, two = bank.read_bank(path), bank.read_bank(parallel)
+    assert one["seeds"] == two["seeds"] and len(one["seeds"]) == 3
+    with pytest.raises(ValueError, match="workers: expected a whole number of processes of at least 1, got 0"):
+        bank.build(scene, [0], make_trial, rule=RULE_VERSION, directory=tmp_path, workers=0)
 
 
 def test_trials_verify_reports_agreement_and_names_seeds_outside_the_bank(tmp_path, capsys):

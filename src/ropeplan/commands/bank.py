@@ -5,13 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from ropeplan.commands.common import CommandError, scene_or_exit
-
-if TYPE_CHECKING:
-    from ropeplan.sim import Trial
-    from ropeplan.sim.scenes import Scene
 
 
 def _seeds(text: str) -> range:
@@ -38,22 +33,34 @@ def build(args: argparse.Namespace) -> int:
     seeds = _seeds(args.seeds)
     directory = _directory(args.bank)
     scene = scene_or_exit(args.task, args.scene_setting)
+    import functools
+
+    from ropeplan.progress import bar
     from ropeplan.tasks.acceptance import RULE_VERSION, make_task_trial
+    from ropeplan.tasks.bank import SeedResult
     from ropeplan.tasks.bank import build as build_bank
 
-    def make(s: Scene, seed: int) -> Trial:
-        return make_task_trial(s, seed, bank=False)
-
+    make = functools.partial(make_task_trial, bank=False)  # a module-level function: the workers can take it
     missing: list[int] = []
+    progress = bar(len(seeds), desc=f"{args.task} bank", unit="seed") if args.workers > 1 else None
 
-    def on_seed(seed: int, trial: Trial | None, how: str) -> None:
-        if trial is None:
-            missing.append(seed)
-            print(f"seed {seed}: no trial ({how})", file=sys.stderr)
+    def on_seed(result: SeedResult) -> None:
+        if progress is not None:
+            progress.update(1)
+        if result.entry is None:
+            missing.append(result.seed)
+            print(f"seed {result.seed}: no trial ({result.how})", file=sys.stderr)
         else:
-            print(f"seed {seed}: {how}, start loc {getattr(trial.scene, 'start_loc', 1.0):.3f}", flush=True)
+            loc = 1.0 if result.start_loc is None else result.start_loc
+            print(f"seed {result.seed}: {result.how}, start loc {loc:.3f}", flush=True)
 
-    path = build_bank(scene, seeds, make, rule=RULE_VERSION, directory=directory, on_seed=on_seed)
+    try:
+        path = build_bank(
+            scene, seeds, make, rule=RULE_VERSION, directory=directory, on_seed=on_seed, workers=args.workers
+        )
+    finally:
+        if progress is not None:
+            progress.close()
     print(f"wrote {path} ({len(seeds) - len(missing)} of {len(seeds)} seeds)")
     return 0 if not missing else 1
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -125,6 +125,72 @@ def _rope(trial: Trial) -> list[list[float]]:
     return [[float(x) for x in p] for p in trial.world.rope_points()]
 
 
+@dataclasses.dataclass(frozen=True)
+class SeedResult:
+    """What a build found for one seed.
+
+    Attributes:
+        seed: the seed.
+        entry: what the bank keeps of its trial (the accepted draw and the start state's rope points); None when
+            no draw was accepted.
+        how: ``"attempt N"`` (the accepted attempt), or why no draw was accepted.
+        start_loc: the start grasp's loc of the trial (None without a trial, or for a scene that has none).
+    """
+
+    seed: int
+    entry: dict[str, Any] | None
+    how: str
+    start_loc: float | None = None
+
+
+def find(make: Callable[[Scene, int], Trial], scene: Scene, seed: int) -> SeedResult:
+    """Run ``make`` (trial generation with the acceptance test) for one seed and keep what the bank needs of it."""
+    from ropeplan.sim import TrialGenerationError
+
+    try:
+        trial = make(scene, seed)
+    except TrialGenerationError as exc:
+        return SeedResult(seed, None, str(exc))
+    loc = getattr(trial.scene, "start_loc", None)
+    return SeedResult(
+        seed, {**trial.draw, "rope": _rope(trial)}, f"attempt {trial.attempts}", None if loc is None else float(loc)
+    )
+
+
+def _worker_start(parent: int) -> None:
+    """A build worker: it dies with the build and draws no progress bars of its own (the build shows one)."""
+    import os
+
+    from ropeplan.process import die_with_parent
+    from ropeplan.progress import PROGRESS_ENV
+
+    os.environ[PROGRESS_ENV] = "0"
+    die_with_parent(parent)
+
+
+def _found(make: Callable[[Scene, int], Trial], scene: Scene, seeds: list[int], workers: int) -> Iterator[SeedResult]:
+    """Each seed's :class:`SeedResult`: in order in this process, or as they finish in ``workers`` processes."""
+    if workers == 1 or len(seeds) < 2:
+        for seed in seeds:
+            yield find(make, scene, seed)
+        return
+    import functools
+    import multiprocessing
+    import os
+
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process that runs MuJoCo threads
+    pool = ctx.Pool(min(workers, len(seeds)), initializer=_worker_start, initargs=(os.getpid(),))
+    try:
+        yield from pool.imap_unordered(functools.partial(find, make, scene), seeds)
+    except BaseException:
+        pool.terminate()  # an interrupted or failed build stops its other seeds at once; written seeds are kept
+        raise
+    else:
+        pool.close()
+    finally:
+        pool.join()
+
+
 def build(
     scene: Scene,
     seeds: Iterable[int],
@@ -133,12 +199,19 @@ def build(
     rule: int,
     robot: RobotModel | None = None,
     directory: Path | None = None,
-    on_seed: Callable[[int, Trial | None, str], None] | None = None,
+    on_seed: Callable[[SeedResult], None] | None = None,
+    workers: int = 1,
 ) -> Path:
     """Add the accepted draws of ``seeds`` to ``scene``'s bank (``make`` generates a trial with the acceptance test:
     :func:`~ropeplan.tasks.acceptance.make_task_trial`), writing the file after each seed so that an interrupted
     build keeps what it found. A bank of another scene or rule is replaced. A seed with no trial is kept apart with
-    the reason (``no_trial``; :func:`no_trial`) and reported to ``on_seed``. Returns the file."""
+    the reason (``no_trial``; :func:`no_trial`). ``on_seed`` sees each seed's :class:`SeedResult`.
+
+    With ``workers`` above 1 the seeds are tested in that many processes at once (``make`` and ``scene`` must then
+    pickle, e.g. a module-level function or a :func:`functools.partial` of one), each seed's result written as it
+    finishes, so not in seed order; a seed's trial does not depend on which process found it. Returns the file."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers: expected a whole number of processes of at least 1, got {workers!r}")
     path = bank_path(scene, directory)
     data = read_bank(path)
     key = bank_key(scene, robot, rule=rule)
@@ -152,23 +225,17 @@ def build(
         }
     data["software"] = software_versions()
     data["machine"] = machine()
-    for seed in seeds:
-        from ropeplan.sim import TrialGenerationError
-
-        try:
-            trial = make(scene, seed)
-        except TrialGenerationError as exc:
-            data["seeds"].pop(str(seed), None)
-            data.setdefault("no_trial", {})[str(seed)] = str(exc)
-            _write(path, data)
-            if on_seed is not None:
-                on_seed(seed, None, str(exc))
-            continue
-        data["seeds"][str(seed)] = {**trial.draw, "rope": _rope(trial)}
-        (data.get("no_trial") or {}).pop(str(seed), None)
+    for result in _found(make, scene, [int(s) for s in seeds], workers):
+        seed = str(result.seed)
+        if result.entry is None:
+            data["seeds"].pop(seed, None)
+            data.setdefault("no_trial", {})[seed] = result.how
+        else:
+            data["seeds"][seed] = result.entry
+            (data.get("no_trial") or {}).pop(seed, None)
         _write(path, data)
         if on_seed is not None:
-            on_seed(seed, trial, f"attempt {trial.attempts}")
+            on_seed(result)
     return path
 
 
@@ -212,11 +279,13 @@ def _write(path: Path, data: dict[str, Any]) -> None:
 __all__ = [
     "BANK_DIR",
     "Retest",
+    "SeedResult",
     "bank_key",
     "bank_path",
     "banked_seeds",
     "banked_trial",
     "build",
+    "find",
     "lookup",
     "no_trial",
     "read_bank",
