@@ -388,13 +388,12 @@ def _trials_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         )
         if verb == "verify":
             cmd.add_argument("--no-retest", action="store_true", help="compare start states only")
-        else:
-            cmd.add_argument(
-                "--workers",
-                type=_bounded(1, MAX_WORKERS),
-                default=1,
-                help="seeds tested at once, each in a process of its own (default 1)",
-            )
+        cmd.add_argument(
+            "--workers",
+            type=_bounded(1, MAX_WORKERS),
+            default=1,
+            help="seeds tested at once, each in a process of its own (default 1)",
+        )
         _add_scene_option(cmd)
         cmd.set_defaults(command_impl=("bank", verb))
 

@@ -114,7 +114,7 @@ def test_a_seed_without_a_trial_is_kept_with_its_reason_and_fails_at_once(tmp_pa
     assert bank.banked_seeds(trap, rule=RULE_VERSION) == [0, 1]
 
 
-def test_a_build_in_worker_processes_keeps_the_same_draws_as_one_in_this_process(tmp_path):
+def test_a_build_in_worker_processes_keeps_the_same_draws_as_one_in_this_process_and_verify_keeps_the_order(tmp_path):
     """The seeds' trials do not depend on the process that finds them: two workers write the bank one process
     writes, entry for entry, whichever seed finishes first."""
     scene = UNTANGLE_ANY
@@ -132,6 +132,9 @@ def test_a_build_in_worker_processes_keeps_the_same_draws_as_one_in_this_process
     assert sorted(seen) == [0, 1, 2]
     one, two = bank.read_bank(path), bank.read_bank(parallel)
     assert one["seeds"] == two["seeds"] and len(one["seeds"]) == 3
+    rows = bank.verify(scene, [2, 5, 0], rule=RULE_VERSION, directory=tmp_path / "two", workers=2)
+    assert [r["seed"] for r in rows] == [2, 5, 0]  # in the order asked
+    assert rows[0]["deviation_m"] == 0.0 and rows[1] == {"seed": 5, "in_bank": False}
     with pytest.raises(ValueError, match="workers: expected a whole number of processes of at least 1, got 0"):
         bank.build(scene, [0], make_trial, rule=RULE_VERSION, directory=tmp_path, workers=0)
 

@@ -73,7 +73,7 @@ def verify(args: argparse.Namespace) -> int:
     from ropeplan.tasks.bank import verify as verify_bank
 
     again = None if args.no_retest else retest
-    rows = verify_bank(scene, seeds, rule=RULE_VERSION, directory=directory, retest=again)
+    rows = verify_bank(scene, seeds, rule=RULE_VERSION, directory=directory, retest=again, workers=args.workers)
     disagree = 0
     for r in rows:
         if "no_trial" in r:

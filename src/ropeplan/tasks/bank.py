@@ -22,11 +22,12 @@ it and ``ropeplan trials verify`` checks them.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -39,6 +40,8 @@ from ropeplan.sim.scenes import Scene
 Retest = Callable[[Scene, int, World], "str | None"]
 """The acceptance test of one draw, run afresh: (scene, seed, world in the draw's start state) -> None to accept,
 or the reason to reject (:func:`ropeplan.tasks.acceptance.retest`)."""
+
+_T = TypeVar("_T")
 
 BANK_DIR = Path(__file__).resolve().parent / "trial_bank"
 """Where the package keeps its trial banks, one file per task."""
@@ -168,27 +171,31 @@ def _worker_start(parent: int) -> None:
     die_with_parent(parent)
 
 
-def _found(make: Callable[[Scene, int], Trial], scene: Scene, seeds: list[int], workers: int) -> Iterator[SeedResult]:
-    """Each seed's :class:`SeedResult`: in order in this process, or as they finish in ``workers`` processes."""
+def _in_workers(task: Callable[[int], _T], seeds: list[int], workers: int) -> Iterator[_T]:
+    """``task`` of each seed: in order in this process, or as they finish in ``workers`` processes (``task`` must
+    then pickle)."""
     if workers == 1 or len(seeds) < 2:
-        for seed in seeds:
-            yield find(make, scene, seed)
+        yield from map(task, seeds)
         return
-    import functools
     import multiprocessing
     import os
 
     ctx = multiprocessing.get_context("spawn")  # no fork of a process that runs MuJoCo threads
     pool = ctx.Pool(min(workers, len(seeds)), initializer=_worker_start, initargs=(os.getpid(),))
     try:
-        yield from pool.imap_unordered(functools.partial(find, make, scene), seeds)
+        yield from pool.imap_unordered(task, seeds)
     except BaseException:
-        pool.terminate()  # an interrupted or failed build stops its other seeds at once; written seeds are kept
+        pool.terminate()  # an interrupted or failed run stops its other seeds at once (a build keeps those written)
         raise
     else:
         pool.close()
     finally:
         pool.join()
+
+
+def _check_workers(workers: int) -> None:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers: expected a whole number of processes of at least 1, got {workers!r}")
 
 
 def build(
@@ -210,8 +217,7 @@ def build(
     With ``workers`` above 1 the seeds are tested in that many processes at once (``make`` and ``scene`` must then
     pickle, e.g. a module-level function or a :func:`functools.partial` of one), each seed's result written as it
     finishes, so not in seed order; a seed's trial does not depend on which process found it. Returns the file."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers: expected a whole number of processes of at least 1, got {workers!r}")
+    _check_workers(workers)
     path = bank_path(scene, directory)
     data = read_bank(path)
     key = bank_key(scene, robot, rule=rule)
@@ -225,7 +231,7 @@ def build(
         }
     data["software"] = software_versions()
     data["machine"] = machine()
-    for result in _found(make, scene, [int(s) for s in seeds], workers):
+    for result in _in_workers(functools.partial(find, make, scene), [int(s) for s in seeds], workers):
         seed = str(result.seed)
         if result.entry is None:
             data["seeds"].pop(seed, None)
@@ -247,28 +253,43 @@ def verify(
     robot: RobotModel | None = None,
     directory: Path | None = None,
     retest: Retest | None = None,
+    workers: int = 1,
 ) -> list[dict[str, Any]]:
     """For each banked seed of ``seeds``: how far the start state made here is from the bank's (``deviation_m``,
     the largest distance of a rope point) and, with ``retest``, whether the acceptance test run here again accepts
     the draw (``accepted``: True, or the reason it would be rejected now). Seeds not in the bank are reported as
     such (``in_bank`` False), with the bank's reason where its build found no trial (``no_trial``; not tested
-    again)."""
-    out: list[dict[str, Any]] = []
-    for seed in seeds:
-        entry = lookup(scene, seed, robot, rule=rule, directory=directory)
-        if entry is None:
-            reason = no_trial(scene, seed, robot, rule=rule, directory=directory)
-            out.append({"seed": seed, "in_bank": False, **({} if reason is None else {"no_trial": reason})})
-            continue
-        trial = make_trial(scene, seed, robot=robot, draw=entry)
-        deviation = float(np.max(np.linalg.norm(trial.world.rope_points() - np.asarray(entry["rope"]), axis=1)))
-        row: dict[str, Any] = {"seed": seed, "in_bank": True, "attempt": entry["attempt"], "deviation_m": deviation}
-        if retest is not None:
-            trial.world.restore(trial.initial)
-            reason = retest(scene, seed, trial.world)
-            row["accepted"] = True if reason is None else reason
-        out.append(row)
-    return out
+    again). With ``workers`` above 1 the seeds are checked in that many processes at once (``retest`` must then
+    pickle); the rows come in the order of ``seeds`` either way."""
+    _check_workers(workers)
+    order = [int(s) for s in seeds]
+    check = functools.partial(_verify_seed, scene, robot=robot, rule=rule, directory=directory, retest=retest)
+    rows = {row["seed"]: row for row in _in_workers(check, order, workers)}
+    return [rows[seed] for seed in order]
+
+
+def _verify_seed(
+    scene: Scene,
+    seed: int,
+    *,
+    robot: RobotModel | None,
+    rule: int,
+    directory: Path | None,
+    retest: Retest | None,
+) -> dict[str, Any]:
+    """:func:`verify`'s row of one seed."""
+    entry = lookup(scene, seed, robot, rule=rule, directory=directory)
+    if entry is None:
+        reason = no_trial(scene, seed, robot, rule=rule, directory=directory)
+        return {"seed": seed, "in_bank": False, **({} if reason is None else {"no_trial": reason})}
+    trial = make_trial(scene, seed, robot=robot, draw=entry)
+    deviation = float(np.max(np.linalg.norm(trial.world.rope_points() - np.asarray(entry["rope"]), axis=1)))
+    row: dict[str, Any] = {"seed": seed, "in_bank": True, "attempt": entry["attempt"], "deviation_m": deviation}
+    if retest is not None:
+        trial.world.restore(trial.initial)
+        reason = retest(scene, seed, trial.world)
+        row["accepted"] = True if reason is None else reason
+    return row
 
 
 def _write(path: Path, data: dict[str, Any]) -> None:
