@@ -28,7 +28,7 @@ def test_mppi_brings_the_tip_to_the_port_when_the_cable_is_free():
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="since the IK step limit (2026-12-16) the grasp at loc 0.9 leans the torso 1.23 rad forward, and from "
+    reason="with the IK step limit the grasp at loc 0.9 leans the torso 1.23 rad forward, and from "
     "that pose MPPI stays 0.25 m from the goal (also with 120 steps and no trap stop); Pulling trial 0 still "
     "succeeds. To investigate: the posture IK picks for floor grasps.",
 )
