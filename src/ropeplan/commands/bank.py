@@ -45,14 +45,17 @@ def build(args: argparse.Namespace) -> int:
     progress = bar(len(seeds), desc=f"{args.task} bank", unit="seed") if args.workers > 1 else None
 
     def on_seed(result: SeedResult) -> None:
-        if progress is not None:
-            progress.update(1)
         if result.entry is None:
             missing.append(result.seed)
-            print(f"seed {result.seed}: no trial ({result.how})", file=sys.stderr)
+            line, stream = f"seed {result.seed}: no trial ({result.how})", sys.stderr
         else:
             loc = 1.0 if result.start_loc is None else result.start_loc
-            print(f"seed {result.seed}: {result.how}, start loc {loc:.3f}", flush=True)
+            line, stream = f"seed {result.seed}: {result.how}, start loc {loc:.3f}", sys.stdout
+        if progress is None:
+            print(line, file=stream, flush=True)
+        else:  # above the bar
+            progress.write(line, file=stream)
+            progress.update(1)
 
     try:
         path = build_bank(
