@@ -58,6 +58,22 @@ def test_the_bank_keeps_the_accepted_draws_of_one_scene(tmp_path):
     assert rows[1] == {"seed": 2, "in_bank": False}
 
 
+def test_the_banks_of_two_scenes_live_side_by_side(tmp_path):
+    """A build for another scene (another rack size) into the same directory never replaces the bank there: it
+    gets a file of its own, and each scene finds its own seeds."""
+    first, other = UNTANGLE_ANY, dataclasses.replace(UNTANGLE_ANY, goal_radius=0.05)
+    main = bank.build(first, [0], make_trial, rule=RULE_VERSION, directory=tmp_path)
+    second = bank.build(other, [1], make_trial, rule=RULE_VERSION, directory=tmp_path)
+    key = bank.bank_key(other, rule=RULE_VERSION)
+    assert main == tmp_path / "untangle.json" and second == tmp_path / f"untangle-{key}.json"
+    assert bank.banked_seeds(first, rule=RULE_VERSION, directory=tmp_path) == [0]
+    assert bank.banked_seeds(other, rule=RULE_VERSION, directory=tmp_path) == [1]
+    assert bank.bank_file(first, rule=RULE_VERSION, directory=tmp_path) == main
+    bank.build(first, [2], make_trial, rule=RULE_VERSION, directory=tmp_path)  # adds to its own file
+    assert bank.banked_seeds(first, rule=RULE_VERSION, directory=tmp_path) == [0, 2]
+    assert bank.banked_seeds(other, rule=RULE_VERSION, directory=tmp_path) == [1]
+
+
 def test_a_banked_seed_starts_without_the_trap_test(tmp_path, monkeypatch):
     trap = dataclasses.replace(UNTANGLE_ANY, acceptance="trap")
     # bank the first valid draw of seed 0 under the trap scene's key (as if the test had accepted it)

@@ -4,9 +4,10 @@ Untangle's trials are the states that MPPI alone cannot solve (:mod:`ropeplan.ta
 seed's trial runs MPPI for up to 300 iterations on each of its draws: minutes. Pulling's and Threading's trials need
 only the scene's checks, but a seed may still take several draws. The bank keeps, for each seed, which attempt was
 accepted and the state of the seed's generator before it; :func:`~ropeplan.sim.make_trial` then makes that attempt
-alone (``draw=``), with no test: the same trial in the time of one set-up. A bank file belongs to one
-scene (the task's scene with its settings: :func:`bank_key`) and one version of the acceptance rule; a scene or rule
-it does not match runs the test as before.
+alone (``draw=``), with no test: the same trial in the time of one set-up. A bank belongs to one scene (the task's
+scene with its settings and robot: :func:`bank_key`) and one version of the acceptance rule; a scene or rule with no
+bank runs the test as before. The packaged bank of a task's protocol scene is ``<task>.json``; another scene's bank,
+built beside it, is ``<task>-<key>.json`` (:func:`bank_file`), so building one never replaces another.
 
 A seed none of whose draws is accepted is kept too, with the reason (``no_trial``): asking for it again fails at
 once instead of testing its draws again (:func:`no_trial`).
@@ -59,8 +60,26 @@ def bank_key(scene: Scene, robot: RobotModel | None = None, *, rule: int) -> str
 
 
 def bank_path(scene: Scene, directory: Path | None = None) -> Path:
-    """The bank file of ``scene``'s task."""
+    """The main bank file of ``scene``'s task (``<task>.json``: the packaged bank of the task's protocol scene)."""
     return (directory or BANK_DIR) / f"{scene.name}.json"
+
+
+def bank_file(scene: Scene, robot: RobotModel | None = None, *, rule: int, directory: Path | None = None) -> Path:
+    """Where ``scene``'s bank under acceptance rule ``rule`` is kept in ``directory`` (default: the package's): the
+    task's main file (:func:`bank_path`) when it is this scene's or there is none yet, else ``<task>-<key>.json``
+    (:func:`bank_key`), so that the banks of several scenes (another rack, another robot) live side by side and a
+    build for one never replaces another's."""
+    main = bank_path(scene, directory)
+    key = bank_key(scene, robot, rule=rule)
+    if not main.exists() or read_bank(main).get("key") == key:
+        return main
+    return main.with_name(f"{scene.name}-{key}.json")
+
+
+def _bank_of(scene: Scene, robot: RobotModel | None, *, rule: int, directory: Path | None) -> dict[str, Any]:
+    """The contents of ``scene``'s bank under ``rule`` (``{}`` when there is none)."""
+    data = read_bank(bank_file(scene, robot, rule=rule, directory=directory))
+    return data if data.get("key") == bank_key(scene, robot, rule=rule) else {}
 
 
 MAX_BANK_BYTES = 64 << 20
@@ -80,9 +99,7 @@ def lookup(
     scene: Scene, seed: int, robot: RobotModel | None = None, *, rule: int, directory: Path | None = None
 ) -> dict[str, Any] | None:
     """The banked draw of ``seed`` for ``scene`` under acceptance rule ``rule`` (None: not in the bank)."""
-    data = read_bank(bank_path(scene, directory))
-    if data.get("key") != bank_key(scene, robot, rule=rule):
-        return None
+    data = _bank_of(scene, robot, rule=rule, directory=directory)
     entry = (data.get("seeds") or {}).get(str(int(seed)))
     return entry if isinstance(entry, dict) else None
 
@@ -92,10 +109,7 @@ def no_trial(
 ) -> str | None:
     """Why ``seed`` has no trial for ``scene`` under acceptance rule ``rule``, as the bank's build found (None: the
     bank holds no such verdict)."""
-    data = read_bank(bank_path(scene, directory))
-    if data.get("key") != bank_key(scene, robot, rule=rule):
-        return None
-    reasons = data.get("no_trial")
+    reasons = _bank_of(scene, robot, rule=rule, directory=directory).get("no_trial")
     reason = reasons.get(str(int(seed))) if isinstance(reasons, dict) else None
     return reason if isinstance(reason, str) else None
 
@@ -105,10 +119,7 @@ def banked_seeds(
 ) -> list[int]:
     """The seeds whose draws ``scene``'s bank holds under acceptance rule ``rule``, in increasing order (empty when
     the bank is of another scene or rule, or there is none)."""
-    data = read_bank(bank_path(scene, directory))
-    if data.get("key") != bank_key(scene, robot, rule=rule):
-        return []
-    seeds = data.get("seeds")
+    seeds = _bank_of(scene, robot, rule=rule, directory=directory).get("seeds")
     if not isinstance(seeds, dict):
         return []
     return sorted(int(k) for k, v in seeds.items() if k.isdigit() and isinstance(v, dict))
@@ -211,17 +222,18 @@ def build(
 ) -> Path:
     """Add the accepted draws of ``seeds`` to ``scene``'s bank (``make`` generates a trial with the acceptance test:
     :func:`~ropeplan.tasks.acceptance.make_task_trial`), writing the file after each seed so that an interrupted
-    build keeps what it found. A bank of another scene or rule is replaced. A seed with no trial is kept apart with
-    the reason (``no_trial``; :func:`no_trial`). ``on_seed`` sees each seed's :class:`SeedResult`.
+    build keeps what it found. Another scene's or rule's bank is left as it is (:func:`bank_file`). A seed with no
+    trial is kept apart with the reason (``no_trial``; :func:`no_trial`). ``on_seed`` sees each seed's
+    :class:`SeedResult`.
 
     With ``workers`` above 1 the seeds are tested in that many processes at once (``make`` and ``scene`` must then
     pickle, e.g. a module-level function or a :func:`functools.partial` of one), each seed's result written as it
     finishes, so not in seed order; a seed's trial does not depend on which process found it. Returns the file."""
     _check_workers(workers)
-    path = bank_path(scene, directory)
+    path = bank_file(scene, robot, rule=rule, directory=directory)
     data = read_bank(path)
     key = bank_key(scene, robot, rule=rule)
-    if data.get("key") != key:
+    if data.get("key") != key:  # a new bank (or an unreadable one, written anew)
         data = {
             "task": scene.name,
             "key": key,
@@ -301,6 +313,7 @@ __all__ = [
     "BANK_DIR",
     "Retest",
     "SeedResult",
+    "bank_file",
     "bank_key",
     "bank_path",
     "banked_seeds",
