@@ -155,6 +155,16 @@ def test_a_build_in_worker_processes_keeps_the_same_draws_as_one_in_this_process
         bank.build(scene, [0], make_trial, rule=RULE_VERSION, directory=tmp_path, workers=0)
 
 
+def test_trials_build_checks_the_package_directory_before_testing_a_seed(tmp_path, monkeypatch, capsys):
+    blocked = tmp_path / "trial_bank"
+    blocked.write_text("not a directory")
+    monkeypatch.setattr(bank, "BANK_DIR", blocked)
+    monkeypatch.setattr(bank, "build", lambda *a, **k: pytest.fail("a seed was tested"))
+    assert main(["trials", "build", "untangle", "--seeds", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--bank (default: the package's trial bank directory; give another)" in err and "is a file" in err
+
+
 def test_trials_verify_reports_agreement_and_names_seeds_outside_the_bank(tmp_path, capsys):
     assert (
         main(["trials", "build", "untangle", "--seeds", "0", "--bank", str(tmp_path), "--scene", "acceptance=any"]) == 0

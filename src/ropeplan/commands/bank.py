@@ -18,12 +18,17 @@ def _seeds(text: str) -> range:
         raise CommandError(2, str(exc)) from None
 
 
-def _directory(given: str | None) -> Path | None:
-    if given is None:
-        return None
+def _directory(given: str | None, *, written: bool = False) -> Path | None:
+    """The ``--bank`` directory, checked (None: the package's, checked too when the command will write in it)."""
     from ropeplan.validation import writable_dir
 
     try:
+        if given is None:
+            if written:  # before the first seed's minutes of testing, not after them
+                from ropeplan.tasks.bank import BANK_DIR
+
+                writable_dir(BANK_DIR, "--bank (default: the package's trial bank directory; give another)")
+            return None
         return writable_dir(given, "--bank")
     except ValueError as exc:
         raise CommandError(2, str(exc)) from None
@@ -31,7 +36,7 @@ def _directory(given: str | None) -> Path | None:
 
 def build(args: argparse.Namespace) -> int:
     seeds = _seeds(args.seeds)
-    directory = _directory(args.bank)
+    directory = _directory(args.bank, written=True)
     scene = scene_or_exit(args.task, args.scene_setting)
     import functools
 
