@@ -73,13 +73,17 @@ def bank_file(scene: Scene, robot: RobotModel | None = None, *, rule: int, direc
     key = bank_key(scene, robot, rule=rule)
     if not main.exists() or read_bank(main).get("key") == key:
         return main
-    return main.with_name(f"{scene.name}-{key}.json")
+    return main.with_name(f"{main.stem}-{key}.json")
 
 
 def _bank_of(scene: Scene, robot: RobotModel | None, *, rule: int, directory: Path | None) -> dict[str, Any]:
     """The contents of ``scene``'s bank under ``rule`` (``{}`` when there is none)."""
-    data = read_bank(bank_file(scene, robot, rule=rule, directory=directory))
-    return data if data.get("key") == bank_key(scene, robot, rule=rule) else {}
+    key = bank_key(scene, robot, rule=rule)
+    main = bank_path(scene, directory)
+    data = read_bank(main)  # read once: the task's main file is the one most scenes have
+    if data.get("key") != key:
+        data = read_bank(main.with_name(f"{main.stem}-{key}.json"))
+    return data if data.get("key") == key else {}
 
 
 MAX_BANK_BYTES = 64 << 20
